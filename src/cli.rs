@@ -1,0 +1,193 @@
+//! The command line: `sprawl run` grows a city headless and writes its map
+//! and statistics; with the `gui` feature, plain `sprawl` opens the game.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use bevy::prelude::App;
+use clap::{Args, Parser, Subcommand};
+use thiserror::Error;
+
+use crate::io::atomic::{WriteError, write_atomic};
+use crate::io::level::{Level, LevelError};
+use crate::io::map::write_map;
+use crate::sim::agents::AgentCounts;
+use crate::sim::grid::PatchGrid;
+use crate::sim::params::SimParams;
+use crate::sim::setup::{CityLayout, found_city};
+use crate::sim::stats::{CityStats, StatsHistory, StatsRow, current_row};
+use crate::sim::{SimClock, headless_app, step};
+
+/// Sprawl: grow whole cities from agents.
+///
+/// With no command, opens the game on a level (needs the default `gui` feature).
+#[derive(Debug, Parser)]
+#[command(name = "sprawl", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do; with none, the game opens.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// Level the game opens on.
+    #[arg(long, default_value = "levels/default.ron", global = false)]
+    pub level: PathBuf,
+    /// Close the game by itself after this many seconds (for smoke tests).
+    #[arg(long, value_name = "SECS")]
+    pub quit_after_secs: Option<f64>,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Grow a city headless, then write DIR/map.png and DIR/stats.csv.
+    Run(RunArgs),
+}
+
+/// Arguments of `sprawl run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Level file (RON) to grow.
+    #[arg(long, value_name = "FILE")]
+    pub level: PathBuf,
+    /// Number of simulation ticks to run.
+    #[arg(long, value_name = "N")]
+    pub ticks: u32,
+    /// Folder to write map.png and stats.csv into (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Seed of the agents' random streams; overrides the level's seed.
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Write a stats.csv row every M ticks.
+    #[arg(long, value_name = "M", default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
+    pub stats_every: u32,
+    /// Pixels per patch in map.png.
+    #[arg(long, value_name = "K", default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=16))]
+    pub scale: u32,
+    /// Worker threads (default: one per core); the result is the same for any count.
+    #[arg(long, value_name = "T", value_parser = clap::value_parser!(u32).range(1..=256))]
+    pub threads: Option<u32>,
+    /// Print no progress on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Why a command failed; each message is a single line.
+#[derive(Debug, Error)]
+pub enum CliError {
+    /// The level could not be loaded.
+    #[error(transparent)]
+    Level(#[from] LevelError),
+    /// An output file could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// The output folder could not be created.
+    #[error("{path}: cannot create output folder: {source}")]
+    OutDir {
+        /// The folder.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The command needs something this build lacks.
+    #[error("{0}")]
+    Unsupported(String),
+}
+
+/// Loads a level and founds its city in a fresh headless app.
+pub fn city_app(
+    level_path: &Path,
+    seed: Option<u64>,
+    threads: Option<usize>,
+) -> Result<App, CliError> {
+    let mut level = Level::load(level_path)?;
+    if let Some(s) = seed {
+        level.seed = s;
+    }
+    let mut app = headless_app(threads);
+    found_city(app.world_mut(), &level).map_err(|message| LevelError::Invalid {
+        path: level_path.to_path_buf(),
+        message,
+    })?;
+    Ok(app)
+}
+
+/// `sprawl run`: grows the city and writes the map and the statistics.
+pub fn run(args: &RunArgs) -> Result<(), CliError> {
+    let mut app = city_app(&args.level, args.seed, args.threads.map(|t| t as usize))?;
+    app.world_mut().resource_mut::<StatsHistory>().every = args.stats_every;
+    std::fs::create_dir_all(&args.out).map_err(|source| CliError::OutDir {
+        path: args.out.clone(),
+        source,
+    })?;
+    let started = Instant::now();
+    let mut last_report = Instant::now();
+    for done in 1..=args.ticks {
+        step(&mut app, 1);
+        if !args.quiet && (last_report.elapsed().as_secs_f32() >= 1.0 || done == args.ticks) {
+            last_report = Instant::now();
+            report_progress(&app, done, args.ticks, started);
+        }
+    }
+    write_outputs(&app, &args.out, args.scale)?;
+    if !args.quiet {
+        eprintln!(
+            "wrote {}/map.png and {}/stats.csv",
+            args.out.display(),
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+fn report_progress(app: &App, done: u32, total: u32, started: Instant) {
+    let stats = app.world().resource::<CityStats>();
+    let secs = started.elapsed().as_secs_f32().max(1e-3);
+    eprintln!(
+        "tick {done}/{total} ({:.0}%)  roads {}  buildings {}  population {}  {:.0} ticks/s",
+        100.0 * done as f32 / total.max(1) as f32,
+        stats.road_patches,
+        stats.buildings.iter().sum::<u32>(),
+        stats.total_population(),
+        done as f32 / secs
+    );
+}
+
+/// The CSV text of the sampled statistics, with a final row for the last tick.
+pub fn stats_csv(app: &App) -> String {
+    let world = app.world();
+    let history = world.resource::<StatsHistory>();
+    let tick = world.resource::<SimClock>().tick;
+    let mut rows: Vec<StatsRow> = history.rows.clone();
+    if rows.last().is_none_or(|r| r.tick != tick) {
+        rows.push(current_row(
+            tick,
+            world.resource::<CityStats>(),
+            world.resource::<AgentCounts>(),
+        ));
+    }
+    let mut out = String::from(StatsRow::CSV_HEADER);
+    out.push('\n');
+    for row in rows {
+        out.push_str(&row.csv());
+        out.push('\n');
+    }
+    out
+}
+
+/// Writes `map.png` and `stats.csv` of the app's city into `dir`.
+pub fn write_outputs(app: &App, dir: &Path, scale: u32) -> Result<(), CliError> {
+    let world = app.world();
+    let grid = world.resource::<PatchGrid>();
+    let layout = world.resource::<CityLayout>();
+    let params = world.resource::<SimParams>();
+    write_map(
+        &dir.join("map.png"),
+        grid,
+        layout.relief,
+        layout.water_level,
+        params.max_density,
+        scale,
+    )?;
+    write_atomic(&dir.join("stats.csv"), stats_csv(app).as_bytes())?;
+    Ok(())
+}

@@ -1,0 +1,9 @@
+//! Sprawl: grow whole cities from agents, after Lechner, Watson, Wilensky and
+//! Felsen, *Procedural City Modeling*.
+//!
+//! The simulation ([`sim`]) never depends on rendering; the `gui` feature adds
+//! the game on top of the very same plugin.
+
+pub mod cli;
+pub mod io;
+pub mod sim;

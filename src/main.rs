@@ -1,0 +1,31 @@
+//! The `sprawl` binary: parses the command line and reports errors as one line.
+
+use clap::Parser;
+use sprawl::cli::{Cli, CliError, Command, run};
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Some(Command::Run(args)) => run(args),
+        None => open_game(&cli),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+#[cfg(not(feature = "gui"))]
+fn open_game(_cli: &Cli) -> Result<(), CliError> {
+    Err(CliError::Unsupported(
+        "this sprawl was built without the `gui` feature; use `sprawl run` (see `sprawl --help`)"
+            .into(),
+    ))
+}
+
+#[cfg(feature = "gui")]
+fn open_game(_cli: &Cli) -> Result<(), CliError> {
+    Err(CliError::Unsupported(
+        "the game view is not built yet; use `sprawl run`".into(),
+    ))
+}

@@ -1,0 +1,184 @@
+//! Agent components and the system that keeps each agent population at the
+//! size the parameters ask for.
+//!
+//! Every agent carries an [`AgentId`] (its birth order) and its own ChaCha8
+//! stream. Systems visit agents sorted by id, so the world evolves the same
+//! way whatever the thread count or archetype layout.
+
+use bevy::math::IVec2;
+use bevy::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::sim::grid::{LandUse, PatchGrid};
+use crate::sim::params::SimParams;
+
+/// A road extender: roams unserviced land and builds roads back to the network.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Extender;
+
+/// A road connector: wanders the network and closes loops where it is too roundabout.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Connector;
+
+/// A building developer of one land use.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Developer {
+    /// What this developer builds.
+    pub kind: LandUse,
+    /// Ticks in a row without building anything; after a while it moves elsewhere.
+    pub idle_ticks: u32,
+}
+
+/// Birth order of an agent: the key of the stable order agents are visited in.
+#[derive(
+    Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
+pub struct AgentId(pub u64);
+
+/// The patch an agent stands on.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Position(pub IVec2);
+
+/// The agent's own random stream (ChaCha8, stream number = agent id).
+#[derive(Component, Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AgentRng(pub ChaCha8Rng);
+
+/// The four agent kinds, for counting and spawning.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum AgentKind {
+    /// [`Extender`].
+    Extender,
+    /// [`Connector`].
+    Connector,
+    /// [`Developer`] of residential land.
+    Residential,
+    /// [`Developer`] of commercial land.
+    Commercial,
+}
+
+impl AgentKind {
+    /// Every kind, in a stable order.
+    pub const ALL: [AgentKind; 4] = [
+        AgentKind::Extender,
+        AgentKind::Connector,
+        AgentKind::Residential,
+        AgentKind::Commercial,
+    ];
+
+    /// Lower-case name for files and the UI.
+    pub fn name(self) -> &'static str {
+        match self {
+            AgentKind::Extender => "extenders",
+            AgentKind::Connector => "connectors",
+            AgentKind::Residential => "residential_developers",
+            AgentKind::Commercial => "commercial_developers",
+        }
+    }
+
+    /// How many of this kind the parameters ask for.
+    pub fn wanted(self, params: &SimParams) -> u32 {
+        match self {
+            AgentKind::Extender => params.extenders,
+            AgentKind::Connector => params.connectors,
+            AgentKind::Residential => params.residential_developers,
+            AgentKind::Commercial => params.commercial_developers,
+        }
+    }
+}
+
+/// Seed, spawn points and id counter shared by all agents.
+#[derive(Resource, Clone, Debug, Serialize, Deserialize)]
+pub struct AgentRegistry {
+    /// The world seed every agent stream derives from.
+    pub seed: u64,
+    /// Id the next agent will get.
+    pub next_id: u64,
+    /// City seed points; new agents start at one of them.
+    pub spawn_points: Vec<IVec2>,
+}
+
+impl AgentRegistry {
+    /// The random stream of agent `id`: ChaCha8 keyed by the world seed, on stream `id`.
+    pub fn stream(&self, id: u64) -> ChaCha8Rng {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        rng.set_stream(id);
+        rng
+    }
+}
+
+/// Current count of agents per kind, refreshed every tick.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AgentCounts(pub [u32; 4]);
+
+impl AgentCounts {
+    /// Count of one kind.
+    pub fn get(&self, kind: AgentKind) -> u32 {
+        self.0[kind as usize]
+    }
+}
+
+/// Spawns or despawns agents so each population matches the parameters.
+///
+/// New agents start at a city seed (spread round-robin over seeds by id).
+/// Surplus agents are removed newest first, so the survivors keep their history.
+pub fn sync_agent_population(
+    mut commands: Commands,
+    params: Res<SimParams>,
+    grid: Res<PatchGrid>,
+    mut registry: ResMut<AgentRegistry>,
+    mut counts: ResMut<AgentCounts>,
+    extenders: Query<(Entity, &AgentId), With<Extender>>,
+    connectors: Query<(Entity, &AgentId), With<Connector>>,
+    developers: Query<(Entity, &AgentId, &Developer)>,
+) {
+    let mut by_kind: [Vec<(AgentId, Entity)>; 4] = Default::default();
+    by_kind[AgentKind::Extender as usize].extend(extenders.iter().map(|(e, id)| (*id, e)));
+    by_kind[AgentKind::Connector as usize].extend(connectors.iter().map(|(e, id)| (*id, e)));
+    for (e, id, dev) in &developers {
+        let kind = match dev.kind {
+            LandUse::Commercial => AgentKind::Commercial,
+            _ => AgentKind::Residential,
+        };
+        by_kind[kind as usize].push((*id, e));
+    }
+    for kind in AgentKind::ALL {
+        let list = &mut by_kind[kind as usize];
+        let wanted = kind.wanted(&params) as usize;
+        if list.len() > wanted {
+            list.sort_unstable();
+            for (_, e) in list.drain(wanted..) {
+                commands.entity(e).despawn();
+            }
+        }
+        while list.len() < wanted {
+            let id = registry.next_id;
+            registry.next_id += 1;
+            let mut rng = registry.stream(id);
+            let spawn = registry.spawn_points[(id as usize) % registry.spawn_points.len()];
+            let jitter = IVec2::new(rng.random_range(-1..=1), rng.random_range(-1..=1));
+            let pos = grid.clamp(spawn + jitter);
+            let pos = if kind == AgentKind::Extender || grid.is_road_at(pos) {
+                pos
+            } else {
+                spawn
+            };
+            let mut entity = commands.spawn((AgentId(id), Position(pos), AgentRng(rng)));
+            match kind {
+                AgentKind::Extender => entity.insert(Extender),
+                AgentKind::Connector => entity.insert(Connector),
+                AgentKind::Residential => entity.insert(Developer {
+                    kind: LandUse::Residential,
+                    idle_ticks: 0,
+                }),
+                AgentKind::Commercial => entity.insert(Developer {
+                    kind: LandUse::Commercial,
+                    idle_ticks: 0,
+                }),
+            };
+            list.push((AgentId(id), Entity::PLACEHOLDER));
+        }
+        counts.0[kind as usize] = wanted as u32;
+    }
+}

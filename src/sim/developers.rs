@@ -1,0 +1,223 @@
+//! Building developers, section 4 of the paper: residential and commercial
+//! agents roam near the roads, propose plots on empty land and commit them
+//! only when building raises the land's value; on a plot of their own kind
+//! they raise its density when that raises the value.
+
+use bevy::math::IVec2;
+use bevy::prelude::*;
+use rand::Rng;
+
+use crate::sim::agents::{AgentId, AgentRng, Developer, Position};
+use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, Plot};
+use crate::sim::params::SimParams;
+use crate::sim::schedule::SimClock;
+use crate::sim::setup::CityLayout;
+use crate::sim::stats::CityStats;
+use crate::sim::value::ValueContext;
+
+/// Ticks a developer tolerates with nothing to do before it moves to another part of the city.
+const RESTLESS_AFTER: u32 = 25;
+
+/// Every developer hops, then tries to build or densify where it lands.
+#[allow(clippy::too_many_arguments)]
+pub fn run_developers(
+    mut grid: ResMut<PatchGrid>,
+    params: Res<SimParams>,
+    layout: Res<CityLayout>,
+    clock: Res<SimClock>,
+    mut stats: ResMut<CityStats>,
+    mut agents: Query<(&AgentId, &mut Position, &mut AgentRng, &mut Developer)>,
+) {
+    let mut order: Vec<_> = agents.iter_mut().collect();
+    order.sort_unstable_by_key(|(id, ..)| **id);
+    for (_, mut pos, mut rng, mut dev) in order {
+        let rng = &mut rng.0;
+        if dev.idle_ticks >= RESTLESS_AFTER && !grid.road_patches.is_empty() {
+            let i = grid.road_patches[rng.random_range(0..grid.road_patches.len())];
+            pos.0 = grid.position(i as usize);
+            dev.idle_ticks = 0;
+        }
+        pos.0 = hop(&grid, &params, pos.0, rng);
+        let site = Site {
+            grid: &mut grid,
+            params: &params,
+            layout: &layout,
+            stats: &mut stats,
+            tick: clock.tick,
+        };
+        if site.develop(pos.0, dev.kind, rng) {
+            dev.idle_ticks = 0;
+        } else {
+            dev.idle_ticks += 1;
+        }
+    }
+}
+
+/// A random hop that keeps the developer within its roaming distance of a road.
+fn hop(grid: &PatchGrid, params: &SimParams, pos: IVec2, rng: &mut impl Rng) -> IVec2 {
+    let r = params.developer_hop as i32;
+    let next = pos + IVec2::new(rng.random_range(-r..=r), rng.random_range(-r..=r));
+    match grid.try_index(next) {
+        Some(i)
+            if !grid.water[i] && grid.road_distance[i] as u32 <= params.developer_roam_distance =>
+        {
+            next
+        }
+        _ => pos,
+    }
+}
+
+/// Whether `p` lies within `reach` patches straight ahead of a dead-end road:
+/// that corridor is kept free so the road can always be extended.
+fn continues_dead_end(grid: &PatchGrid, p: IVec2, reach: i32) -> bool {
+    ORTHOGONAL.iter().any(|&d| {
+        (1..=reach).any(|k| {
+            let tip = p - d * k;
+            grid.is_road_at(tip) && grid.is_road_at(tip - d) && grid.road_neighbours(tip) == 1
+        })
+    })
+}
+
+/// Everything a developer needs to act on the patch it stands on.
+struct Site<'a> {
+    grid: &'a mut PatchGrid,
+    params: &'a SimParams,
+    layout: &'a CityLayout,
+    stats: &'a mut CityStats,
+    tick: u32,
+}
+
+impl Site<'_> {
+    /// Builds or densifies at `p`; true when something was built.
+    fn develop(self, p: IVec2, kind: LandUse, rng: &mut impl Rng) -> bool {
+        let i = self.grid.index(p);
+        if self.grid.land_use[i] == kind {
+            return self.densify(i, kind);
+        }
+        if !self.may_build(p, kind) {
+            return false;
+        }
+        let plot = self.propose_plot(p, kind, rng);
+        self.build(plot)
+    }
+
+    fn context(&self) -> ValueContext<'_> {
+        ValueContext {
+            grid: self.grid,
+            params: self.params,
+            layout: self.layout,
+            city_elevation: self.stats.mean_built_elevation(self.layout.seed_elevation),
+        }
+    }
+
+    /// Whether a developer of `kind` may put a new building on `p`.
+    fn may_build(&self, p: IVec2, kind: LandUse) -> bool {
+        let Some(i) = self.grid.try_index(p) else {
+            return false;
+        };
+        self.grid.land_use[i] == LandUse::Empty
+            && !self.grid.is_road(i)
+            && self.grid.is_buildable_land(i)
+            && self.grid.zone[i].allows(kind)
+            && self.grid.road_distance[i] as u32 <= self.params.developer_roam_distance
+            && !continues_dead_end(self.grid, p, self.params.service_distance as i32 + 1)
+    }
+
+    /// A plot of random size containing `p`, or just `p` when that does not fit.
+    fn propose_plot(&self, p: IVec2, kind: LandUse, rng: &mut impl Rng) -> Plot {
+        let side = self.params.max_plot_side as i32;
+        let size = IVec2::new(rng.random_range(1..=side), rng.random_range(1..=side));
+        let offset = IVec2::new(rng.random_range(0..size.x), rng.random_range(0..size.y));
+        let plot = Plot {
+            min: p - offset,
+            size,
+            land_use: kind,
+        };
+        if plot.patches().all(|q| self.may_build(q, kind)) {
+            plot
+        } else {
+            Plot {
+                min: p,
+                size: IVec2::ONE,
+                land_use: kind,
+            }
+        }
+    }
+
+    /// Commits `plot` if the building raises the value of its land.
+    fn build(self, plot: Plot) -> bool {
+        let ctx = self.context();
+        let (mut before, mut after) = (0.0, 0.0);
+        let mut values = Vec::with_capacity(plot.area() as usize);
+        for q in plot.patches() {
+            let i = ctx.grid.index(q);
+            before += ctx.land_terms(i).total();
+            let v = ctx.terms(q, plot.land_use, 1, 0).total();
+            after += v;
+            values.push(v);
+        }
+        if after <= before {
+            return false;
+        }
+        let grid = self.grid;
+        grid.plots.push(plot);
+        let id = grid.plots.len() as u32;
+        let kind = plot.land_use as usize;
+        let (w, h) = (grid.width(), grid.height());
+        for (q, v) in plot.patches().zip(values) {
+            let i = grid.index(q);
+            grid.land_use[i] = plot.land_use;
+            grid.density[i] = 1;
+            grid.plot_id[i] = id;
+            grid.value[i] = v;
+            grid.tick_built[i] = self.tick;
+            PatchGrid::stamp_distance(
+                &mut grid.developed_distance,
+                w,
+                h,
+                q,
+                self.layout.stamp_radius,
+            );
+            self.stats.built_elevation_sum += grid.elevation[i] as f64;
+            self.stats.built_value_sum += v as f64;
+        }
+        self.stats.buildings[kind] += 1;
+        self.stats.built_patches[kind] += plot.area() as u32;
+        self.stats.population[kind] += plot.area() as u64;
+        true
+    }
+
+    /// Raises the density of the plot at `i` by one if that raises its value.
+    fn densify(self, i: usize, kind: LandUse) -> bool {
+        let Some(plot) = self.grid.plot_at(i).copied() else {
+            return false;
+        };
+        let density = self.grid.density[i];
+        if density >= self.params.max_density {
+            return false;
+        }
+        let id = self.grid.plot_id[i];
+        let ctx = self.context();
+        let (mut before, mut after) = (0.0, 0.0);
+        let mut values = Vec::with_capacity(plot.area() as usize);
+        for q in plot.patches() {
+            before += ctx.terms(q, kind, density, id).total();
+            let v = ctx.terms(q, kind, density + 1, id).total();
+            after += v;
+            values.push(v);
+        }
+        if after <= before {
+            return false;
+        }
+        let grid = self.grid;
+        for (q, v) in plot.patches().zip(values) {
+            let j = grid.index(q);
+            grid.density[j] += 1;
+            self.stats.built_value_sum += (v - grid.value[j]) as f64;
+            grid.value[j] = v;
+            grid.tick_built[j] = self.tick;
+        }
+        self.stats.population[kind as usize] += plot.area() as u64;
+        true
+    }
+}

@@ -1,0 +1,397 @@
+//! The patch grid: the environment every agent reads and writes.
+//!
+//! One flat `Vec` per layer, indexed row-major by [`PatchGrid::index`]. Agents
+//! only ever touch a small neighbourhood of patches per tick, so every layer
+//! that depends on roads or buildings (distance stamps, road density) is kept
+//! up to date incrementally when a road or building is placed.
+
+use bevy::math::IVec2;
+use bevy::prelude::Resource;
+use serde::{Deserialize, Serialize};
+
+/// Distance stamp value for patches no road (or building) has stamped yet.
+pub const UNSTAMPED: u16 = u16::MAX;
+
+/// Largest grid side the simulation accepts (a 4096x4096 map is ~16.7 M patches).
+pub const MAX_GRID_SIDE: u32 = 4096;
+
+/// Road hierarchy class of a patch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[repr(u8)]
+pub enum RoadClass {
+    /// No road on this patch.
+    #[default]
+    None = 0,
+    /// Lowest level of the road hierarchy, grown by extenders and connectors.
+    Tertiary = 1,
+    /// Arterial roads (reserved for the road hierarchy that comes later).
+    Primary = 2,
+}
+
+/// What a patch is used for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[repr(u8)]
+pub enum LandUse {
+    /// Undeveloped land.
+    #[default]
+    Empty = 0,
+    /// Housing, built by residential developers.
+    Residential = 1,
+    /// Shops and offices, built by commercial developers.
+    Commercial = 2,
+}
+
+impl LandUse {
+    /// The developer kinds that build something, in a stable order.
+    pub const BUILT: [LandUse; 2] = [LandUse::Residential, LandUse::Commercial];
+
+    /// Lower-case name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            LandUse::Empty => "empty",
+            LandUse::Residential => "residential",
+            LandUse::Commercial => "commercial",
+        }
+    }
+}
+
+/// A zone painted by the overseer (or given by the level) that steers developers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[repr(u8)]
+pub enum Zone {
+    /// No painted zone: developers follow their value functions alone.
+    #[default]
+    Unzoned = 0,
+    /// Only residential developers may build here.
+    Residential = 1,
+    /// Only commercial developers may build here.
+    Commercial = 2,
+    /// Nothing may be built here, and no road may be laid.
+    NoBuild = 3,
+}
+
+impl Zone {
+    /// Whether a developer of `kind` may build on a patch with this zone.
+    pub fn allows(self, kind: LandUse) -> bool {
+        match self {
+            Zone::Unzoned => true,
+            Zone::Residential => kind == LandUse::Residential,
+            Zone::Commercial => kind == LandUse::Commercial,
+            Zone::NoBuild => false,
+        }
+    }
+
+    /// Whether this zone explicitly asks for `kind`.
+    pub fn favours(self, kind: LandUse) -> bool {
+        matches!(
+            (self, kind),
+            (Zone::Residential, LandUse::Residential) | (Zone::Commercial, LandUse::Commercial)
+        )
+    }
+}
+
+/// A building plot: an axis-aligned rectangle of patches developed as one unit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Plot {
+    /// Lowest corner of the plot, in patches.
+    pub min: IVec2,
+    /// Size of the plot, in patches (at least 1x1).
+    pub size: IVec2,
+    /// Land use of every patch in the plot.
+    pub land_use: LandUse,
+}
+
+impl Plot {
+    /// Every patch of the plot, row by row.
+    pub fn patches(&self) -> impl Iterator<Item = IVec2> + '_ {
+        (0..self.size.y)
+            .flat_map(move |dy| (0..self.size.x).map(move |dx| self.min + IVec2::new(dx, dy)))
+    }
+
+    /// Number of patches the plot covers.
+    pub fn area(&self) -> i32 {
+        self.size.x * self.size.y
+    }
+}
+
+/// The patch grid resource: one flat array per layer.
+#[derive(Resource, Clone, Debug, Serialize, Deserialize)]
+pub struct PatchGrid {
+    width: u32,
+    height: u32,
+    /// Ground height of each patch, in metres.
+    pub elevation: Vec<f32>,
+    /// Whether a patch is under water.
+    pub water: Vec<bool>,
+    /// Distance to the nearest water patch, in patches, capped at [`UNSTAMPED`].
+    pub water_distance: Vec<u16>,
+    /// Road class of each patch.
+    pub road: Vec<RoadClass>,
+    /// Distance to the nearest road patch, stamped within the road stamp radius.
+    pub road_distance: Vec<u16>,
+    /// Number of road patches in the square window around each patch.
+    pub road_count: Vec<u16>,
+    /// Distance to the nearest developed patch (building or city seed).
+    pub developed_distance: Vec<u16>,
+    /// Land use of each patch.
+    pub land_use: Vec<LandUse>,
+    /// Building density of each patch (0 when empty; higher is taller and more populous).
+    pub density: Vec<u16>,
+    /// Plot id of each patch: 0 for none, otherwise an index + 1 into [`PatchGrid::plots`].
+    pub plot_id: Vec<u32>,
+    /// Land value last evaluated for each patch.
+    pub value: Vec<f32>,
+    /// Painted zone of each patch.
+    pub zone: Vec<Zone>,
+    /// Road style region of each patch: an index into the level's road styles (0 = the global style).
+    pub road_style: Vec<u8>,
+    /// Tick at which the patch was last built or raised (0 when never built).
+    pub tick_built: Vec<u32>,
+    /// Every plot ever committed; plot ids index this list (minus one).
+    pub plots: Vec<Plot>,
+    /// Flat indices of every road patch, in the order they were laid.
+    pub road_patches: Vec<u32>,
+}
+
+impl PatchGrid {
+    /// An empty, flat, dry grid of `width` x `height` patches.
+    pub fn new(width: u32, height: u32) -> Self {
+        let n = (width as usize) * (height as usize);
+        Self {
+            width,
+            height,
+            elevation: vec![0.0; n],
+            water: vec![false; n],
+            water_distance: vec![UNSTAMPED; n],
+            road: vec![RoadClass::None; n],
+            road_distance: vec![UNSTAMPED; n],
+            road_count: vec![0; n],
+            developed_distance: vec![UNSTAMPED; n],
+            land_use: vec![LandUse::Empty; n],
+            density: vec![0; n],
+            plot_id: vec![0; n],
+            value: vec![0.0; n],
+            zone: vec![Zone::Unzoned; n],
+            road_style: vec![0; n],
+            tick_built: vec![0; n],
+            plots: Vec::new(),
+            road_patches: Vec::new(),
+        }
+    }
+
+    /// Width of the grid in patches.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height of the grid in patches.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Number of patches.
+    pub fn len(&self) -> usize {
+        self.elevation.len()
+    }
+
+    /// Whether the grid has no patches (never true for a validated level).
+    pub fn is_empty(&self) -> bool {
+        self.elevation.is_empty()
+    }
+
+    /// Whether `p` lies on the grid.
+    #[inline]
+    pub fn contains(&self, p: IVec2) -> bool {
+        p.x >= 0 && p.y >= 0 && (p.x as u32) < self.width && (p.y as u32) < self.height
+    }
+
+    /// Flat index of an on-grid patch. Callers check [`PatchGrid::contains`] first.
+    #[inline]
+    pub fn index(&self, p: IVec2) -> usize {
+        debug_assert!(self.contains(p), "patch {p} outside the grid");
+        p.y as usize * self.width as usize + p.x as usize
+    }
+
+    /// Flat index of `p`, or `None` when it is off the grid.
+    #[inline]
+    pub fn try_index(&self, p: IVec2) -> Option<usize> {
+        self.contains(p).then(|| self.index(p))
+    }
+
+    /// The patch at a flat index.
+    #[inline]
+    pub fn position(&self, index: usize) -> IVec2 {
+        let w = self.width as usize;
+        IVec2::new((index % w) as i32, (index / w) as i32)
+    }
+
+    /// Clamps `p` onto the grid.
+    pub fn clamp(&self, p: IVec2) -> IVec2 {
+        p.clamp(
+            IVec2::ZERO,
+            IVec2::new(self.width as i32 - 1, self.height as i32 - 1),
+        )
+    }
+
+    /// Whether the patch carries a road of any class.
+    #[inline]
+    pub fn is_road(&self, i: usize) -> bool {
+        self.road[i] != RoadClass::None
+    }
+
+    /// Whether the on-grid patch `p` carries a road; off-grid is never road.
+    #[inline]
+    pub fn is_road_at(&self, p: IVec2) -> bool {
+        self.try_index(p).is_some_and(|i| self.is_road(i))
+    }
+
+    /// Whether something could ever be built or paved on the patch.
+    #[inline]
+    pub fn is_buildable_land(&self, i: usize) -> bool {
+        !self.water[i] && self.zone[i] != Zone::NoBuild
+    }
+
+    /// Number of the 4 orthogonal neighbours of `p` that are road.
+    pub fn road_neighbours(&self, p: IVec2) -> u32 {
+        ORTHOGONAL
+            .iter()
+            .filter(|d| self.is_road_at(p + **d))
+            .count() as u32
+    }
+
+    /// Whether `p` is a road junction (three or four road neighbours).
+    pub fn is_intersection(&self, p: IVec2) -> bool {
+        self.is_road_at(p) && self.road_neighbours(p) >= 3
+    }
+
+    /// The plot covering patch `i`, if any.
+    pub fn plot_at(&self, i: usize) -> Option<&Plot> {
+        match self.plot_id[i] {
+            0 => None,
+            id => self.plots.get(id as usize - 1),
+        }
+    }
+
+    /// Lowers the distance stamp of `layer` around `centre` to the distance from `centre`.
+    ///
+    /// Stamps are Euclidean distances rounded up, within `radius` patches; a
+    /// patch keeps the smaller of its old stamp and the new one.
+    pub fn stamp_distance(layer: &mut [u16], width: u32, height: u32, centre: IVec2, radius: i32) {
+        let r2 = radius * radius;
+        for dy in -radius..=radius {
+            let y = centre.y + dy;
+            if y < 0 || y as u32 >= height {
+                continue;
+            }
+            for dx in -radius..=radius {
+                let x = centre.x + dx;
+                let d2 = dx * dx + dy * dy;
+                if x < 0 || x as u32 >= width || d2 > r2 {
+                    continue;
+                }
+                let d = (d2 as f32).sqrt().ceil() as u16;
+                let i = y as usize * width as usize + x as usize;
+                if d < layer[i] {
+                    layer[i] = d;
+                }
+            }
+        }
+    }
+
+    /// Patches of the square window of half-size `radius` around `centre` that lie on the grid.
+    pub fn window(&self, centre: IVec2, radius: i32) -> impl Iterator<Item = IVec2> + '_ {
+        let lo = self.clamp(centre - IVec2::splat(radius));
+        let hi = self.clamp(centre + IVec2::splat(radius));
+        (lo.y..=hi.y).flat_map(move |y| (lo.x..=hi.x).map(move |x| IVec2::new(x, y)))
+    }
+
+    /// A stable 64-bit digest of every layer, for determinism checks.
+    pub fn digest(&self) -> u64 {
+        let mut h = Fnv64::new();
+        h.write_u32(self.width);
+        h.write_u32(self.height);
+        for v in &self.elevation {
+            h.write_u32(v.to_bits());
+        }
+        for (i, v) in self.value.iter().enumerate() {
+            h.write_u32(v.to_bits());
+            h.write_u8(self.water[i] as u8);
+            h.write_u8(self.road[i] as u8);
+            h.write_u8(self.land_use[i] as u8);
+            h.write_u8(self.zone[i] as u8);
+            h.write_u8(self.road_style[i]);
+            h.write_u16(self.road_distance[i]);
+            h.write_u16(self.road_count[i]);
+            h.write_u16(self.developed_distance[i]);
+            h.write_u16(self.water_distance[i]);
+            h.write_u16(self.density[i]);
+            h.write_u32(self.plot_id[i]);
+            h.write_u32(self.tick_built[i]);
+        }
+        for plot in &self.plots {
+            h.write_u32(plot.min.x as u32);
+            h.write_u32(plot.min.y as u32);
+            h.write_u32(plot.size.x as u32);
+            h.write_u32(plot.size.y as u32);
+            h.write_u8(plot.land_use as u8);
+        }
+        h.finish()
+    }
+}
+
+/// The four orthogonal neighbour offsets, in a fixed order.
+pub const ORTHOGONAL: [IVec2; 4] = [
+    IVec2::new(1, 0),
+    IVec2::new(0, 1),
+    IVec2::new(-1, 0),
+    IVec2::new(0, -1),
+];
+
+/// The eight neighbour offsets, in a fixed order.
+pub const NEIGHBOURS_8: [IVec2; 8] = [
+    IVec2::new(1, 0),
+    IVec2::new(1, 1),
+    IVec2::new(0, 1),
+    IVec2::new(-1, 1),
+    IVec2::new(-1, 0),
+    IVec2::new(-1, -1),
+    IVec2::new(0, -1),
+    IVec2::new(1, -1),
+];
+
+/// FNV-1a, 64 bit: a tiny hash whose output never changes between Rust versions.
+pub struct Fnv64(u64);
+
+impl Fnv64 {
+    /// A fresh hasher.
+    pub fn new() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+    /// Feeds one byte.
+    pub fn write_u8(&mut self, b: u8) {
+        self.0 ^= b as u64;
+        self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    /// Feeds a little-endian u16.
+    pub fn write_u16(&mut self, v: u16) {
+        v.to_le_bytes().into_iter().for_each(|b| self.write_u8(b));
+    }
+    /// Feeds a little-endian u32.
+    pub fn write_u32(&mut self, v: u32) {
+        v.to_le_bytes().into_iter().for_each(|b| self.write_u8(b));
+    }
+    /// Feeds a little-endian u64.
+    pub fn write_u64(&mut self, v: u64) {
+        v.to_le_bytes().into_iter().for_each(|b| self.write_u8(b));
+    }
+    /// The digest so far.
+    pub fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+impl Default for Fnv64 {
+    fn default() -> Self {
+        Self::new()
+    }
+}

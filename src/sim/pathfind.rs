@@ -1,0 +1,232 @@
+//! Bounded local searches used by the road agents: a best-first search that
+//! follows the road-distance stamps (extenders, new connector segments) and a
+//! breadth-first search over the road network (connectors).
+//!
+//! Both work in a square window around the agent with reusable scratch
+//! buffers, so their cost depends on the window, never on the map size.
+
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, VecDeque};
+
+use bevy::math::IVec2;
+
+use crate::sim::grid::{ORTHOGONAL, PatchGrid, UNSTAMPED};
+
+/// Reusable buffers for searches in a window around a centre patch.
+#[derive(Default)]
+pub struct SearchScratch {
+    side: i32,
+    origin: IVec2,
+    generation: u32,
+    seen: Vec<u32>,
+    cost: Vec<u32>,
+    parent: Vec<u32>,
+    heap: BinaryHeap<Reverse<(u32, u32, u32)>>,
+    queue: VecDeque<(u32, u32)>,
+}
+
+const NO_PARENT: u32 = u32::MAX;
+
+impl SearchScratch {
+    /// Prepares the window of half-size `radius` around `centre` for a new search.
+    fn reset(&mut self, centre: IVec2, radius: i32) {
+        self.side = 2 * radius + 1;
+        self.origin = centre - IVec2::splat(radius);
+        let n = (self.side * self.side) as usize;
+        if self.seen.len() < n {
+            self.seen.resize(n, 0);
+            self.cost.resize(n, 0);
+            self.parent.resize(n, NO_PARENT);
+        }
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.seen.iter_mut().for_each(|s| *s = 0);
+            self.generation = 1;
+        }
+        self.heap.clear();
+        self.queue.clear();
+    }
+
+    fn local(&self, p: IVec2) -> Option<u32> {
+        let l = p - self.origin;
+        (l.x >= 0 && l.y >= 0 && l.x < self.side && l.y < self.side)
+            .then(|| (l.y * self.side + l.x) as u32)
+    }
+
+    fn global(&self, local: u32) -> IVec2 {
+        self.origin + IVec2::new(local as i32 % self.side, local as i32 / self.side)
+    }
+
+    fn visit(&mut self, l: u32, cost: u32, parent: u32) {
+        self.seen[l as usize] = self.generation;
+        self.cost[l as usize] = cost;
+        self.parent[l as usize] = parent;
+    }
+
+    fn is_seen(&self, l: u32) -> bool {
+        self.seen[l as usize] == self.generation
+    }
+
+    fn trace(&self, mut l: u32) -> Vec<IVec2> {
+        let mut path = vec![self.global(l)];
+        while self.parent[l as usize] != NO_PARENT {
+            l = self.parent[l as usize];
+            path.push(self.global(l));
+        }
+        path.reverse();
+        path
+    }
+}
+
+/// Where a road search should end.
+#[derive(Clone, Copy, Debug)]
+pub enum RoadGoal {
+    /// Next to any road patch (extenders): guided by the road-distance stamps.
+    AnyRoad,
+    /// Next to this road patch (connectors): guided by the Manhattan distance to it.
+    Patch(IVec2),
+}
+
+/// What a road search may pass through and what it costs.
+pub struct RoadSearch<'a, F: Fn(IVec2) -> Option<u32>> {
+    /// The grid searched.
+    pub grid: &'a PatchGrid,
+    /// Extra cost (in patch steps) of laying a road at a patch, `None` where it may not go.
+    pub pave_cost: F,
+    /// Steepest elevation change allowed between two path patches, metres.
+    pub max_slope: f32,
+    /// Extra cost per metre of elevation change.
+    pub slope_cost: f32,
+    /// Longest path, in patches.
+    pub max_len: u32,
+}
+
+/// Cost units per patch step (costs are integers so the search order is exact).
+const STEP: u32 = 16;
+
+impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
+    /// Best-first search from `starts` to a patch next to the goal.
+    ///
+    /// Returns the new road patches in order from the start, and the existing
+    /// road patch the last one joins. Every returned patch is passable.
+    pub fn find(
+        &self,
+        scratch: &mut SearchScratch,
+        starts: &[IVec2],
+        goal: RoadGoal,
+    ) -> Option<(Vec<IVec2>, IVec2)> {
+        let centre = *starts.first()?;
+        scratch.reset(centre, self.max_len as i32 + 1);
+        let mut order = 0u32;
+        for &s in starts {
+            if let Some(l) = scratch.local(s)
+                && (self.pave_cost)(s).is_some()
+                && !scratch.is_seen(l)
+            {
+                scratch.visit(l, 0, NO_PARENT);
+                scratch
+                    .heap
+                    .push(Reverse((self.heuristic(s, goal), order, l)));
+                order += 1;
+            }
+        }
+        while let Some(Reverse((_, _, l))) = scratch.heap.pop() {
+            let p = scratch.global(l);
+            if let Some(join) = self.joins(p, goal) {
+                return Some((scratch.trace(l), join));
+            }
+            let g = scratch.cost[l as usize];
+            if g / STEP + 1 >= self.max_len {
+                continue;
+            }
+            let here = self.grid.index(p);
+            for d in ORTHOGONAL {
+                let q = p + d;
+                let (Some(lq), Some(iq)) = (scratch.local(q), self.grid.try_index(q)) else {
+                    continue;
+                };
+                let Some(extra) = (self.pave_cost)(q) else {
+                    continue;
+                };
+                let dz = (self.grid.elevation[iq] - self.grid.elevation[here]).abs();
+                if dz > self.max_slope {
+                    continue;
+                }
+                let cost = g + STEP * (1 + extra) + (dz * self.slope_cost * STEP as f32) as u32;
+                if scratch.is_seen(lq) && scratch.cost[lq as usize] <= cost {
+                    continue;
+                }
+                scratch.visit(lq, cost, l);
+                scratch
+                    .heap
+                    .push(Reverse((cost + self.heuristic(q, goal), order, lq)));
+                order += 1;
+            }
+        }
+        None
+    }
+
+    fn heuristic(&self, p: IVec2, goal: RoadGoal) -> u32 {
+        match goal {
+            RoadGoal::AnyRoad => {
+                let d = self.grid.road_distance[self.grid.index(p)];
+                if d == UNSTAMPED {
+                    STEP * 4 * self.max_len
+                } else {
+                    STEP * (d as u32).saturating_sub(1)
+                }
+            }
+            RoadGoal::Patch(t) => {
+                let m = (t - p).abs();
+                STEP * (m.x + m.y).saturating_sub(1) as u32
+            }
+        }
+    }
+
+    /// The road patch next to `p` that the goal accepts, if any (fixed neighbour order).
+    fn joins(&self, p: IVec2, goal: RoadGoal) -> Option<IVec2> {
+        match goal {
+            RoadGoal::AnyRoad => ORTHOGONAL
+                .iter()
+                .map(|d| p + *d)
+                .find(|q| self.grid.is_road_at(*q)),
+            RoadGoal::Patch(t) => ORTHOGONAL.iter().map(|d| p + *d).find(|q| *q == t),
+        }
+    }
+}
+
+/// Length of the shortest road path from `from` to `to` that stays within
+/// `radius` of `from` and is at most `max_len` long; `None` if there is none.
+pub fn road_distance_within(
+    grid: &PatchGrid,
+    scratch: &mut SearchScratch,
+    from: IVec2,
+    to: IVec2,
+    radius: i32,
+    max_len: u32,
+) -> Option<u32> {
+    scratch.reset(from, radius);
+    let start = scratch.local(from)?;
+    scratch.visit(start, 0, NO_PARENT);
+    scratch.queue.push_back((start, 0));
+    while let Some((l, d)) = scratch.queue.pop_front() {
+        let p = scratch.global(l);
+        if p == to {
+            return Some(d);
+        }
+        if d >= max_len {
+            continue;
+        }
+        for dir in ORTHOGONAL {
+            let q = p + dir;
+            if let Some(lq) = scratch.local(q)
+                && !scratch.is_seen(lq)
+                && grid.is_road_at(q)
+            {
+                scratch.visit(lq, d + 1, l);
+                scratch.queue.push_back((lq, d + 1));
+            }
+        }
+    }
+    None
+}

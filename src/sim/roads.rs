@@ -1,0 +1,409 @@
+//! Road generation, section 3 of the paper: extenders and connectors grow a
+//! tertiary network, and every proposed segment must pass the same
+//! constraint tests (road density, intersection spacing, deviation from its
+//! start, grid deviation; water and slope are enforced by the path search).
+
+use bevy::math::IVec2;
+use bevy::prelude::*;
+use rand::Rng;
+
+use crate::sim::agents::{AgentId, AgentRng, Connector, Extender, Position};
+use crate::sim::grid::{LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone};
+use crate::sim::params::{RoadStyle, SimParams};
+use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, road_distance_within};
+use crate::sim::schedule::SimClock;
+use crate::sim::setup::CityLayout;
+use crate::sim::stats::{CityStats, Rejection};
+
+/// The road style that governs patch `i`.
+pub fn style_at(grid: &PatchGrid, layout: &CityLayout, params: &SimParams, i: usize) -> RoadStyle {
+    match grid.road_style[i] {
+        0 => params.road_style,
+        n => layout
+            .region_styles
+            .get(n as usize - 1)
+            .copied()
+            .unwrap_or(params.road_style),
+    }
+}
+
+/// Whether a new road may be laid on patch `p`.
+pub fn can_pave(grid: &PatchGrid, layout: &CityLayout, params: &SimParams, p: IVec2) -> bool {
+    let Some(i) = grid.try_index(p) else {
+        return false;
+    };
+    if grid.water[i] || grid.is_road(i) || grid.land_use[i] != LandUse::Empty {
+        return false;
+    }
+    if grid.zone[i] == Zone::NoBuild {
+        return false;
+    }
+    let rel = p - layout.grid_origin;
+    style_at(grid, layout, params, i).allows(rel.x, rel.y)
+}
+
+/// Extra cost (patch steps) of paving `p`, or `None` where no road may go.
+///
+/// Empty land costs nothing extra. Low-density buildings may be cut through,
+/// at a price that grows with their density, so roads prefer open land but a
+/// ring of new houses never seals the network in; dense buildings are obstacles.
+pub fn pave_cost(
+    grid: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    p: IVec2,
+) -> Option<u32> {
+    let i = grid.try_index(p)?;
+    if grid.water[i] || grid.is_road(i) || grid.zone[i] == Zone::NoBuild {
+        return None;
+    }
+    let rel = p - layout.grid_origin;
+    if !style_at(grid, layout, params, i).allows(rel.x, rel.y) {
+        return None;
+    }
+    match grid.land_use[i] {
+        LandUse::Empty => Some(0),
+        _ if grid.density[i] <= params.max_demolish_density => Some(2 + 2 * grid.density[i] as u32),
+        _ => None,
+    }
+}
+
+/// Removes the plot covering patch `i` (a road is cutting through it).
+pub fn demolish_plot(grid: &mut PatchGrid, stats: &mut CityStats, i: usize) {
+    let Some(plot) = grid.plot_at(i).copied() else {
+        return;
+    };
+    let kind = plot.land_use as usize;
+    let id = grid.plot_id[i];
+    for q in plot.patches() {
+        let j = grid.index(q);
+        stats.population[kind] -= grid.density[j] as u64;
+        stats.built_elevation_sum -= grid.elevation[j] as f64;
+        stats.built_value_sum -= grid.value[j] as f64;
+        grid.land_use[j] = LandUse::Empty;
+        grid.density[j] = 0;
+        grid.plot_id[j] = 0;
+    }
+    stats.buildings[kind] -= 1;
+    stats.built_patches[kind] -= plot.area() as u32;
+    stats.demolished += 1;
+    // The plot stays in the list so ids stay stable; an empty use marks it as gone.
+    grid.plots[id as usize - 1].land_use = LandUse::Empty;
+}
+
+/// Lays a road on `p` and updates the distance stamps and road counts around it.
+pub fn lay_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2, class: RoadClass, tick: u32) {
+    let i = grid.index(p);
+    if grid.is_road(i) {
+        return;
+    }
+    grid.road[i] = class;
+    grid.tick_built[i] = tick;
+    grid.value[i] = 0.0;
+    let (w, h) = (grid.width(), grid.height());
+    PatchGrid::stamp_distance(&mut grid.road_distance, w, h, p, layout.stamp_radius);
+    let r = layout.density_radius;
+    let lo = grid.clamp(p - IVec2::splat(r));
+    let hi = grid.clamp(p + IVec2::splat(r));
+    for y in lo.y..=hi.y {
+        let row = y as usize * w as usize;
+        for x in lo.x..=hi.x {
+            grid.road_count[row + x as usize] += 1;
+        }
+    }
+    grid.road_patches.push(i as u32);
+}
+
+/// Fraction of road patches in the density window around patch `i`.
+pub fn road_density(grid: &PatchGrid, layout: &CityLayout, i: usize) -> f32 {
+    let side = 2 * layout.density_radius + 1;
+    grid.road_count[i] as f32 / (side * side) as f32
+}
+
+/// Whether an intersection other than `join` lies within `spacing` of `join`.
+fn intersection_near(grid: &PatchGrid, join: IVec2, spacing: i32) -> bool {
+    grid.window(join, spacing)
+        .any(|q| q != join && grid.is_intersection(q))
+}
+
+/// The constraint tests of section 3, applied to a proposed segment.
+///
+/// `path` holds the new road patches, `from` the patch the segment starts at
+/// (the agent's start, or its own road patch for connectors) and `joins` the
+/// road patches the segment connects to.
+pub fn check_segment(
+    grid: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    path: &[IVec2],
+    from: IVec2,
+    joins: &[IVec2],
+) -> Result<(), Rejection> {
+    let Some(&last) = joins.last() else {
+        return Err(Rejection::NoPath);
+    };
+    if path.is_empty() {
+        return Err(Rejection::NoPath);
+    }
+    if path.len() as u32 > params.max_segment_length {
+        return Err(Rejection::TooLong);
+    }
+    let span = (last - from).abs();
+    let span = (span.x + span.y).max(1) as f32;
+    if (path.len() + 1) as f32 > params.max_detour * span + 1.0 {
+        return Err(Rejection::Detour);
+    }
+    let mid = grid.index(path[path.len() / 2]);
+    if road_density(grid, layout, mid) > params.max_road_density {
+        return Err(Rejection::RoadDensity);
+    }
+    // A segment that hugs existing roads along its length adds pavement, not access.
+    let hugging = path[1..path.len().saturating_sub(1).max(1)]
+        .iter()
+        .filter(|p| grid.road_neighbours(**p) > 0)
+        .count();
+    if hugging > 1 {
+        return Err(Rejection::RoadDensity);
+    }
+    let spacing = params.min_intersection_spacing as i32;
+    if spacing > 0 && joins.iter().any(|j| intersection_near(grid, *j, spacing)) {
+        return Err(Rejection::NearIntersection);
+    }
+    Ok(())
+}
+
+/// Lays a checked segment and counts it.
+fn commit_segment(
+    grid: &mut PatchGrid,
+    layout: &CityLayout,
+    stats: &mut CityStats,
+    path: &[IVec2],
+    tick: u32,
+) {
+    for &p in path {
+        let i = grid.index(p);
+        if grid.land_use[i] != LandUse::Empty {
+            demolish_plot(grid, stats, i);
+        }
+        lay_road(grid, layout, p, RoadClass::Tertiary, tick);
+    }
+    stats.road_patches = grid.road_patches.len() as u32;
+}
+
+/// Extenders roam unserviced land near development and build roads back to the network.
+#[allow(clippy::too_many_arguments)]
+pub fn run_extenders(
+    mut grid: ResMut<PatchGrid>,
+    params: Res<SimParams>,
+    layout: Res<CityLayout>,
+    clock: Res<SimClock>,
+    mut stats: ResMut<CityStats>,
+    mut scratch: Local<SearchScratch>,
+    mut agents: Query<(&AgentId, &mut Position, &mut AgentRng), With<Extender>>,
+) {
+    let mut order: Vec<_> = agents.iter_mut().collect();
+    order.sort_unstable_by_key(|(id, ..)| **id);
+    for (_, mut pos, mut rng) in order {
+        for _ in 0..params.extender_steps {
+            pos.0 = roam_step(&grid, &params, &layout, pos.0, &mut rng.0);
+        }
+        if !is_unserviced(&grid, &params, pos.0) {
+            continue;
+        }
+        match propose_extension(&grid, &layout, &params, &mut scratch, pos.0) {
+            Ok(path) => {
+                commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
+                stats.extender_segments += 1;
+            }
+            Err(why) => stats.reject(why),
+        }
+    }
+}
+
+/// One random step of an extender: onto dry land, never farther from
+/// development than allowed (but always allowed to come closer).
+fn roam_step(
+    grid: &PatchGrid,
+    params: &SimParams,
+    layout: &CityLayout,
+    pos: IVec2,
+    rng: &mut impl Rng,
+) -> IVec2 {
+    let here = grid.developed_distance[grid.index(pos)];
+    if here == UNSTAMPED {
+        return layout.spawn_points[rng.random_range(0..layout.spawn_points.len())];
+    }
+    let next = pos + NEIGHBOURS_8[rng.random_range(0..NEIGHBOURS_8.len())];
+    let Some(i) = grid.try_index(next) else {
+        return pos;
+    };
+    let d = grid.developed_distance[i];
+    if grid.water[i] || (d as u32 > params.extender_roam_distance && d > here) {
+        return pos;
+    }
+    next
+}
+
+/// Land the network does not serve yet, but close enough to find the way back.
+fn is_unserviced(grid: &PatchGrid, params: &SimParams, p: IVec2) -> bool {
+    let i = grid.index(p);
+    let d = grid.road_distance[i];
+    !grid.is_road(i)
+        && grid.land_use[i] == LandUse::Empty
+        && grid.is_buildable_land(i)
+        && d != UNSTAMPED
+        && d as u32 > params.service_distance
+}
+
+/// Follows the road-distance stamps from `start` back to the network and tests the result.
+fn propose_extension(
+    grid: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    scratch: &mut SearchScratch,
+    start: IVec2,
+) -> Result<Vec<IVec2>, Rejection> {
+    let start = snap_to_grid(grid, layout, params, start).ok_or(Rejection::NoPath)?;
+    let search = RoadSearch {
+        grid,
+        pave_cost: |p| pave_cost(grid, layout, params, p),
+        max_slope: params.max_road_slope,
+        slope_cost: params.slope_cost,
+        max_len: params.max_segment_length,
+    };
+    let (path, join) = search
+        .find(scratch, &[start], RoadGoal::AnyRoad)
+        .ok_or(Rejection::NoPath)?;
+    check_segment(grid, layout, params, &path, path[0], &[join])?;
+    Ok(path)
+}
+
+/// The nearest patch to `p` that a road may use under the local style (ties broken in scan order).
+fn snap_to_grid(
+    grid: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    p: IVec2,
+) -> Option<IVec2> {
+    let style = style_at(grid, layout, params, grid.index(p));
+    if style.is_organic() {
+        return can_pave(grid, layout, params, p).then_some(p);
+    }
+    let r = (style.grid_spacing as i32 / 2).max(1);
+    grid.window(p, r)
+        .filter(|q| can_pave(grid, layout, params, *q))
+        .min_by_key(|q| {
+            let d = (*q - p).abs();
+            d.x + d.y
+        })
+}
+
+/// Connectors wander the network and propose a shortcut where the network is too roundabout.
+#[allow(clippy::too_many_arguments)]
+pub fn run_connectors(
+    mut grid: ResMut<PatchGrid>,
+    params: Res<SimParams>,
+    layout: Res<CityLayout>,
+    clock: Res<SimClock>,
+    mut stats: ResMut<CityStats>,
+    mut scratch: Local<SearchScratch>,
+    mut agents: Query<(&AgentId, &mut Position, &mut AgentRng), With<Connector>>,
+) {
+    let mut order: Vec<_> = agents.iter_mut().collect();
+    order.sort_unstable_by_key(|(id, ..)| **id);
+    for (_, mut pos, mut rng) in order {
+        if !grid.is_road_at(pos.0) {
+            pos.0 = layout.spawn_points[rng.0.random_range(0..layout.spawn_points.len())];
+            continue;
+        }
+        for _ in 0..params.connector_steps {
+            pos.0 = wander_road(&grid, pos.0, &mut rng.0);
+        }
+        let Some(target) = sample_road(&grid, &params, pos.0, &mut rng.0) else {
+            continue;
+        };
+        match propose_connection(&grid, &layout, &params, &mut scratch, pos.0, target) {
+            Ok(None) => {}
+            Ok(Some(path)) => {
+                commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
+                stats.connector_segments += 1;
+            }
+            Err(why) => stats.reject(why),
+        }
+    }
+}
+
+/// One step along the road network to a random road neighbour.
+fn wander_road(grid: &PatchGrid, pos: IVec2, rng: &mut impl Rng) -> IVec2 {
+    let mut options = [IVec2::ZERO; 4];
+    let mut n = 0;
+    for d in ORTHOGONAL {
+        if grid.is_road_at(pos + d) {
+            options[n] = pos + d;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        pos
+    } else {
+        options[rng.random_range(0..n)]
+    }
+}
+
+/// A random road patch within the connector radius, a few patches away at least.
+fn sample_road(
+    grid: &PatchGrid,
+    params: &SimParams,
+    pos: IVec2,
+    rng: &mut impl Rng,
+) -> Option<IVec2> {
+    let r = params.connector_radius as i32;
+    for _ in 0..8 {
+        let d = IVec2::new(rng.random_range(-r..=r), rng.random_range(-r..=r));
+        let q = pos + d;
+        if d.length_squared() <= r * r && d.x.abs() + d.y.abs() >= 3 && grid.is_road_at(q) {
+            return Some(q);
+        }
+    }
+    None
+}
+
+/// Tests whether `from` reaches `to` well over the network; if not, proposes a segment.
+///
+/// `Ok(None)`: the network is good enough. `Ok(Some(path))`: a segment passed the tests.
+fn propose_connection(
+    grid: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    scratch: &mut SearchScratch,
+    from: IVec2,
+    to: IVec2,
+) -> Result<Option<Vec<IVec2>>, Rejection> {
+    let m = (to - from).abs();
+    let manhattan = (m.x + m.y) as u32;
+    let allowed = (params.connector_k * manhattan as f32).floor() as u32;
+    let radius = params.connector_radius as i32;
+    if road_distance_within(grid, scratch, from, to, radius, allowed).is_some() {
+        return Ok(None);
+    }
+    let starts: Vec<IVec2> = ORTHOGONAL
+        .iter()
+        .map(|d| from + *d)
+        .filter(|q| can_pave(grid, layout, params, *q))
+        .collect();
+    if starts.is_empty() {
+        return Err(Rejection::NoPath);
+    }
+    let search = RoadSearch {
+        grid,
+        pave_cost: |p| pave_cost(grid, layout, params, p),
+        max_slope: params.max_road_slope,
+        slope_cost: params.slope_cost,
+        max_len: params.max_segment_length.min(allowed.max(1)),
+    };
+    let (path, join) = search
+        .find(scratch, &starts, RoadGoal::Patch(to))
+        .ok_or(Rejection::NoPath)?;
+    check_segment(grid, layout, params, &path, from, &[from, join])?;
+    Ok(Some(path))
+}

@@ -1,0 +1,206 @@
+//! Founding a city: turns a [`Level`] into the grid, the city-wide constants
+//! and the empty agent registry. Agents themselves are spawned by the first
+//! tick's population sync, so a founded world and a ticking world share one
+//! code path.
+
+use bevy::math::IVec2;
+use bevy::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::io::level::{Area, Level};
+use crate::sim::agents::{AgentCounts, AgentId, AgentRegistry};
+use crate::sim::grid::{PatchGrid, RoadClass};
+use crate::sim::roads::{lay_road, style_at};
+use crate::sim::schedule::SimClock;
+use crate::sim::stats::{CityStats, StatsHistory};
+use crate::sim::terrain::{self, mean_land_elevation};
+use crate::sim::value::ValueContext;
+
+/// City-wide constants fixed when the city is founded.
+#[derive(Resource, Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CityLayout {
+    /// Name of the level the city was founded from.
+    pub level_name: String,
+    /// Patch every road grid is aligned to.
+    pub grid_origin: IVec2,
+    /// Road styles of the level's road regions (patch style n > 0 is entry n - 1).
+    pub region_styles: Vec<crate::sim::params::RoadStyle>,
+    /// City seed points.
+    pub spawn_points: Vec<IVec2>,
+    /// Radius of the road and development distance stamps.
+    pub stamp_radius: i32,
+    /// Half-size of the road density window.
+    pub density_radius: i32,
+    /// Metres of the terrain's full height range.
+    pub relief: f32,
+    /// Water surface, metres.
+    pub water_level: f32,
+    /// Mean land elevation around the seeds: the city's mean before anything is built.
+    pub seed_elevation: f32,
+}
+
+/// Builds a new city from `level` into `world`, replacing any city there.
+///
+/// The error is a one-line reason (the caller adds the file name).
+pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
+    let (w, h) = level.size;
+    let field = terrain::heightfield(&level.terrain, w, h)?;
+    let mut grid = PatchGrid::new(w, h);
+    terrain::apply(&mut grid, &field);
+
+    let seeds: Vec<IVec2> = level
+        .seeds()
+        .iter()
+        .map(|&(x, y)| IVec2::new(x, y))
+        .collect();
+    for (n, s) in seeds.iter().enumerate() {
+        if grid.water[grid.index(*s)] {
+            return Err(format!("city_seeds[{n}] = ({}, {}) is on water", s.x, s.y));
+        }
+    }
+    paint_regions(&mut grid, level);
+
+    let params = &level.params;
+    let origin = params
+        .grid_origin
+        .map(|(x, y)| IVec2::new(x, y))
+        .unwrap_or(seeds[0]);
+    let seed_elevation = mean_land_elevation(&grid, seeds[0], 8);
+    let layout = CityLayout {
+        level_name: level.name.clone(),
+        grid_origin: origin,
+        region_styles: level.road_regions.iter().map(|r| r.style).collect(),
+        spawn_points: seeds.clone(),
+        stamp_radius: params.road_stamp_radius as i32,
+        density_radius: params.road_density_radius as i32,
+        relief: field.relief,
+        water_level: field.water_level * field.relief,
+        seed_elevation,
+    };
+    for &s in &seeds {
+        lay_seed_roads(&mut grid, &layout, params, s);
+        PatchGrid::stamp_distance(&mut grid.developed_distance, w, h, s, layout.stamp_radius);
+    }
+    let ctx = ValueContext {
+        grid: &grid,
+        params,
+        layout: &layout,
+        city_elevation: seed_elevation,
+    };
+    let land: Vec<f32> = (0..grid.len())
+        .map(|i| {
+            if grid.is_road(i) {
+                0.0
+            } else {
+                ctx.land_terms(i).total()
+            }
+        })
+        .collect();
+    grid.value = land;
+
+    let stats = CityStats {
+        road_patches: grid.road_patches.len() as u32,
+        ..Default::default()
+    };
+    let every = world
+        .get_resource::<StatsHistory>()
+        .map_or(StatsHistory::default().every, |h| h.every);
+    despawn_agents(world);
+    world.insert_resource(AgentRegistry {
+        seed: level.seed,
+        next_id: 0,
+        spawn_points: seeds,
+    });
+    world.insert_resource(AgentCounts::default());
+    world.insert_resource(stats);
+    world.insert_resource(StatsHistory {
+        every,
+        rows: Vec::new(),
+    });
+    world.insert_resource(SimClock::default());
+    world.insert_resource(params.clone());
+    world.insert_resource(layout);
+    world.insert_resource(grid);
+    Ok(())
+}
+
+fn despawn_agents(world: &mut World) {
+    let agents: Vec<Entity> = world
+        .query_filtered::<Entity, With<AgentId>>()
+        .iter(world)
+        .collect();
+    for e in agents {
+        world.despawn(e);
+    }
+}
+
+/// Writes the level's zones and road regions into their layers.
+fn paint_regions(grid: &mut PatchGrid, level: &Level) {
+    for (n, region) in level.road_regions.iter().enumerate() {
+        let style = (n + 1).min(u8::MAX as usize) as u8;
+        for i in area_patches(grid, &region.area) {
+            grid.road_style[i] = style;
+        }
+    }
+    for region in &level.zones {
+        for i in area_patches(grid, &region.area) {
+            grid.zone[i] = region.zone;
+        }
+    }
+}
+
+/// Flat indices of the on-grid patches of `area` (scans only its bounding box).
+pub fn area_patches(grid: &PatchGrid, area: &Area) -> Vec<usize> {
+    let (lo, hi) = match area {
+        Area::Rect { min, max } => (IVec2::new(min.0, min.1), IVec2::new(max.0, max.1)),
+        Area::Circle { centre, radius } => {
+            let r = radius.ceil() as i32;
+            let c = IVec2::new(centre.0, centre.1);
+            (c - IVec2::splat(r), c + IVec2::splat(r))
+        }
+    };
+    if hi.x < 0 || hi.y < 0 || lo.x >= grid.width() as i32 || lo.y >= grid.height() as i32 {
+        return Vec::new();
+    }
+    let (lo, hi) = (grid.clamp(lo), grid.clamp(hi));
+    (lo.y..=hi.y)
+        .flat_map(|y| (lo.x..=hi.x).map(move |x| (x, y)))
+        .filter(|&(x, y)| area.contains(x, y))
+        .map(|(x, y)| grid.index(IVec2::new(x, y)))
+        .collect()
+}
+
+/// Lays the cross of roads a city starts from, snapped to the local road grid.
+fn lay_seed_roads(
+    grid: &mut PatchGrid,
+    layout: &CityLayout,
+    params: &crate::sim::params::SimParams,
+    seed: IVec2,
+) {
+    let style = style_at(grid, layout, params, grid.index(seed));
+    let centre = if style.is_organic() {
+        seed
+    } else {
+        let s = style.grid_spacing as i32;
+        let rel = seed - layout.grid_origin;
+        let snapped = IVec2::new(
+            (rel.x as f32 / s as f32).round() as i32 * s,
+            (rel.y as f32 / s as f32).round() as i32 * s,
+        );
+        grid.clamp(layout.grid_origin + snapped)
+    };
+    if grid.water[grid.index(centre)] {
+        return;
+    }
+    lay_road(grid, layout, centre, RoadClass::Tertiary, 0);
+    let arm = params.seed_road_length as i32;
+    for dir in crate::sim::grid::ORTHOGONAL {
+        for step in 1..=arm {
+            let p = centre + dir * step;
+            match grid.try_index(p) {
+                Some(i) if !grid.water[i] => lay_road(grid, layout, p, RoadClass::Tertiary, 0),
+                _ => break,
+            }
+        }
+    }
+}

@@ -1,0 +1,186 @@
+//! City statistics: running totals kept up to date by the agents as they
+//! build (never recounted from the whole map), and a history sampled every
+//! few ticks for the CSV file and the plots.
+
+use bevy::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::sim::agents::AgentCounts;
+use crate::sim::grid::LandUse;
+use crate::sim::schedule::SimClock;
+
+/// Why a proposed road segment was turned down by the constraint tests.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Rejection {
+    /// No path could be found (water, slope, grid, buildings in the way).
+    NoPath,
+    /// Longer than `max_segment_length`.
+    TooLong,
+    /// Wanders too far from the straight line between its ends (`max_detour`).
+    Detour,
+    /// Too many roads around it already (`max_road_density`).
+    RoadDensity,
+    /// Its junction is too close to an existing intersection.
+    NearIntersection,
+}
+
+impl Rejection {
+    /// Every reason, in a stable order.
+    pub const ALL: [Rejection; 5] = [
+        Rejection::NoPath,
+        Rejection::TooLong,
+        Rejection::Detour,
+        Rejection::RoadDensity,
+        Rejection::NearIntersection,
+    ];
+}
+
+/// Running totals of the city.
+#[derive(Resource, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CityStats {
+    /// Patches carrying a road.
+    pub road_patches: u32,
+    /// Road segments laid by extenders.
+    pub extender_segments: u32,
+    /// Road segments laid by connectors.
+    pub connector_segments: u32,
+    /// Plots standing, per land use (index = `LandUse as usize`).
+    pub buildings: [u32; 3],
+    /// Patches built on, per land use.
+    pub built_patches: [u32; 3],
+    /// Sum of density over patches, per land use: the population.
+    pub population: [u64; 3],
+    /// Sum of the elevation of every built patch, for the city's mean elevation.
+    pub built_elevation_sum: f64,
+    /// Segments turned down, per [`Rejection`] reason.
+    pub rejections: [u32; 5],
+    /// Plots demolished because a road was cut through them.
+    pub demolished: u32,
+    /// Sum of the value of every built patch when it was last built or raised.
+    pub built_value_sum: f64,
+}
+
+impl CityStats {
+    /// Total built patches of every use.
+    pub fn total_built_patches(&self) -> u32 {
+        self.built_patches.iter().sum()
+    }
+
+    /// Total population of every use.
+    pub fn total_population(&self) -> u64 {
+        self.population.iter().sum()
+    }
+
+    /// Mean elevation of built land, or `fallback` before anything is built.
+    pub fn mean_built_elevation(&self, fallback: f32) -> f32 {
+        match self.total_built_patches() {
+            0 => fallback,
+            n => (self.built_elevation_sum / n as f64) as f32,
+        }
+    }
+
+    /// Mean land value of built patches (0 before anything is built).
+    pub fn mean_built_value(&self) -> f32 {
+        match self.total_built_patches() {
+            0 => 0.0,
+            n => (self.built_value_sum / n as f64) as f32,
+        }
+    }
+
+    /// Counts a rejected segment.
+    pub fn reject(&mut self, why: Rejection) {
+        self.rejections[why as usize] += 1;
+    }
+}
+
+/// One sampled row of the statistics.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StatsRow {
+    /// Tick the row was taken at.
+    pub tick: u32,
+    /// Road patches.
+    pub road_patches: u32,
+    /// Residential plots.
+    pub residential_buildings: u32,
+    /// Commercial plots.
+    pub commercial_buildings: u32,
+    /// Residential population.
+    pub residential_population: u64,
+    /// Commercial population.
+    pub commercial_population: u64,
+    /// Mean value of built land.
+    pub mean_value: f32,
+    /// Agents per kind: extenders, connectors, residential, commercial developers.
+    pub agents: [u32; 4],
+}
+
+impl StatsRow {
+    /// Column names matching [`StatsRow::csv`].
+    pub const CSV_HEADER: &'static str = "tick,road_patches,residential_buildings,commercial_buildings,residential_population,commercial_population,mean_value,extenders,connectors,residential_developers,commercial_developers";
+
+    /// The row as one CSV line (no newline).
+    pub fn csv(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{:.4},{},{},{},{}",
+            self.tick,
+            self.road_patches,
+            self.residential_buildings,
+            self.commercial_buildings,
+            self.residential_population,
+            self.commercial_population,
+            self.mean_value,
+            self.agents[0],
+            self.agents[1],
+            self.agents[2],
+            self.agents[3]
+        )
+    }
+}
+
+/// Sampled statistics over time.
+#[derive(Resource, Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StatsHistory {
+    /// A row is taken every this many ticks (and at tick 1).
+    pub every: u32,
+    /// Rows, oldest first.
+    pub rows: Vec<StatsRow>,
+}
+
+impl Default for StatsHistory {
+    fn default() -> Self {
+        Self {
+            every: 10,
+            rows: Vec::new(),
+        }
+    }
+}
+
+/// Builds the row for the current state.
+pub fn current_row(tick: u32, stats: &CityStats, agents: &AgentCounts) -> StatsRow {
+    let r = LandUse::Residential as usize;
+    let c = LandUse::Commercial as usize;
+    StatsRow {
+        tick,
+        road_patches: stats.road_patches,
+        residential_buildings: stats.buildings[r],
+        commercial_buildings: stats.buildings[c],
+        residential_population: stats.population[r],
+        commercial_population: stats.population[c],
+        mean_value: stats.mean_built_value(),
+        agents: agents.0,
+    }
+}
+
+/// Samples a history row every `every` ticks.
+pub fn record_history(
+    clock: Res<SimClock>,
+    stats: Res<CityStats>,
+    agents: Res<AgentCounts>,
+    mut history: ResMut<StatsHistory>,
+) {
+    let every = history.every.max(1);
+    if clock.tick == 1 || clock.tick % every == 0 {
+        let row = current_row(clock.tick, &stats, &agents);
+        history.rows.push(row);
+    }
+}

@@ -1,0 +1,197 @@
+//! Terrain: elevation and water from fractal noise or a PNG heightmap.
+//!
+//! Runs once when a city is founded; it is the only code allowed to touch
+//! every patch, because it creates them.
+
+use std::collections::VecDeque;
+use std::path::Path;
+
+use bevy::math::IVec2;
+use noise::{Fbm, MultiFractal, NoiseFn, Perlin};
+
+use crate::io::level::{Edge, GeneratedTerrain, HeightmapTerrain, River, TerrainSource};
+use crate::sim::grid::{ORTHOGONAL, PatchGrid, UNSTAMPED};
+
+/// Terrain heights normalised to 0..1, row-major, plus what 1.0 means in metres.
+pub struct Heightfield {
+    /// Heights in 0..1.
+    pub heights: Vec<f32>,
+    /// Height below which a patch is water, in 0..1.
+    pub water_level: f32,
+    /// Metres per unit of height.
+    pub relief: f32,
+}
+
+/// Builds the heightfield a level asks for; the error is a one-line reason.
+pub fn heightfield(source: &TerrainSource, width: u32, height: u32) -> Result<Heightfield, String> {
+    match source {
+        TerrainSource::Generated(g) => Ok(generated(g, width, height)),
+        TerrainSource::Heightmap(h) => heightmap(h, width, height),
+    }
+}
+
+/// Writes elevation, water and distance-to-water into the grid.
+pub fn apply(grid: &mut PatchGrid, field: &Heightfield) {
+    for (i, &h) in field.heights.iter().enumerate() {
+        grid.elevation[i] = h * field.relief;
+        grid.water[i] = h < field.water_level;
+    }
+    grid.water_distance = water_distance(grid);
+}
+
+fn generated(g: &GeneratedTerrain, width: u32, height: u32) -> Heightfield {
+    let fbm = Fbm::<Perlin>::new(g.seed)
+        .set_octaves(g.octaves as usize)
+        .set_frequency(g.frequency);
+    let side = width.max(height) as f64;
+    let mut heights: Vec<f32> = (0..height)
+        .flat_map(|y| (0..width).map(move |x| (x, y)))
+        .map(|(x, y)| fbm.get([x as f64 / side, y as f64 / side]) as f32)
+        .collect();
+    normalise(&mut heights);
+    if let Some(edge) = g.coast {
+        carve_coast(&mut heights, width, height, edge);
+    }
+    if let Some(river) = &g.river {
+        carve_river(&mut heights, width, height, river, g.water_level, g.seed);
+    }
+    Heightfield {
+        heights,
+        water_level: g.water_level,
+        relief: g.relief,
+    }
+}
+
+/// Stretches values to span exactly 0..1 (a flat field becomes 0.5).
+fn normalise(v: &mut [f32]) {
+    let (lo, hi) = v
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    let span = hi - lo;
+    for x in v.iter_mut() {
+        *x = if span > 1e-9 { (*x - lo) / span } else { 0.5 };
+    }
+}
+
+/// Sinks the land towards one edge so that a sea forms along it.
+fn carve_coast(h: &mut [f32], width: u32, height: u32, edge: Edge) {
+    let band = 0.4;
+    for y in 0..height {
+        for x in 0..width {
+            let t = match edge {
+                Edge::North => y as f32 / height as f32,
+                Edge::South => 1.0 - y as f32 / height as f32,
+                Edge::West => x as f32 / width as f32,
+                Edge::East => 1.0 - x as f32 / width as f32,
+            };
+            let sink = ((band - t) / band).clamp(0.0, 1.0);
+            let i = (y * width + x) as usize;
+            h[i] = (h[i] * (1.0 - 0.9 * sink) - 0.35 * sink * sink).clamp(0.0, 1.0);
+        }
+    }
+}
+
+/// Carves a meandering channel below the water level across the map.
+fn carve_river(h: &mut [f32], width: u32, height: u32, river: &River, water: f32, seed: u32) {
+    let meander = Perlin::new(seed.wrapping_add(101));
+    let (along, across) = if river.north_south {
+        (height, width)
+    } else {
+        (width, height)
+    };
+    let half = river.width / 2.0;
+    let bank = half + 6.0;
+    for a in 0..along {
+        let t = a as f64 / along as f64;
+        let wiggle = meander.get([t * 3.0, 0.5]) as f32;
+        let centre = across as f32 * (0.5 + river.meander * wiggle);
+        for c in 0..across {
+            let d = (c as f32 - centre).abs();
+            if d > bank {
+                continue;
+            }
+            let (x, y) = if river.north_south { (c, a) } else { (a, c) };
+            let i = (y * width + x) as usize;
+            let bed = (water - 0.04).max(0.0);
+            if d <= half {
+                h[i] = h[i].min(bed);
+            } else {
+                // Banks slope smoothly from the bed up to the surrounding land.
+                let s = (d - half) / (bank - half);
+                let target = bed + (h[i] - bed) * s * s;
+                h[i] = h[i].min(target.max(water + 0.01 * s));
+            }
+        }
+    }
+}
+
+fn heightmap(hm: &HeightmapTerrain, width: u32, height: u32) -> Result<Heightfield, String> {
+    let image = load_gray16(&hm.path)?;
+    let (iw, ih) = image.dimensions();
+    let sample = |x: u32, y: u32| image.get_pixel(x.min(iw - 1), y.min(ih - 1)).0[0] as f32;
+    let mut heights = Vec::with_capacity((width * height) as usize);
+    for y in 0..height {
+        for x in 0..width {
+            // Bilinear resampling: patch centres mapped onto pixel space.
+            let fx = ((x as f32 + 0.5) * iw as f32 / width as f32 - 0.5).max(0.0);
+            let fy = ((y as f32 + 0.5) * ih as f32 / height as f32 - 0.5).max(0.0);
+            let (x0, y0) = (fx.floor() as u32, fy.floor() as u32);
+            let (tx, ty) = (fx.fract(), fy.fract());
+            let top = sample(x0, y0) * (1.0 - tx) + sample(x0 + 1, y0) * tx;
+            let bottom = sample(x0, y0 + 1) * (1.0 - tx) + sample(x0 + 1, y0 + 1) * tx;
+            heights.push((top * (1.0 - ty) + bottom * ty) / 65535.0);
+        }
+    }
+    Ok(Heightfield {
+        heights,
+        water_level: hm.water_level,
+        relief: hm.relief,
+    })
+}
+
+fn load_gray16(path: &Path) -> Result<image::ImageBuffer<image::Luma<u16>, Vec<u16>>, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+    let image =
+        image::load_from_memory(&bytes).map_err(|e| format!("not a readable image: {e}"))?;
+    if image.width() == 0 || image.height() == 0 {
+        return Err("image has no pixels".into());
+    }
+    Ok(image.to_luma16())
+}
+
+/// Distance (4-connected steps) from every patch to the nearest water patch.
+fn water_distance(grid: &PatchGrid) -> Vec<u16> {
+    let mut dist = vec![UNSTAMPED; grid.len()];
+    let mut queue = VecDeque::new();
+    for (i, &wet) in grid.water.iter().enumerate() {
+        if wet {
+            dist[i] = 0;
+            queue.push_back(i);
+        }
+    }
+    while let Some(i) = queue.pop_front() {
+        let p = grid.position(i);
+        let next = dist[i].saturating_add(1);
+        for d in ORTHOGONAL {
+            if let Some(j) = grid.try_index(p + d)
+                && dist[j] > next
+            {
+                dist[j] = next;
+                queue.push_back(j);
+            }
+        }
+    }
+    dist
+}
+
+/// Mean elevation of the land patches within `radius` of `centre` (used as the city's first mean).
+pub fn mean_land_elevation(grid: &PatchGrid, centre: IVec2, radius: i32) -> f32 {
+    let (sum, n) = grid
+        .window(centre, radius)
+        .map(|p| grid.index(p))
+        .filter(|&i| !grid.water[i])
+        .fold((0.0f64, 0u32), |(s, n), i| {
+            (s + grid.elevation[i] as f64, n + 1)
+        });
+    if n == 0 { 0.0 } else { (sum / n as f64) as f32 }
+}

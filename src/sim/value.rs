@@ -1,0 +1,174 @@
+//! Land value, section 4 of the paper: what a patch is worth to a developer
+//! of a given kind, broken into named terms so the inspector can show why.
+//!
+//! Commercial land gains with road density and closeness to roads;
+//! residential land loses with road density. Both gain from neighbours of
+//! their own kind, lose from density disparities, and prize land near water
+//! and slightly above the city's mean elevation.
+
+use bevy::math::IVec2;
+use serde::{Deserialize, Serialize};
+
+use crate::sim::grid::{LandUse, PatchGrid, UNSTAMPED};
+use crate::sim::params::SimParams;
+use crate::sim::roads::road_density;
+use crate::sim::setup::CityLayout;
+
+/// The terms a patch's value is made of, for one land use and density.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ValueTerms {
+    /// Closeness to water.
+    pub water: f32,
+    /// Closeness to the preferred elevation (a little above the city mean).
+    pub elevation: f32,
+    /// Road density term (positive for commercial in dense networks, negative for residential).
+    pub road_density: f32,
+    /// Closeness to the nearest road.
+    pub road_proximity: f32,
+    /// Neighbours of the same use (positive) and of the other use (negative).
+    pub cluster: f32,
+    /// Penalty for differing from the neighbourhood's density.
+    pub disparity: f32,
+    /// Worth of this density at this site (peaks at the site's demand).
+    pub demand: f32,
+    /// Bonus from a painted zone asking for this use.
+    pub zone: f32,
+}
+
+impl ValueTerms {
+    /// The value: the sum of all terms.
+    pub fn total(&self) -> f32 {
+        self.land() + self.use_terms()
+    }
+
+    /// The terms any use gets from the land itself (water, elevation).
+    pub fn land(&self) -> f32 {
+        self.water + self.elevation
+    }
+
+    /// The terms that depend on what is built there.
+    pub fn use_terms(&self) -> f32 {
+        self.road_density
+            + self.road_proximity
+            + self.cluster
+            + self.disparity
+            + self.demand
+            + self.zone
+    }
+}
+
+/// What the value functions read besides the grid.
+pub struct ValueContext<'a> {
+    /// The grid.
+    pub grid: &'a PatchGrid,
+    /// Model parameters.
+    pub params: &'a SimParams,
+    /// City-wide constants.
+    pub layout: &'a CityLayout,
+    /// Mean elevation of the city's built land, metres.
+    pub city_elevation: f32,
+}
+
+/// What the neighbourhood of a site looks like to a developer.
+struct Neighbourhood {
+    same: f32,
+    other: f32,
+    built: f32,
+    mean_density: Option<f32>,
+}
+
+impl ValueContext<'_> {
+    /// Value of bare land at patch `i`: only water and elevation count.
+    pub fn land_terms(&self, i: usize) -> ValueTerms {
+        let w = &self.params.value;
+        let water_d = self.grid.water_distance[i];
+        let water = if water_d == UNSTAMPED {
+            0.0
+        } else {
+            w.water * 0.5f32.powf(water_d as f32 / w.water_falloff)
+        };
+        let relief = self.layout.relief.max(1e-3);
+        let preferred = self.city_elevation + w.elevation_preference * relief;
+        let off = (self.grid.elevation[i] - preferred).abs() / (w.elevation_tolerance * relief);
+        ValueTerms {
+            water,
+            elevation: w.elevation * (1.0 - off).max(0.0),
+            ..Default::default()
+        }
+    }
+
+    /// Value of patch `p` to a developer of `kind` building at `density`;
+    /// patches of plot `own_plot` are ignored when looking at the neighbours.
+    pub fn terms(&self, p: IVec2, kind: LandUse, density: u16, own_plot: u32) -> ValueTerms {
+        let w = &self.params.value;
+        let i = self.grid.index(p);
+        let mut t = self.land_terms(i);
+        let rd = road_density(self.grid, self.layout, i);
+        let dist = self.grid.road_distance[i] as f32;
+        let reach = self.params.service_distance as f32 + 1.0;
+        let near = (1.0 - (dist - 1.0).max(0.0) / reach).clamp(0.0, 1.0);
+        let hood = self.neighbourhood(p, kind, own_plot);
+        let max_density = self.params.max_density as f32;
+        let demand;
+        match kind {
+            LandUse::Commercial => {
+                let pivot = w.commercial_road_pivot.max(1e-3);
+                t.road_density =
+                    w.commercial_road_density * ((rd - pivot) / pivot).clamp(-1.5, 1.5);
+                t.road_proximity = w.commercial_road_proximity * near;
+                demand = (rd / (2.5 * pivot)).min(1.0) * hood.built;
+            }
+            _ => {
+                let pivot = w.residential_road_pivot.max(1e-3);
+                t.road_density =
+                    w.residential_road_density * ((pivot - rd) / pivot).clamp(-1.5, 0.5);
+                t.road_proximity = w.residential_road_proximity * near;
+                demand = 0.4 * hood.built * hood.built;
+            }
+        }
+        t.cluster = w.cluster * hood.same - w.mixing * hood.other;
+        let d = density as f32;
+        if let Some(mean) = hood.mean_density {
+            // Small steps are fine; developers avoid standing far above or below their neighbours.
+            let gap = ((d - mean).abs() - 2.0).max(0.0);
+            t.disparity = -w.disparity * gap / max_density;
+        }
+        let target = 1.0 + demand * (max_density - 1.0);
+        t.demand = w.density_demand * (1.0 - (d - target).abs() / max_density);
+        if self.grid.zone[i].favours(kind) {
+            t.zone = w.zone;
+        }
+        t
+    }
+
+    fn neighbourhood(&self, p: IVec2, kind: LandUse, own_plot: u32) -> Neighbourhood {
+        let r = self.params.neighbourhood_radius as i32;
+        let (mut cells, mut same, mut other, mut density_sum) = (0u32, 0u32, 0u32, 0u32);
+        for q in self.grid.window(p, r) {
+            let j = self.grid.index(q);
+            if q == p || (own_plot != 0 && self.grid.plot_id[j] == own_plot) {
+                continue;
+            }
+            cells += 1;
+            match self.grid.land_use[j] {
+                LandUse::Empty => {}
+                u if u == kind => {
+                    same += 1;
+                    density_sum += self.grid.density[j] as u32;
+                }
+                _ => {
+                    other += 1;
+                    density_sum += self.grid.density[j] as u32;
+                }
+            }
+        }
+        let cells = cells.max(1) as f32;
+        let built = same + other;
+        Neighbourhood {
+            same: same as f32 / cells,
+            other: other as f32 / cells,
+            built: built as f32 / cells,
+            mean_density: (built > 0).then(|| density_sum as f32 / built as f32),
+        }
+    }
+}
