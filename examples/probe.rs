@@ -1,35 +1,23 @@
-use sprawl::cli::city_app;
-use sprawl::sim::grid::PatchGrid;
+use sprawl::io::level::Level;
+use sprawl::sim::grid::{LandUse, PatchGrid};
+use sprawl::sim::metrics;
 use sprawl::sim::stats::CityStats;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let mut app = city_app(std::path::Path::new(&args[1]), None, Some(1)).unwrap();
-    sprawl::sim::step(&mut app, args[2].parse().unwrap());
+    let mut level = Level::load(std::path::Path::new(&args[1])).unwrap();
+    let ticks: u32 = args[2].parse().unwrap();
+    if let Some(k) = args.get(3) {
+        level.params.connector_k = k.parse().unwrap();
+    }
+    if let Some(d) = args.get(4) {
+        level.params.road_style.grid_deviation = d.parse().unwrap();
+    }
+    let mut app = sprawl::sim::headless_app(Some(1));
+    sprawl::sim::setup::found_city(app.world_mut(), &level).unwrap();
+    sprawl::sim::step(&mut app, ticks);
     println!("{:?}", app.world().resource::<CityStats>());
     let g = app.world().resource::<PatchGrid>();
-    let c = bevy::math::IVec2::new(110, 120);
-    for y in -12..=12 {
-        let mut line = String::new();
-        for x in -12..=12 {
-            let i = g.index(c + bevy::math::IVec2::new(x, y));
-            let ch = if g.is_road(i) {
-                '#'
-            } else if g.water[i] {
-                '~'
-            } else if g.land_use[i] as u8 == 1 {
-                'r'
-            } else if g.land_use[i] as u8 == 2 {
-                'c'
-            } else {
-                let d = g.road_distance[i];
-                if d > 9 {
-                    '.'
-                } else {
-                    char::from(b'0' + d as u8)
-                }
-            };
-            line.push(ch);
-        }
-        println!("{line}");
-    }
+    println!("{:?}", metrics::network_shape(g));
+    println!("res {:?}", metrics::siting(g, LandUse::Residential, 4));
+    println!("com {:?}", metrics::siting(g, LandUse::Commercial, 4));
 }

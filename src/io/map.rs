@@ -14,9 +14,9 @@ pub const RESIDENTIAL: [u8; 3] = [178, 34, 34];
 /// Colour of commercial buildings at the lowest density.
 pub const COMMERCIAL: [u8; 3] = [40, 80, 220];
 /// Colour of tertiary roads.
-pub const ROAD: [u8; 3] = [150, 150, 150];
+pub const ROAD: [u8; 3] = [118, 118, 118];
 /// Colour of primary roads.
-pub const PRIMARY_ROAD: [u8; 3] = [90, 90, 90];
+pub const PRIMARY_ROAD: [u8; 3] = [70, 70, 70];
 /// Colour of low land.
 pub const LAND_LOW: [u8; 3] = [62, 110, 48];
 /// Colour of high land.
@@ -37,8 +37,8 @@ pub fn building_colour(kind: LandUse, density: u16, max_density: u16) -> [u8; 3]
         LandUse::Commercial => COMMERCIAL,
         _ => RESIDENTIAL,
     };
-    let t = (density.saturating_sub(1)) as f32 / (max_density.max(2) - 1) as f32;
-    lerp(base, [255, 240, 240], t * 0.85)
+    let t = density.saturating_sub(1) as f32 / (max_density.max(2) - 1) as f32;
+    lerp(base, [250, 244, 244], t * 0.9)
 }
 
 /// Colour of patch `i` seen from above, before hill shading.
@@ -86,7 +86,7 @@ pub fn render_map(
                 // Light from the north-west: slopes facing it are brighter.
                 let up = grid.elevation[grid.index(grid.clamp(p - bevy::math::IVec2::ONE))];
                 let down = grid.elevation[grid.index(grid.clamp(p + bevy::math::IVec2::ONE))];
-                let shade = (1.0 + (up - down) * 4.0 / relief.max(1e-3) * 8.0).clamp(0.6, 1.4);
+                let shade = (1.0 + (up - down) * 10.0 / relief.max(1e-3)).clamp(0.75, 1.25);
                 c = c.map(|v| (v as f32 * shade).clamp(0.0, 255.0) as u8);
             }
             for sy in 0..scale {

@@ -10,6 +10,7 @@ use rand::Rng;
 use crate::sim::agents::{AgentId, AgentRng, Developer, Position};
 use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, Plot};
 use crate::sim::params::SimParams;
+use crate::sim::roads::style_at;
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::CityLayout;
 use crate::sim::stats::CityStats;
@@ -78,6 +79,15 @@ fn continues_dead_end(grid: &PatchGrid, p: IVec2, reach: i32) -> bool {
     })
 }
 
+/// Whether `p` lies on a grid line of a strict grid (deviation 0): those
+/// lines are the pre-established pattern roads must follow, so nothing is
+/// built on them.
+fn reserved_for_grid(grid: &PatchGrid, layout: &CityLayout, params: &SimParams, p: IVec2) -> bool {
+    let style = style_at(grid, layout, params, grid.index(p));
+    let rel = p - layout.grid_origin;
+    style.grid_deviation == 0.0 && style.grid_offset(rel.x, rel.y) == 0
+}
+
 /// Everything a developer needs to act on the patch it stands on.
 struct Site<'a> {
     grid: &'a mut PatchGrid,
@@ -121,6 +131,7 @@ impl Site<'_> {
             && self.grid.zone[i].allows(kind)
             && self.grid.road_distance[i] as u32 <= self.params.developer_roam_distance
             && !continues_dead_end(self.grid, p, self.params.service_distance as i32 + 1)
+            && !reserved_for_grid(self.grid, self.layout, self.params, p)
     }
 
     /// A plot of random size containing `p`, or just `p` when that does not fit.

@@ -4,6 +4,7 @@
 pub mod agents;
 pub mod developers;
 pub mod grid;
+pub mod metrics;
 pub mod params;
 pub mod pathfind;
 pub mod roads;

@@ -71,21 +71,21 @@ pub struct ValueWeights {
     pub elevation_preference: f32,
     /// How far from the preferred height (fraction of relief) the bonus fades out. Default 0.15.
     pub elevation_tolerance: f32,
-    /// Worth of neighbours of the same land use (fraction of the neighbourhood). Default 0.6.
+    /// Worth of neighbours of the same land use (fraction of the neighbourhood). Default 1.0.
     pub cluster: f32,
-    /// Penalty for neighbours of the other built land use. Default 0.2.
+    /// Penalty for neighbours of the other built land use. Default 0.4.
     pub mixing: f32,
     /// Penalty per unit of density difference to the neighbourhood mean, relative to the max density. Default 2.0.
     pub disparity: f32,
     /// How much commercial developers like road density. Default 2.5.
     pub commercial_road_density: f32,
-    /// Road density (fraction of road patches nearby) at which commercial land breaks even. Default 0.14.
+    /// Road density (fraction of road patches nearby) at which commercial land breaks even. Default 0.2.
     pub commercial_road_pivot: f32,
-    /// How much commercial developers like being right on a road. Default 0.6.
+    /// How much commercial developers like being right on a road. Default 1.0.
     pub commercial_road_proximity: f32,
     /// How much residential developers dislike road density. Default 2.0.
     pub residential_road_density: f32,
-    /// Road density above which residential land loses value. Default 0.18.
+    /// Road density above which residential land loses value. Default 0.16.
     pub residential_road_pivot: f32,
     /// How much residential developers like being near (not on) a road. Default 0.2.
     pub residential_road_proximity: f32,
@@ -103,14 +103,14 @@ impl Default for ValueWeights {
             elevation: 0.3,
             elevation_preference: 0.05,
             elevation_tolerance: 0.15,
-            cluster: 0.6,
-            mixing: 0.2,
+            cluster: 1.0,
+            mixing: 0.4,
             disparity: 2.0,
             commercial_road_density: 2.5,
-            commercial_road_pivot: 0.14,
-            commercial_road_proximity: 0.6,
+            commercial_road_pivot: 0.2,
+            commercial_road_proximity: 1.0,
             residential_road_density: 2.0,
-            residential_road_pivot: 0.18,
+            residential_road_pivot: 0.16,
             residential_road_proximity: 0.2,
             density_demand: 1.0,
             zone: 1.0,
@@ -124,7 +124,7 @@ impl Default for ValueWeights {
 pub struct SimParams {
     /// Number of road extender agents. Default 6.
     pub extenders: u32,
-    /// Number of road connector agents. Default 4.
+    /// Number of road connector agents. Default 8.
     pub connectors: u32,
     /// Number of residential developer agents. Default 60.
     pub residential_developers: u32,
@@ -147,13 +147,13 @@ pub struct SimParams {
     pub max_road_density: f32,
     /// Half-size (patches) of the square window in which road density is counted. Default 4.
     pub road_density_radius: u32,
-    /// No new junction closer than this (patches) to an existing intersection. Default 3.
+    /// No new junction closer than this (patches) to an existing intersection. Default 2.
     pub min_intersection_spacing: u32,
     /// Steepest elevation change (metres) a road may take between two patches. Default 3.0.
     pub max_road_slope: f32,
     /// Extra path cost per metre of elevation change, so roads avoid hills. Default 1.0.
     pub slope_cost: f32,
-    /// Buildings up to this density may be cut through (demolished) by a new road; denser ones block it. Default 3.
+    /// Buildings up to this density may be cut through (demolished) by a new road; denser ones block it. Default 6.
     pub max_demolish_density: u16,
     /// The road style outside any road region. Default: organic (spacing 8, deviation 8).
     pub road_style: RoadStyle,
@@ -186,7 +186,7 @@ impl Default for SimParams {
     fn default() -> Self {
         Self {
             extenders: 6,
-            connectors: 4,
+            connectors: 8,
             residential_developers: 60,
             commercial_developers: 30,
             road_stamp_radius: 16,
@@ -197,10 +197,10 @@ impl Default for SimParams {
             max_detour: 2.0,
             max_road_density: 0.3,
             road_density_radius: 4,
-            min_intersection_spacing: 3,
+            min_intersection_spacing: 2,
             max_road_slope: 3.0,
             slope_cost: 1.0,
-            max_demolish_density: 3,
+            max_demolish_density: 6,
             road_style: RoadStyle::default(),
             grid_origin: None,
             connector_radius: 10,

@@ -20,6 +20,7 @@ pub struct SearchScratch {
     generation: u32,
     seen: Vec<u32>,
     cost: Vec<u32>,
+    steps: Vec<u32>,
     parent: Vec<u32>,
     heap: BinaryHeap<Reverse<(u32, u32, u32)>>,
     queue: VecDeque<(u32, u32)>,
@@ -36,6 +37,7 @@ impl SearchScratch {
         if self.seen.len() < n {
             self.seen.resize(n, 0);
             self.cost.resize(n, 0);
+            self.steps.resize(n, 0);
             self.parent.resize(n, NO_PARENT);
         }
         self.generation = self.generation.wrapping_add(1);
@@ -60,6 +62,11 @@ impl SearchScratch {
     fn visit(&mut self, l: u32, cost: u32, parent: u32) {
         self.seen[l as usize] = self.generation;
         self.cost[l as usize] = cost;
+        self.steps[l as usize] = if parent == NO_PARENT {
+            1
+        } else {
+            self.steps[parent as usize] + 1
+        };
         self.parent[l as usize] = parent;
     }
 
@@ -79,12 +86,18 @@ impl SearchScratch {
 }
 
 /// Where a road search should end.
-#[derive(Clone, Copy, Debug)]
-pub enum RoadGoal {
+#[derive(Clone, Copy)]
+pub enum RoadGoal<'a> {
     /// Next to any road patch (extenders): guided by the road-distance stamps.
     AnyRoad,
-    /// Next to this road patch (connectors): guided by the Manhattan distance to it.
-    Patch(IVec2),
+    /// Next to a road patch that `accept` takes (connectors), guided by the
+    /// Manhattan distance to `target`.
+    Toward {
+        /// The road patch the search heads for.
+        target: IVec2,
+        /// Which road patches the new segment may join.
+        accept: &'a dyn Fn(IVec2) -> bool,
+    },
 }
 
 /// What a road search may pass through and what it costs.
@@ -136,7 +149,7 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 return Some((scratch.trace(l), join));
             }
             let g = scratch.cost[l as usize];
-            if g / STEP + 1 >= self.max_len {
+            if scratch.steps[l as usize] >= self.max_len {
                 continue;
             }
             let here = self.grid.index(p);
@@ -176,8 +189,8 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                     STEP * (d as u32).saturating_sub(1)
                 }
             }
-            RoadGoal::Patch(t) => {
-                let m = (t - p).abs();
+            RoadGoal::Toward { target, .. } => {
+                let m = (target - p).abs();
                 STEP * (m.x + m.y).saturating_sub(1) as u32
             }
         }
@@ -190,18 +203,43 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 .iter()
                 .map(|d| p + *d)
                 .find(|q| self.grid.is_road_at(*q)),
-            RoadGoal::Patch(t) => ORTHOGONAL.iter().map(|d| p + *d).find(|q| *q == t),
+            RoadGoal::Toward { accept, .. } => ORTHOGONAL
+                .iter()
+                .map(|d| p + *d)
+                .find(|q| self.grid.is_road_at(*q) && accept(*q)),
         }
     }
 }
 
+impl SearchScratch {
+    /// After [`network_distances`]: the network distance to `p`, if it was reached.
+    pub fn reached(&self, p: IVec2) -> Option<u32> {
+        let l = self.local(p)?;
+        self.is_seen(l).then(|| self.cost[l as usize])
+    }
+}
+
+/// Breadth-first search over the road network from `from`, staying within
+/// `radius` of it and going at most `max_len` steps; read the results with
+/// [`SearchScratch::reached`].
+pub fn network_distances(
+    grid: &PatchGrid,
+    scratch: &mut SearchScratch,
+    from: IVec2,
+    radius: i32,
+    max_len: u32,
+) {
+    road_distance_within(grid, scratch, from, None, radius, max_len);
+}
+
 /// Length of the shortest road path from `from` to `to` that stays within
-/// `radius` of `from` and is at most `max_len` long; `None` if there is none.
+/// `radius` of `from` and is at most `max_len` long; `None` if there is none
+/// (with `to = None`, the whole window is searched and `None` returned).
 pub fn road_distance_within(
     grid: &PatchGrid,
     scratch: &mut SearchScratch,
     from: IVec2,
-    to: IVec2,
+    to: Option<IVec2>,
     radius: i32,
     max_len: u32,
 ) -> Option<u32> {
@@ -211,7 +249,7 @@ pub fn road_distance_within(
     scratch.queue.push_back((start, 0));
     while let Some((l, d)) = scratch.queue.pop_front() {
         let p = scratch.global(l);
-        if p == to {
+        if Some(p) == to {
             return Some(d);
         }
         if d >= max_len {

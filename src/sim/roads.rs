@@ -10,7 +10,7 @@ use rand::Rng;
 use crate::sim::agents::{AgentId, AgentRng, Connector, Extender, Position};
 use crate::sim::grid::{LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone};
 use crate::sim::params::{RoadStyle, SimParams};
-use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, road_distance_within};
+use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, network_distances};
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::CityLayout;
 use crate::sim::stats::{CityStats, Rejection};
@@ -162,7 +162,7 @@ pub fn check_segment(
         .iter()
         .filter(|p| grid.road_neighbours(**p) > 0)
         .count();
-    if hugging > 1 {
+    if hugging > 1 + path.len() / 4 {
         return Err(Rejection::RoadDensity);
     }
     let spacing = params.min_intersection_spacing as i32;
@@ -306,7 +306,7 @@ pub fn run_connectors(
     layout: Res<CityLayout>,
     clock: Res<SimClock>,
     mut stats: ResMut<CityStats>,
-    mut scratch: Local<SearchScratch>,
+    mut scratch: Local<[SearchScratch; 2]>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng), With<Connector>>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
@@ -370,26 +370,35 @@ fn sample_road(
 
 /// Tests whether `from` reaches `to` well over the network; if not, proposes a segment.
 ///
+/// The segment heads for `to` but may join the first road it meets, as long
+/// as that road too is poorly connected to `from` (unreachable within the
+/// radius, or more than k times its Manhattan distance away over the network).
 /// `Ok(None)`: the network is good enough. `Ok(Some(path))`: a segment passed the tests.
 fn propose_connection(
     grid: &PatchGrid,
     layout: &CityLayout,
     params: &SimParams,
-    scratch: &mut SearchScratch,
+    scratch: &mut [SearchScratch; 2],
     from: IVec2,
     to: IVec2,
 ) -> Result<Option<Vec<IVec2>>, Rejection> {
-    let m = (to - from).abs();
-    let manhattan = (m.x + m.y) as u32;
-    let allowed = (params.connector_k * manhattan as f32).floor() as u32;
+    let k = params.connector_k;
     let radius = params.connector_radius as i32;
-    if road_distance_within(grid, scratch, from, to, radius, allowed).is_some() {
+    let [network, search_scratch] = scratch;
+    let reach = (k * 2.0 * radius as f32).ceil() as u32;
+    network_distances(grid, network, from, radius, reach);
+    let poorly_connected = |q: IVec2| {
+        let m = (q - from).abs();
+        let manhattan = (m.x + m.y) as f32;
+        manhattan >= 2.0 && network.reached(q).is_none_or(|d| d as f32 > k * manhattan)
+    };
+    if !poorly_connected(to) {
         return Ok(None);
     }
     let starts: Vec<IVec2> = ORTHOGONAL
         .iter()
         .map(|d| from + *d)
-        .filter(|q| can_pave(grid, layout, params, *q))
+        .filter(|q| pave_cost(grid, layout, params, *q).is_some())
         .collect();
     if starts.is_empty() {
         return Err(Rejection::NoPath);
@@ -399,10 +408,14 @@ fn propose_connection(
         pave_cost: |p| pave_cost(grid, layout, params, p),
         max_slope: params.max_road_slope,
         slope_cost: params.slope_cost,
-        max_len: params.max_segment_length.min(allowed.max(1)),
+        max_len: params.max_segment_length,
+    };
+    let goal = RoadGoal::Toward {
+        target: to,
+        accept: &poorly_connected,
     };
     let (path, join) = search
-        .find(scratch, &starts, RoadGoal::Patch(to))
+        .find(search_scratch, &starts, goal)
         .ok_or(Rejection::NoPath)?;
     check_segment(grid, layout, params, &path, from, &[from, join])?;
     Ok(Some(path))

@@ -106,7 +106,9 @@ impl ValueContext<'_> {
         let rd = road_density(self.grid, self.layout, i);
         let dist = self.grid.road_distance[i] as f32;
         let reach = self.params.service_distance as f32 + 1.0;
-        let near = (1.0 - (dist - 1.0).max(0.0) / reach).clamp(0.0, 1.0);
+        // Commercial wants the frontage itself; residential prefers a patch or two back.
+        let frontage = 1.0 / dist.max(1.0);
+        let set_back = (1.0 - (dist - 2.0).abs() / reach).clamp(0.0, 1.0);
         let hood = self.neighbourhood(p, kind, own_plot);
         let max_density = self.params.max_density as f32;
         let demand;
@@ -115,14 +117,14 @@ impl ValueContext<'_> {
                 let pivot = w.commercial_road_pivot.max(1e-3);
                 t.road_density =
                     w.commercial_road_density * ((rd - pivot) / pivot).clamp(-1.5, 1.5);
-                t.road_proximity = w.commercial_road_proximity * near;
+                t.road_proximity = w.commercial_road_proximity * frontage;
                 demand = (rd / (2.5 * pivot)).min(1.0) * hood.built;
             }
             _ => {
                 let pivot = w.residential_road_pivot.max(1e-3);
                 t.road_density =
                     w.residential_road_density * ((pivot - rd) / pivot).clamp(-1.5, 0.5);
-                t.road_proximity = w.residential_road_proximity * near;
+                t.road_proximity = w.residential_road_proximity * set_back;
                 demand = 0.4 * hood.built * hood.built;
             }
         }

@@ -1,0 +1,129 @@
+//! Whole-map measurements of a grown city: road network shape (components,
+//! loops, dead ends, grid alignment) and where each land use sits.
+//!
+//! These scan every patch, so they are for tests, reports and the end of a
+//! CLI run, never for the per-tick rule sets.
+
+use std::collections::VecDeque;
+
+use bevy::math::IVec2;
+
+use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid};
+use crate::sim::params::RoadStyle;
+
+/// Shape of the road network, as a graph of road patches joined orthogonally.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NetworkShape {
+    /// Road patches.
+    pub patches: u32,
+    /// Orthogonal adjacencies between road patches.
+    pub links: u32,
+    /// Connected pieces of the network.
+    pub components: u32,
+    /// Independent loops: links - patches + components.
+    pub loops: u32,
+    /// Road patches with exactly one road neighbour.
+    pub dead_ends: u32,
+    /// Road patches with three or four road neighbours.
+    pub intersections: u32,
+}
+
+/// Measures the road network.
+pub fn network_shape(grid: &PatchGrid) -> NetworkShape {
+    let mut seen = vec![false; grid.len()];
+    let (mut patches, mut links, mut components, mut dead_ends, mut intersections) =
+        (0, 0, 0, 0, 0);
+    for i in 0..grid.len() {
+        if !grid.is_road(i) {
+            continue;
+        }
+        patches += 1;
+        let p = grid.position(i);
+        let n = grid.road_neighbours(p);
+        // Count each link once, from its left or lower end.
+        links += [IVec2::X, IVec2::Y]
+            .iter()
+            .filter(|d| grid.is_road_at(p + **d))
+            .count() as u32;
+        match n {
+            1 => dead_ends += 1,
+            3 | 4 => intersections += 1,
+            _ => {}
+        }
+        if !seen[i] {
+            components += 1;
+            flood(grid, i, &mut seen);
+        }
+    }
+    NetworkShape {
+        patches,
+        links,
+        components,
+        loops: (links + components).saturating_sub(patches),
+        dead_ends,
+        intersections,
+    }
+}
+
+fn flood(grid: &PatchGrid, start: usize, seen: &mut [bool]) {
+    let mut queue = VecDeque::from([start]);
+    seen[start] = true;
+    while let Some(i) = queue.pop_front() {
+        let p = grid.position(i);
+        for d in ORTHOGONAL {
+            if let Some(j) = grid.try_index(p + d)
+                && grid.is_road(j)
+                && !seen[j]
+            {
+                seen[j] = true;
+                queue.push_back(j);
+            }
+        }
+    }
+}
+
+/// Fraction of road patches that lie off the grid lines of `style` (origin `origin`).
+pub fn off_grid_fraction(grid: &PatchGrid, style: &RoadStyle, origin: IVec2) -> f32 {
+    let mut roads = 0u32;
+    let mut off = 0u32;
+    for i in 0..grid.len() {
+        if grid.is_road(i) {
+            roads += 1;
+            let r = grid.position(i) - origin;
+            if style.grid_offset(r.x, r.y) != 0 {
+                off += 1;
+            }
+        }
+    }
+    off as f32 / roads.max(1) as f32
+}
+
+/// Mean road distance and mean road density (fraction) of the patches of one land use.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UseSiting {
+    /// Built patches of this use.
+    pub patches: u32,
+    /// Mean distance to the nearest road, patches.
+    pub mean_road_distance: f32,
+    /// Mean fraction of road patches in the density window.
+    pub mean_road_density: f32,
+}
+
+/// Where the patches of `kind` sit relative to the roads.
+pub fn siting(grid: &PatchGrid, kind: LandUse, density_radius: i32) -> UseSiting {
+    let cells = ((2 * density_radius + 1) * (2 * density_radius + 1)) as f32;
+    let (mut n, mut dist, mut dens) = (0u32, 0f64, 0f64);
+    for i in 0..grid.len() {
+        if grid.land_use[i] == kind {
+            n += 1;
+            dist += grid.road_distance[i] as f64;
+            dens += grid.road_count[i] as f64 / cells as f64;
+        }
+    }
+    let d = n.max(1) as f64;
+    UseSiting {
+        patches: n,
+        mean_road_distance: (dist / d) as f32,
+        mean_road_density: (dens / d) as f32,
+    }
+}
