@@ -20,7 +20,6 @@ use crate::sim::value::ValueContext;
 const RESTLESS_AFTER: u32 = 25;
 
 /// Every developer hops, then tries to build or densify where it lands.
-#[allow(clippy::too_many_arguments)]
 pub fn run_developers(
     mut grid: ResMut<PatchGrid>,
     params: Res<SimParams>,

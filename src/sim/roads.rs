@@ -191,7 +191,6 @@ fn commit_segment(
 }
 
 /// Extenders roam unserviced land near development and build roads back to the network.
-#[allow(clippy::too_many_arguments)]
 pub fn run_extenders(
     mut grid: ResMut<PatchGrid>,
     params: Res<SimParams>,
@@ -299,7 +298,6 @@ fn snap_to_grid(
 }
 
 /// Connectors wander the network and propose a shortcut where the network is too roundabout.
-#[allow(clippy::too_many_arguments)]
 pub fn run_connectors(
     mut grid: ResMut<PatchGrid>,
     params: Res<SimParams>,
@@ -368,6 +366,9 @@ fn sample_road(
     None
 }
 
+/// Farthest (patches) a connector searches the network for a way round.
+const MAX_NETWORK_SEARCH: u32 = 96;
+
 /// Tests whether `from` reaches `to` well over the network; if not, proposes a segment.
 ///
 /// The segment heads for `to` but may join the first road it meets, as long
@@ -385,8 +386,13 @@ fn propose_connection(
     let k = params.connector_k;
     let radius = params.connector_radius as i32;
     let [network, search_scratch] = scratch;
-    let reach = (k * 2.0 * radius as f32).ceil() as u32;
-    network_distances(grid, network, from, radius, reach);
+    // Any network path of length L stays within L of `from`, so searching
+    // k times the farthest Manhattan distance decides "too far out of the
+    // way" exactly; the cap bounds the work for very large k.
+    let reach = (k * 2.0 * radius as f32)
+        .ceil()
+        .min(MAX_NETWORK_SEARCH as f32) as u32;
+    network_distances(grid, network, from, reach as i32, reach);
     let poorly_connected = |q: IVec2| {
         let m = (q - from).abs();
         let manhattan = (m.x + m.y) as f32;

@@ -43,6 +43,8 @@ pub struct CityLayout {
 ///
 /// The error is a one-line reason (the caller adds the file name).
 pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
+    // Levels built in code (tests, the UI) get the same checks as files.
+    level.validate()?;
     let (w, h) = level.size;
     let field = terrain::heightfield(&level.terrain, w, h)?;
     let mut grid = PatchGrid::new(w, h);

@@ -179,7 +179,7 @@ pub fn record_history(
     mut history: ResMut<StatsHistory>,
 ) {
     let every = history.every.max(1);
-    if clock.tick == 1 || clock.tick % every == 0 {
+    if clock.tick == 1 || clock.tick.is_multiple_of(every) {
         let row = current_row(clock.tick, &stats, &agents);
         history.rows.push(row);
     }

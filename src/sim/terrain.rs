@@ -150,11 +150,12 @@ fn heightmap(hm: &HeightmapTerrain, width: u32, height: u32) -> Result<Heightfie
 }
 
 fn load_gray16(path: &Path) -> Result<image::ImageBuffer<image::Luma<u16>, Vec<u16>>, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
-    let image =
-        image::load_from_memory(&bytes).map_err(|e| format!("not a readable image: {e}"))?;
+    let name = path.display();
+    let bytes = std::fs::read(path).map_err(|e| format!("heightmap {name}: cannot read: {e}"))?;
+    let image = image::load_from_memory(&bytes)
+        .map_err(|e| format!("heightmap {name}: not a readable image: {e}"))?;
     if image.width() == 0 || image.height() == 0 {
-        return Err("image has no pixels".into());
+        return Err(format!("heightmap {name}: image has no pixels"));
     }
     Ok(image.to_luma16())
 }

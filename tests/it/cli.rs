@@ -1,0 +1,187 @@
+//! The `sprawl` binary, driven as a user would.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn sprawl() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sprawl"))
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sprawl-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn run_writes_map_and_stats() {
+    let out = out_dir("run");
+    let level = out.with_extension("ron");
+    std::fs::write(
+        &level,
+        "(size: (96, 80), seed: 4, city_seeds: [(48, 40)], terrain: Generated((water_level: 0.2)))",
+    )
+    .unwrap();
+    let result = sprawl()
+        .args(["run", "--level"])
+        .arg(&level)
+        .args([
+            "--ticks",
+            "300",
+            "--stats-every",
+            "50",
+            "--scale",
+            "2",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert!(result.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("tick 300/300"),
+        "progress on stderr: {stderr}"
+    );
+    let map = image::open(out.join("map.png")).expect("map.png is a PNG");
+    assert_eq!((map.width(), map.height()), (192, 160));
+    let csv = std::fs::read_to_string(out.join("stats.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(lines[0].starts_with("tick,road_patches,residential_buildings,commercial_buildings,residential_population,commercial_population"));
+    let ticks: Vec<u32> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(ticks, vec![1, 50, 100, 150, 200, 250, 300]);
+    let last: Vec<u64> = lines
+        .last()
+        .unwrap()
+        .split(',')
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    assert!(
+        last[1] > 17 && last[2] > 0,
+        "roads and buildings grew: {last:?}"
+    );
+}
+
+#[test]
+fn map_uses_the_papers_palette() {
+    let out = out_dir("palette");
+    let result = sprawl()
+        .args([
+            "run",
+            "--level",
+            "levels/default.ron",
+            "--ticks",
+            "800",
+            "--scale",
+            "1",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let map = image::open(out.join("map.png")).unwrap().to_rgb8();
+    let (mut red, mut blue_building, mut gray) = (0, 0, 0);
+    for p in map.pixels() {
+        let [r, g, b] = p.0;
+        if r > 150 && g < 120 && b < 120 {
+            red += 1;
+        }
+        if b > 180 && r < 150 && g < 170 && b > r + 60 {
+            blue_building += 1;
+        }
+        if r == g && g == b && (100..=140).contains(&r) {
+            gray += 1;
+        }
+    }
+    assert!(
+        red > 200 && blue_building > 30 && gray > 200,
+        "red {red}, blue {blue_building}, gray {gray}"
+    );
+}
+
+#[test]
+fn bad_level_fails_with_one_line_and_keeps_old_outputs() {
+    let out = out_dir("bad");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("map.png"), b"previous good map").unwrap();
+    let level = out.join("bad.ron");
+    std::fs::write(
+        &level,
+        "(size: (64, 64),\n params: (service_distance: \"far\"))",
+    )
+    .unwrap();
+    let result = sprawl()
+        .args(["run", "--level"])
+        .arg(&level)
+        .args(["--ticks", "10", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!result.status.success());
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
+    assert!(
+        stderr.starts_with(&format!("error: {}:2:", level.display())),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(out.join("map.png")).unwrap(),
+        b"previous good map"
+    );
+}
+
+#[test]
+fn missing_level_fails_cleanly() {
+    let result = sprawl()
+        .args([
+            "run",
+            "--level",
+            "nope.ron",
+            "--ticks",
+            "1",
+            "--out",
+            "/tmp/sprawl-never",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(result.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert!(
+        stderr.starts_with("error: nope.ron: cannot read level file"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"));
+}
+
+#[test]
+fn help_documents_every_command_and_flag() {
+    let top = sprawl().arg("--help").output().unwrap();
+    let top = String::from_utf8_lossy(&top.stdout);
+    assert!(
+        top.contains("run") && top.contains("--level") && top.contains("--quit-after-secs"),
+        "{top}"
+    );
+    let run = sprawl().args(["run", "--help"]).output().unwrap();
+    let run = String::from_utf8_lossy(&run.stdout);
+    for flag in [
+        "--level",
+        "--ticks",
+        "--out",
+        "--seed",
+        "--stats-every",
+        "--scale",
+        "--threads",
+        "--quiet",
+    ] {
+        assert!(run.contains(flag), "run --help documents {flag}: {run}");
+    }
+}

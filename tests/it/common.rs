@@ -1,0 +1,49 @@
+//! Shared helpers: small test levels and growing them.
+
+use bevy::prelude::App;
+use sprawl::io::level::{GeneratedTerrain, Level, TerrainSource};
+use sprawl::sim::grid::PatchGrid;
+use sprawl::sim::setup::{CityLayout, found_city};
+use sprawl::sim::{headless_app, step};
+
+/// A 128x128 level with hills and some water, seeded in the middle.
+pub fn small_level() -> Level {
+    Level {
+        name: "test".into(),
+        size: (128, 128),
+        seed: 5,
+        terrain: TerrainSource::Generated(GeneratedTerrain {
+            seed: 3,
+            octaves: 4,
+            frequency: 2.0,
+            water_level: 0.25,
+            relief: 40.0,
+            ..Default::default()
+        }),
+        city_seeds: vec![(64, 64)],
+        ..Default::default()
+    }
+}
+
+/// Founds `level` in a headless app with `threads` workers and runs `ticks` ticks.
+pub fn grow_with_threads(level: &Level, ticks: u32, threads: usize) -> App {
+    let mut app = headless_app(Some(threads));
+    found_city(app.world_mut(), level).expect("test level founds a city");
+    step(&mut app, ticks);
+    app
+}
+
+/// Founds `level` and runs `ticks` ticks on two threads.
+pub fn grow(level: &Level, ticks: u32) -> App {
+    grow_with_threads(level, ticks, 2)
+}
+
+/// The grid of an app.
+pub fn grid(app: &App) -> &PatchGrid {
+    app.world().resource::<PatchGrid>()
+}
+
+/// The layout of an app.
+pub fn layout(app: &App) -> &CityLayout {
+    app.world().resource::<CityLayout>()
+}

@@ -1,0 +1,10 @@
+//! Integration tests: one binary (so Bevy links once), one module per area.
+//! Each grows cities headless with the same plugin the game and CLI use and
+//! checks the behaviour the paper describes, with numbers.
+
+mod cli;
+mod common;
+mod determinism;
+mod developers;
+mod levels;
+mod roads;

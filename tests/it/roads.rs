@@ -1,0 +1,196 @@
+//! Section 3: road extenders and connectors, their constraints, and the
+//! network shapes of Figure 5.
+
+use sprawl::sim::metrics::{network_shape, off_grid_fraction};
+use sprawl::sim::params::RoadStyle;
+use sprawl::sim::stats::CityStats;
+
+use crate::common::{grid, grow, layout, small_level};
+
+#[test]
+fn roads_form_one_network_grown_from_the_seed() {
+    let level = small_level();
+    let app = grow(&level, 1500);
+    let g = grid(&app);
+    let shape = network_shape(g);
+    let seed = g.index(bevy::math::IVec2::new(64, 64));
+    assert!(g.is_road(seed), "the seed patch carries the first road");
+    assert!(
+        shape.patches > 200,
+        "the network grew: {} road patches",
+        shape.patches
+    );
+    assert_eq!(shape.components, 1, "one connected network: {shape:?}");
+    let stats = app.world().resource::<CityStats>();
+    assert!(
+        stats.extender_segments > 10,
+        "extenders laid {} segments",
+        stats.extender_segments
+    );
+    assert!(
+        stats.connector_segments > 0,
+        "connectors laid {} segments",
+        stats.connector_segments
+    );
+    assert_eq!(
+        stats.road_patches, shape.patches,
+        "running count matches the map"
+    );
+}
+
+#[test]
+fn several_seeds_grow_at_most_one_network_each() {
+    let mut level = small_level();
+    level.city_seeds = vec![(40, 64), (90, 64)];
+    let app = grow(&level, 800);
+    let shape = network_shape(grid(&app));
+    assert!(shape.components >= 1 && shape.components <= 2, "{shape:?}");
+}
+
+#[test]
+fn roads_never_cross_water_or_no_build_zones() {
+    let mut level = small_level();
+    level.zones.push(sprawl::io::level::ZoneRegion {
+        area: sprawl::io::level::Area::Rect {
+            min: (70, 40),
+            max: (100, 90),
+        },
+        zone: sprawl::sim::grid::Zone::NoBuild,
+    });
+    let app = grow(&level, 1500);
+    let g = grid(&app);
+    let mut roads = 0;
+    for i in 0..g.len() {
+        if g.is_road(i) {
+            roads += 1;
+            assert!(!g.water[i], "road on water at {}", g.position(i));
+            let p = g.position(i);
+            let in_zone = (70..=100).contains(&p.x) && (40..=90).contains(&p.y);
+            assert!(!in_zone, "road in the no-build zone at {p}");
+        }
+        if g.zone[i] == sprawl::sim::grid::Zone::NoBuild {
+            assert_eq!(g.land_use[i], sprawl::sim::grid::LandUse::Empty);
+        }
+    }
+    assert!(
+        roads > 100,
+        "the city still grew around the zone: {roads} road patches"
+    );
+}
+
+#[test]
+fn zero_grid_deviation_keeps_every_road_on_the_grid() {
+    let mut level = small_level();
+    level.params.road_style = RoadStyle {
+        grid_spacing: 6,
+        grid_deviation: 0.0,
+    };
+    let app = grow(&level, 1500);
+    let g = grid(&app);
+    let origin = layout(&app).grid_origin;
+    let style = level.params.road_style;
+    assert_eq!(off_grid_fraction(g, &style, origin), 0.0);
+    let shape = network_shape(g);
+    assert!(shape.patches > 200, "grid city grew: {shape:?}");
+    // Axis-aligned: every road patch continues straight or turns at a grid crossing.
+    for i in 0..g.len() {
+        if !g.is_road(i) {
+            continue;
+        }
+        let p = g.position(i);
+        let r = p - origin;
+        let on_x_line = r.x.rem_euclid(6) == 0;
+        let on_y_line = r.y.rem_euclid(6) == 0;
+        let horizontal =
+            g.is_road_at(p + bevy::math::IVec2::X) || g.is_road_at(p - bevy::math::IVec2::X);
+        let vertical =
+            g.is_road_at(p + bevy::math::IVec2::Y) || g.is_road_at(p - bevy::math::IVec2::Y);
+        if horizontal {
+            assert!(on_y_line, "horizontal road off a grid row at {p}");
+        }
+        if vertical {
+            assert!(on_x_line, "vertical road off a grid column at {p}");
+        }
+    }
+}
+
+#[test]
+fn large_grid_deviation_grows_organic_roads() {
+    let mut level = small_level();
+    level.params.road_style = RoadStyle {
+        grid_spacing: 6,
+        grid_deviation: 50.0,
+    };
+    let app = grow(&level, 1500);
+    let style = RoadStyle {
+        grid_spacing: 6,
+        grid_deviation: 0.0,
+    };
+    let off = off_grid_fraction(grid(&app), &style, layout(&app).grid_origin);
+    assert!(
+        off > 0.4,
+        "most organic roads ignore the grid: {:.0}% off it",
+        off * 100.0
+    );
+}
+
+#[test]
+fn lower_k_gives_more_loops_and_fewer_dead_ends() {
+    let mut tight = small_level();
+    tight.params.connector_k = 1.0;
+    let mut loose = small_level();
+    loose.params.connector_k = 5.0;
+    let (mut loops, mut dead_ends) = ([0f32; 2], [0f32; 2]);
+    for seed in [1, 2] {
+        for (n, level) in [&tight, &loose].into_iter().enumerate() {
+            let mut level = level.clone();
+            level.seed = seed;
+            let app = grow(&level, 1500);
+            let shape = network_shape(grid(&app));
+            loops[n] += shape.loops as f32 / shape.patches as f32;
+            dead_ends[n] += shape.dead_ends as f32 / shape.patches as f32;
+        }
+    }
+    println!(
+        "loops per road patch: k=1 {:.4}, k=5 {:.4}",
+        loops[0] / 2.0,
+        loops[1] / 2.0
+    );
+    println!(
+        "dead ends per road patch: k=1 {:.4}, k=5 {:.4}",
+        dead_ends[0] / 2.0,
+        dead_ends[1] / 2.0
+    );
+    assert!(
+        loops[0] > 1.3 * loops[1],
+        "k=1 loops {:?} vs k=5 {:?}",
+        loops[0],
+        loops[1]
+    );
+    assert!(
+        dead_ends[0] < dead_ends[1],
+        "k=1 dead ends {:?} vs k=5 {:?}",
+        dead_ends[0],
+        dead_ends[1]
+    );
+}
+
+#[test]
+fn extenders_stay_near_developed_land() {
+    let level = small_level();
+    let mut app = grow(&level, 600);
+    let roam = level.params.extender_roam_distance as u16;
+    let mut query = app
+        .world_mut()
+        .query_filtered::<&sprawl::sim::agents::Position, bevy::prelude::With<sprawl::sim::agents::Extender>>();
+    let positions: Vec<_> = query.iter(app.world()).map(|p| p.0).collect();
+    let g = grid(&app);
+    assert_eq!(positions.len() as u32, level.params.extenders);
+    for p in positions {
+        let d = g.developed_distance[g.index(p)];
+        assert!(
+            d <= roam,
+            "extender at {p} is {d} patches from developed land (max {roam})"
+        );
+    }
+}
