@@ -40,6 +40,60 @@ pub struct Cli {
 pub enum Command {
     /// Grow a city headless, then write DIR/map.png and DIR/stats.csv.
     Run(RunArgs),
+    /// Grow a city headless and render it offscreen in 3D to a PNG (needs the `gui` feature).
+    Shot(ShotArgs),
+    /// Grow a large city and measure simulation speed, memory and mesh building.
+    Bench(crate::bench::BenchArgs),
+}
+
+/// Arguments of `sprawl shot`.
+#[derive(Debug, Args)]
+pub struct ShotArgs {
+    /// Level file (RON) to grow.
+    #[arg(long, value_name = "FILE")]
+    pub level: PathBuf,
+    /// Number of simulation ticks to run before the picture.
+    #[arg(long, value_name = "N")]
+    pub ticks: u32,
+    /// PNG file to write.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Image size in pixels, as WIDTHxHEIGHT.
+    #[arg(long, value_name = "WxH", default_value = "1280x800", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Viewpoint: overview (top-down), oblique (aerial) or street (eye level).
+    #[arg(long, value_name = "VIEW", default_value = "oblique")]
+    pub view: ShotViewArg,
+    /// Seed of the agents' random streams; overrides the level's seed.
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+}
+
+/// Viewpoints of `sprawl shot`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShotViewArg {
+    /// Straight down over the whole city.
+    Overview,
+    /// From high up at an angle, like an aerial photo.
+    Oblique,
+    /// From street level near the centre.
+    Street,
+}
+
+fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT such as 1280x800, got `{text}`"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|n| (16..=8192).contains(n))
+            .ok_or_else(|| {
+                format!("image sides must be whole numbers from 16 to 8192, got `{text}`")
+            })
+    };
+    Ok((parse(w)?, parse(h)?))
 }
 
 /// Arguments of `sprawl run`.
@@ -91,6 +145,9 @@ pub enum CliError {
     /// The command needs something this build lacks.
     #[error("{0}")]
     Unsupported(String),
+    /// Rendering failed.
+    #[error("rendering failed: {0}")]
+    Render(String),
 }
 
 /// Loads a level and founds its city in a fresh headless app.
@@ -103,12 +160,50 @@ pub fn city_app(
     if let Some(s) = seed {
         level.seed = s;
     }
+    city_app_from_level(&level, level_path, threads)
+}
+
+/// Founds `level`'s city in a fresh headless app; `path` names it in errors.
+pub fn city_app_from_level(
+    level: &Level,
+    path: &Path,
+    threads: Option<usize>,
+) -> Result<App, CliError> {
     let mut app = headless_app(threads);
-    found_city(app.world_mut(), &level).map_err(|message| LevelError::Invalid {
-        path: level_path.to_path_buf(),
+    found_city(app.world_mut(), level).map_err(|message| LevelError::Invalid {
+        path: path.to_path_buf(),
         message,
     })?;
     Ok(app)
+}
+
+/// `sprawl shot`: renders the grown city offscreen (needs the `gui` feature).
+pub fn shot(args: &ShotArgs) -> Result<(), CliError> {
+    #[cfg(feature = "gui")]
+    {
+        use crate::render::screenshot::{ShotRequest, ShotView, check_out_path};
+        check_out_path(&args.out)?;
+        let view = match args.view {
+            ShotViewArg::Overview => ShotView::Overview,
+            ShotViewArg::Oblique => ShotView::Oblique,
+            ShotViewArg::Street => ShotView::Street,
+        };
+        crate::render::screenshot::shot(&ShotRequest {
+            level: args.level.clone(),
+            ticks: args.ticks,
+            out: args.out.clone(),
+            size: args.size,
+            view,
+            seed: args.seed,
+        })
+    }
+    #[cfg(not(feature = "gui"))]
+    {
+        let _ = args;
+        Err(CliError::Unsupported(
+            "`sprawl shot` renders in 3D and needs the `gui` feature (build without --no-default-features)".into(),
+        ))
+    }
 }
 
 /// `sprawl run`: grows the city and writes the map and the statistics.

@@ -4,6 +4,10 @@
 //! The simulation ([`sim`]) never depends on rendering; the `gui` feature adds
 //! the game on top of the very same plugin.
 
+pub mod bench;
 pub mod cli;
+#[cfg(feature = "gui")]
+pub mod game;
 pub mod io;
+pub mod render;
 pub mod sim;

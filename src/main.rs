@@ -1,12 +1,14 @@
 //! The `sprawl` binary: parses the command line and reports errors as one line.
 
 use clap::Parser;
-use sprawl::cli::{Cli, CliError, Command, run};
+use sprawl::cli::{Cli, CliError, Command, run, shot};
 
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Run(args)) => run(args),
+        Some(Command::Shot(args)) => shot(args),
+        Some(Command::Bench(args)) => sprawl::bench::bench(args),
         None => open_game(&cli),
     };
     if let Err(e) = result {

@@ -181,6 +181,7 @@ impl Site<'_> {
             grid.plot_id[i] = id;
             grid.value[i] = v;
             grid.tick_built[i] = self.tick;
+            grid.mark_dirty(q);
             PatchGrid::stamp_distance(
                 &mut grid.developed_distance,
                 w,
@@ -226,6 +227,7 @@ impl Site<'_> {
             self.stats.built_value_sum += (v - grid.value[j]) as f64;
             grid.value[j] = v;
             grid.tick_built[j] = self.tick;
+            grid.mark_dirty(q);
         }
         self.stats.population[kind as usize] += plot.area() as u64;
         true

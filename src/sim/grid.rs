@@ -12,6 +12,9 @@ use serde::{Deserialize, Serialize};
 /// Distance stamp value for patches no road (or building) has stamped yet.
 pub const UNSTAMPED: u16 = u16::MAX;
 
+/// Side of the square chunks (in patches) that views rebuild as a unit.
+pub const CHUNK_SIDE: u32 = 32;
+
 /// Largest grid side the simulation accepts (a 4096x4096 map is ~16.7 M patches).
 pub const MAX_GRID_SIDE: u32 = 4096;
 
@@ -151,6 +154,10 @@ pub struct PatchGrid {
     pub plots: Vec<Plot>,
     /// Flat indices of every road patch, in the order they were laid.
     pub road_patches: Vec<u32>,
+    /// Chunks whose roads or buildings changed since a view last took them
+    /// (see [`PatchGrid::take_dirty_chunks`]); not part of the world state.
+    #[serde(skip)]
+    dirty_chunks: Vec<bool>,
 }
 
 impl PatchGrid {
@@ -176,7 +183,40 @@ impl PatchGrid {
             tick_built: vec![0; n],
             plots: Vec::new(),
             road_patches: Vec::new(),
+            dirty_chunks: Vec::new(),
         }
+    }
+
+    /// Chunks across and down: the map is covered by [`CHUNK_SIDE`]-patch squares.
+    pub fn chunk_counts(&self) -> (u32, u32) {
+        (
+            self.width.div_ceil(CHUNK_SIDE),
+            self.height.div_ceil(CHUNK_SIDE),
+        )
+    }
+
+    /// Notes that the roads or buildings of patch `p` changed.
+    pub fn mark_dirty(&mut self, p: IVec2) {
+        let (cw, ch) = self.chunk_counts();
+        if self.dirty_chunks.len() != (cw * ch) as usize {
+            self.dirty_chunks = vec![false; (cw * ch) as usize];
+        }
+        let c = (p.y as u32 / CHUNK_SIDE) * cw + p.x as u32 / CHUNK_SIDE;
+        self.dirty_chunks[c as usize] = true;
+    }
+
+    /// The chunks (as (cx, cy)) changed since the last call, clearing the marks.
+    pub fn take_dirty_chunks(&mut self) -> Vec<(u32, u32)> {
+        let (cw, _) = self.chunk_counts();
+        let dirty = self
+            .dirty_chunks
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| **d)
+            .map(|(c, _)| (c as u32 % cw, c as u32 / cw))
+            .collect();
+        self.dirty_chunks.iter_mut().for_each(|d| *d = false);
+        dirty
     }
 
     /// Width of the grid in patches.

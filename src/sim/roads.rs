@@ -83,6 +83,7 @@ pub fn demolish_plot(grid: &mut PatchGrid, stats: &mut CityStats, i: usize) {
         grid.land_use[j] = LandUse::Empty;
         grid.density[j] = 0;
         grid.plot_id[j] = 0;
+        grid.mark_dirty(q);
     }
     stats.buildings[kind] -= 1;
     stats.built_patches[kind] -= plot.area() as u32;
@@ -112,6 +113,7 @@ pub fn lay_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2, class: Road
         }
     }
     grid.road_patches.push(i as u32);
+    grid.mark_dirty(p);
 }
 
 /// Fraction of road patches in the density window around patch `i`.

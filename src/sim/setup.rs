@@ -16,6 +16,11 @@ use crate::sim::stats::{CityStats, StatsHistory};
 use crate::sim::terrain::{self, mean_land_elevation};
 use crate::sim::value::ValueContext;
 
+/// Counts the cities founded (or loaded) in this world, so views know when
+/// to throw their geometry away and start again.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CityEpoch(pub u64);
+
 /// City-wide constants fixed when the city is founded.
 #[derive(Resource, Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CityLayout {
@@ -123,6 +128,8 @@ pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
     world.insert_resource(params.clone());
     world.insert_resource(layout);
     world.insert_resource(grid);
+    let epoch = world.get_resource::<CityEpoch>().map_or(0, |e| e.0);
+    world.insert_resource(CityEpoch(epoch + 1));
     Ok(())
 }
 

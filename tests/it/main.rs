@@ -6,5 +6,8 @@ mod cli;
 mod common;
 mod determinism;
 mod developers;
+mod geometry;
 mod levels;
+#[cfg(feature = "gui")]
+mod render;
 mod roads;

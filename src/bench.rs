@@ -1,0 +1,131 @@
+//! `sprawl bench`: grows a large city and measures simulation speed, memory
+//! and the cost of building the 3D geometry (full build, one dirty chunk).
+//! Targets live here, never in timed tests.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use crate::cli::{CliError, city_app_from_level};
+use crate::io::level::{GeneratedTerrain, Level, TerrainSource};
+use crate::render::geometry;
+use crate::sim::agents::AgentCounts;
+use crate::sim::grid::PatchGrid;
+use crate::sim::params::SimParams;
+use crate::sim::stats::CityStats;
+use crate::sim::step;
+
+/// What to benchmark.
+#[derive(Clone, Debug, clap::Args)]
+pub struct BenchArgs {
+    /// Grid side of the generated benchmark map (ignored with --level).
+    #[arg(long, default_value_t = 512)]
+    pub size: u32,
+    /// Ticks to grow.
+    #[arg(long, default_value_t = 3000)]
+    pub ticks: u32,
+    /// Benchmark this level instead of a generated map.
+    #[arg(long, value_name = "FILE")]
+    pub level: Option<PathBuf>,
+    /// Agents per kind are the defaults times this factor (with the generated map).
+    #[arg(long, default_value_t = 8.0)]
+    pub agent_scale: f32,
+    /// Worker threads.
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// The benchmark's level: hills, water, one seed in the middle, many agents.
+pub fn bench_level(size: u32, agent_scale: f32) -> Level {
+    let d = SimParams::default();
+    let scale = |n: u32| ((n as f32) * agent_scale).round() as u32;
+    Level {
+        name: format!("bench {size}x{size}"),
+        size: (size, size),
+        seed: 1,
+        terrain: TerrainSource::Generated(GeneratedTerrain {
+            seed: 7,
+            frequency: 3.0,
+            water_level: 0.22,
+            ..Default::default()
+        }),
+        city_seeds: vec![(size as i32 / 2, size as i32 / 2)],
+        params: SimParams {
+            extenders: scale(d.extenders),
+            connectors: scale(d.connectors),
+            residential_developers: scale(d.residential_developers),
+            commercial_developers: scale(d.commercial_developers),
+            ..d
+        },
+        ..Default::default()
+    }
+}
+
+/// Runs the benchmark and prints its figures on stdout.
+pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
+    let level = match &args.level {
+        Some(path) => Level::load(path)?,
+        None => bench_level(args.size, args.agent_scale),
+    };
+    let mut app = city_app_from_level(&level, std::path::Path::new("<bench>"), args.threads)?;
+    let started = Instant::now();
+    step(&mut app, args.ticks);
+    let secs = started.elapsed().as_secs_f64();
+    let world = app.world();
+    let agents: u32 = world.resource::<AgentCounts>().0.iter().sum();
+    let stats = world.resource::<CityStats>();
+    let grid = world.resource::<PatchGrid>();
+    let max_density = world.resource::<SimParams>().max_density;
+    println!("map                {}x{}", grid.width(), grid.height());
+    println!("agents             {agents}");
+    println!(
+        "ticks              {} in {:.2} s ({:.0} ticks/s)",
+        args.ticks,
+        secs,
+        args.ticks as f64 / secs
+    );
+    println!(
+        "agent-steps/s      {:.0}",
+        agents as f64 * args.ticks as f64 / secs
+    );
+    println!(
+        "city               {} road patches, {} buildings, population {}",
+        stats.road_patches,
+        stats.buildings.iter().sum::<u32>(),
+        stats.total_population()
+    );
+    println!(
+        "grid memory        {:.1} MiB",
+        grid_bytes(grid) as f64 / (1024.0 * 1024.0)
+    );
+
+    let t = Instant::now();
+    let chunks = geometry::all_chunks(grid, max_density);
+    let full_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let triangles: usize = chunks.iter().map(|(_, m)| m.triangles()).sum();
+    let (busiest, _) = chunks
+        .iter()
+        .max_by_key(|(_, m)| m.triangles())
+        .map(|(c, m)| (*c, m.triangles()))
+        .unwrap_or(((0, 0), 0));
+    let t = Instant::now();
+    let rounds = 20;
+    for _ in 0..rounds {
+        std::hint::black_box(geometry::chunk_mesh(grid, busiest, max_density));
+    }
+    let chunk_ms = t.elapsed().as_secs_f64() * 1000.0 / rounds as f64;
+    println!(
+        "mesh full build    {full_ms:.1} ms for {} chunks",
+        chunks.len()
+    );
+    println!("mesh dirty chunk   {chunk_ms:.2} ms (busiest chunk)");
+    println!("city triangles     {triangles}");
+    Ok(())
+}
+
+fn grid_bytes(grid: &PatchGrid) -> usize {
+    let n = grid.len();
+    // elevation f32 + value f32 + water bool + 4 u16 stamps + density u16 + plot u32 + tick u32 + 4 u8 layers
+    n * (4 + 4 + 1 + 2 * 4 + 2 + 4 + 4 + 4)
+        + grid.plots.len() * std::mem::size_of::<crate::sim::grid::Plot>()
+        + grid.road_patches.len() * 4
+}

@@ -1,0 +1,209 @@
+//! Scene entities of the city view: the terrain and water meshes, one
+//! merged mesh per chunk for roads and buildings, and the sun.
+//!
+//! Chunk meshes are rebuilt only for chunks the simulation marked dirty, at
+//! most a budget per frame so a burst of growth never stalls the view.
+
+use std::collections::HashMap;
+use std::time::Instant;
+
+use bevy::asset::RenderAssetUsages;
+use bevy::light::CascadeShadowConfigBuilder;
+use bevy::mesh::{Indices, PrimitiveTopology};
+use bevy::prelude::*;
+
+use crate::render::geometry::{self, MeshData, world_height};
+use crate::sim::grid::PatchGrid;
+use crate::sim::params::SimParams;
+use crate::sim::setup::{CityEpoch, CityLayout};
+
+/// Chunk rebuilds allowed per frame before the rest wait for the next frame.
+const CHUNK_BUDGET_PER_FRAME: usize = 64;
+
+pub(super) fn plugin(app: &mut App) {
+    app.init_resource::<CityScene>();
+    app.add_systems(
+        Update,
+        (rebuild_scene_on_new_city, rebuild_dirty_chunks).chain(),
+    );
+}
+
+/// Scene entities of the current city.
+#[derive(Resource, Default)]
+pub struct CityScene {
+    epoch: u64,
+    root: Option<Entity>,
+    chunks: HashMap<(u32, u32), Entity>,
+    pending: Vec<(u32, u32)>,
+    material: Handle<StandardMaterial>,
+    /// Milliseconds the last frame spent rebuilding chunk meshes.
+    pub last_rebuild_ms: f32,
+    /// Triangles in all chunk meshes.
+    pub triangles: usize,
+    chunk_triangles: HashMap<(u32, u32), usize>,
+}
+
+/// Marks the root entity of the city scene.
+#[derive(Component)]
+pub struct CitySceneRoot;
+
+/// Marks a chunk mesh entity.
+#[derive(Component)]
+pub struct CityChunk(pub (u32, u32));
+
+/// Converts plain geometry into a Bevy mesh.
+pub fn to_mesh(data: MeshData) -> Mesh {
+    let mut mesh = Mesh::new(
+        PrimitiveTopology::TriangleList,
+        RenderAssetUsages::default(),
+    );
+    mesh.insert_attribute(Mesh::ATTRIBUTE_POSITION, data.positions);
+    mesh.insert_attribute(Mesh::ATTRIBUTE_NORMAL, data.normals);
+    mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, data.colors);
+    mesh.insert_indices(Indices::U32(data.indices));
+    mesh
+}
+
+fn rebuild_scene_on_new_city(
+    mut commands: Commands,
+    epoch: Option<Res<CityEpoch>>,
+    grid: Option<ResMut<PatchGrid>>,
+    layout: Option<Res<CityLayout>>,
+    mut scene: ResMut<CityScene>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+) {
+    let (Some(epoch), Some(mut grid), Some(layout)) = (epoch, grid, layout) else {
+        return;
+    };
+    if epoch.0 == scene.epoch {
+        return;
+    }
+    scene.epoch = epoch.0;
+    if let Some(root) = scene.root.take() {
+        commands.entity(root).despawn();
+    }
+    scene.chunks.clear();
+    scene.chunk_triangles.clear();
+    scene.triangles = 0;
+    let _ = grid.take_dirty_chunks();
+    let (cw, ch) = grid.chunk_counts();
+    scene.pending = (0..ch).flat_map(|y| (0..cw).map(move |x| (x, y))).collect();
+
+    let (w, h) = (grid.width() as f32, grid.height() as f32);
+    let step = grid.width().max(grid.height()).div_ceil(768).max(1);
+    let terrain = geometry::terrain_mesh(&grid, layout.relief, layout.water_level, step);
+    let ground = materials.add(StandardMaterial {
+        base_color: Color::WHITE,
+        perceptual_roughness: 0.95,
+        ..default()
+    });
+    scene.material = materials.add(StandardMaterial {
+        base_color: Color::WHITE,
+        perceptual_roughness: 0.8,
+        ..default()
+    });
+    let water = materials.add(StandardMaterial {
+        base_color: Color::srgb_u8(38, 78, 140),
+        perceptual_roughness: 0.15,
+        reflectance: 0.6,
+        ..default()
+    });
+    let water_y = world_height(layout.water_level) + 0.02;
+    let root = commands
+        .spawn((CitySceneRoot, Transform::default(), Visibility::default()))
+        .with_children(|parent| {
+            parent.spawn((Mesh3d(meshes.add(to_mesh(terrain))), MeshMaterial3d(ground)));
+            parent.spawn((
+                Mesh3d(meshes.add(Plane3d::new(Vec3::Y, Vec2::new(w / 2.0, h / 2.0)))),
+                MeshMaterial3d(water),
+                Transform::from_xyz(w / 2.0, water_y, h / 2.0),
+            ));
+            let cascades = CascadeShadowConfigBuilder {
+                first_cascade_far_bound: w.max(h) * 0.15,
+                maximum_distance: w.max(h) * 2.0,
+                ..default()
+            };
+            parent.spawn((
+                DirectionalLight {
+                    illuminance: 9_000.0,
+                    shadow_maps_enabled: true,
+                    ..default()
+                },
+                cascades.build(),
+                Transform::from_xyz(w * 0.5, 0.0, h * 0.5)
+                    .looking_to(Vec3::new(-0.55, -0.7, -0.35), Vec3::Y),
+            ));
+        })
+        .id();
+    scene.root = Some(root);
+    commands.insert_resource(GlobalAmbientLight {
+        color: Color::srgb(0.85, 0.9, 1.0),
+        brightness: 350.0,
+        ..default()
+    });
+}
+
+fn rebuild_dirty_chunks(
+    mut commands: Commands,
+    grid: Option<ResMut<PatchGrid>>,
+    params: Option<Res<SimParams>>,
+    mut scene: ResMut<CityScene>,
+    mut meshes: ResMut<Assets<Mesh>>,
+) {
+    let (Some(mut grid), Some(params)) = (grid, params) else {
+        return;
+    };
+    let Some(root) = scene.root else {
+        return;
+    };
+    for c in grid.take_dirty_chunks() {
+        if !scene.pending.contains(&c) {
+            scene.pending.push(c);
+        }
+    }
+    if scene.pending.is_empty() {
+        scene.last_rebuild_ms = 0.0;
+        return;
+    }
+    let started = Instant::now();
+    let take = scene.pending.len().min(CHUNK_BUDGET_PER_FRAME);
+    let batch: Vec<(u32, u32)> = scene.pending.drain(..take).collect();
+    for c in batch {
+        let data = geometry::chunk_mesh(&grid, c, params.max_density);
+        let tris = data.triangles();
+        let old = scene.chunk_triangles.insert(c, tris).unwrap_or(0);
+        scene.triangles = scene.triangles + tris - old;
+        let existing = scene.chunks.get(&c).copied();
+        if data.is_empty() {
+            if let Some(e) = existing {
+                commands.entity(e).despawn();
+                scene.chunks.remove(&c);
+            }
+            continue;
+        }
+        let mesh = meshes.add(to_mesh(data));
+        match existing {
+            Some(e) => {
+                commands.entity(e).insert(Mesh3d(mesh));
+            }
+            None => {
+                let e = commands
+                    .spawn((
+                        CityChunk(c),
+                        Mesh3d(mesh),
+                        MeshMaterial3d(scene.material.clone()),
+                    ))
+                    .id();
+                commands.entity(root).add_child(e);
+                scene.chunks.insert(c, e);
+            }
+        }
+    }
+    scene.last_rebuild_ms = started.elapsed().as_secs_f32() * 1000.0;
+}
+
+/// Whether every chunk of the current city has been built.
+pub fn scene_ready(scene: &CityScene) -> bool {
+    scene.root.is_some() && scene.pending.is_empty()
+}

@@ -1,0 +1,274 @@
+//! Plain vertex data for the 3D view: the terrain surface and, per chunk,
+//! road strips and extruded building blocks. No GPU types here, so the
+//! geometry is built, tested and benchmarked without a renderer.
+//!
+//! World space: x runs along patch columns, z along patch rows, y is up;
+//! one patch is one unit ([`METRES_PER_PATCH`] metres).
+
+use bevy::math::{IVec2, Vec3};
+
+use crate::io::map::{
+    LAND_HIGH, LAND_LOW, PRIMARY_ROAD, ROAD, WATER_DEEP, WATER_SHALLOW, building_colour,
+};
+use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, RoadClass};
+
+/// Metres one patch spans on the ground.
+pub const METRES_PER_PATCH: f32 = 10.0;
+/// Heights are drawn this much taller than true scale, so gentle terrain still reads.
+pub const VERTICAL_EXAGGERATION: f32 = 1.5;
+/// Gap left around each building inside its plot, in patches.
+const PLOT_INSET: f32 = 0.12;
+/// How far roads float above the ground, so they never flicker into it.
+const ROAD_LIFT: f32 = 0.06;
+
+/// World height (units) of an elevation in metres.
+pub fn world_height(metres: f32) -> f32 {
+    metres / METRES_PER_PATCH * VERTICAL_EXAGGERATION
+}
+
+/// Height of a building block of `density` above its base, in world units.
+///
+/// About one storey per density step, plus a ground floor: a village of
+/// density 1-2 stays low, a downtown of density 20+ stands ten times taller.
+pub fn building_height(density: u16) -> f32 {
+    0.5 + 0.42 * density as f32
+}
+
+/// Vertex and index buffers of one mesh, colours in linear RGBA.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshData {
+    /// Vertex positions.
+    pub positions: Vec<[f32; 3]>,
+    /// Vertex normals.
+    pub normals: Vec<[f32; 3]>,
+    /// Vertex colours (linear RGBA).
+    pub colors: Vec<[f32; 4]>,
+    /// Triangle list indices.
+    pub indices: Vec<u32>,
+}
+
+impl MeshData {
+    /// Number of triangles.
+    pub fn triangles(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    /// Whether there is nothing to draw.
+    pub fn is_empty(&self) -> bool {
+        self.indices.is_empty()
+    }
+
+    fn quad(&mut self, corners: [Vec3; 4], normal: Vec3, color: [f32; 4]) {
+        let base = self.positions.len() as u32;
+        for c in corners {
+            self.positions.push(c.to_array());
+            self.normals.push(normal.to_array());
+            self.colors.push(color);
+        }
+        self.indices
+            .extend_from_slice(&[base, base + 2, base + 1, base, base + 3, base + 2]);
+    }
+
+    /// An axis-aligned box without a bottom face.
+    fn block(&mut self, min: Vec3, max: Vec3, color: [f32; 4], roof: [f32; 4]) {
+        let (x0, y0, z0) = (min.x, min.y, min.z);
+        let (x1, y1, z1) = (max.x, max.y, max.z);
+        let v = Vec3::new;
+        self.quad(
+            [v(x0, y1, z0), v(x1, y1, z0), v(x1, y1, z1), v(x0, y1, z1)],
+            Vec3::Y,
+            roof,
+        );
+        self.quad(
+            [v(x0, y0, z1), v(x1, y0, z1), v(x1, y1, z1), v(x0, y1, z1)],
+            Vec3::Z,
+            color,
+        );
+        self.quad(
+            [v(x1, y0, z0), v(x0, y0, z0), v(x0, y1, z0), v(x1, y1, z0)],
+            -Vec3::Z,
+            color,
+        );
+        self.quad(
+            [v(x1, y0, z1), v(x1, y0, z0), v(x1, y1, z0), v(x1, y1, z1)],
+            Vec3::X,
+            color,
+        );
+        self.quad(
+            [v(x0, y0, z0), v(x0, y0, z1), v(x0, y1, z1), v(x0, y1, z0)],
+            -Vec3::X,
+            color,
+        );
+    }
+}
+
+/// sRGB bytes to linear RGBA floats.
+pub fn linear(c: [u8; 3]) -> [f32; 4] {
+    let f = |v: u8| {
+        let s = v as f32 / 255.0;
+        if s <= 0.04045 {
+            s / 12.92
+        } else {
+            ((s + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    [f(c[0]), f(c[1]), f(c[2]), 1.0]
+}
+
+/// Ground height (world units) at patch corner `(cx, cy)`: the mean of the patches touching it.
+pub fn corner_height(grid: &PatchGrid, cx: i32, cy: i32) -> f32 {
+    let mut sum = 0.0;
+    let mut n = 0;
+    for (dx, dy) in [(-1, -1), (0, -1), (-1, 0), (0, 0)] {
+        if let Some(i) = grid.try_index(IVec2::new(cx + dx, cy + dy)) {
+            sum += grid.elevation[i];
+            n += 1;
+        }
+    }
+    world_height(sum / n.max(1) as f32)
+}
+
+/// The terrain surface, one vertex every `step` patch corners.
+pub fn terrain_mesh(grid: &PatchGrid, relief: f32, water_level: f32, step: u32) -> MeshData {
+    let step = step.max(1) as i32;
+    let (w, h) = (grid.width() as i32, grid.height() as i32);
+    let cols = w / step + 1 + (w % step != 0) as i32;
+    let rows = h / step + 1 + (h % step != 0) as i32;
+    let coord = |k: i32, max: i32| (k * step).min(max);
+    let mut mesh = MeshData::default();
+    let height_at = |x: i32, y: i32| corner_height(grid, x, y);
+    for r in 0..rows {
+        for c in 0..cols {
+            let (x, y) = (coord(c, w), coord(r, h));
+            let e = height_at(x, y);
+            // Normal from central differences of neighbouring corners.
+            let dx = height_at((x + step).min(w), y) - height_at((x - step).max(0), y);
+            let dz = height_at(x, (y + step).min(h)) - height_at(x, (y - step).max(0));
+            let normal = Vec3::new(-dx, 2.0 * step as f32, -dz).normalize();
+            mesh.positions.push([x as f32, e, y as f32]);
+            mesh.normals.push(normal.to_array());
+            let metres = e / VERTICAL_EXAGGERATION * METRES_PER_PATCH;
+            mesh.colors.push(ground_colour(metres, relief, water_level));
+        }
+    }
+    for r in 0..rows - 1 {
+        for c in 0..cols - 1 {
+            let i = (r * cols + c) as u32;
+            let (a, b, d, e) = (i, i + 1, i + cols as u32, i + cols as u32 + 1);
+            mesh.indices.extend_from_slice(&[a, d, b, b, d, e]);
+        }
+    }
+    mesh
+}
+
+fn ground_colour(metres: f32, relief: f32, water_level: f32) -> [f32; 4] {
+    let lerp = |a: [u8; 3], b: [u8; 3], t: f32| {
+        let t = t.clamp(0.0, 1.0);
+        [0, 1, 2].map(|k| (a[k] as f32 + (b[k] as f32 - a[k] as f32) * t) as u8)
+    };
+    if metres < water_level {
+        linear(lerp(
+            WATER_SHALLOW,
+            WATER_DEEP,
+            (water_level - metres) / (0.3 * relief.max(1e-3)),
+        ))
+    } else {
+        linear(lerp(
+            LAND_LOW,
+            LAND_HIGH,
+            (metres - water_level) / (relief - water_level).max(1e-3),
+        ))
+    }
+}
+
+/// Roads and buildings of chunk `(cx, cy)`.
+///
+/// A plot belongs to the chunk holding its lowest corner, so each block is
+/// drawn exactly once even when the plot straddles a chunk border.
+pub fn chunk_mesh(grid: &PatchGrid, chunk: (u32, u32), max_density: u16) -> MeshData {
+    let mut mesh = MeshData::default();
+    let x0 = (chunk.0 * CHUNK_SIDE) as i32;
+    let y0 = (chunk.1 * CHUNK_SIDE) as i32;
+    let x1 = (x0 + CHUNK_SIDE as i32).min(grid.width() as i32);
+    let y1 = (y0 + CHUNK_SIDE as i32).min(grid.height() as i32);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let p = IVec2::new(x, y);
+            let i = grid.index(p);
+            match grid.road[i] {
+                RoadClass::None => {}
+                class => {
+                    road_quad(&mut mesh, grid, p, class);
+                    continue;
+                }
+            }
+            if grid.land_use[i] == LandUse::Empty {
+                continue;
+            }
+            if let Some(plot) = grid.plot_at(i)
+                && plot.min == p
+            {
+                building_block(&mut mesh, grid, i, plot.min, plot.size, max_density);
+            }
+        }
+    }
+    mesh
+}
+
+fn road_quad(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, class: RoadClass) {
+    let colour = linear(if class == RoadClass::Primary {
+        PRIMARY_ROAD
+    } else {
+        ROAD
+    });
+    let corner = |dx: i32, dy: i32| {
+        let (x, y) = (p.x + dx, p.y + dy);
+        Vec3::new(x as f32, corner_height(grid, x, y) + ROAD_LIFT, y as f32)
+    };
+    mesh.quad(
+        [corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)],
+        Vec3::Y,
+        colour,
+    );
+}
+
+fn building_block(
+    mesh: &mut MeshData,
+    grid: &PatchGrid,
+    i: usize,
+    min: IVec2,
+    size: IVec2,
+    max_density: u16,
+) {
+    let (mut low, mut high) = (f32::MAX, f32::MIN);
+    for dy in 0..=size.y {
+        for dx in 0..=size.x {
+            let e = corner_height(grid, min.x + dx, min.y + dy);
+            low = low.min(e);
+            high = high.max(e);
+        }
+    }
+    let density = grid.density[i];
+    let colour = linear(building_colour(grid.land_use[i], density, max_density));
+    let roof = colour.map(|c| (c * 1.15).min(1.0));
+    let lo = Vec3::new(
+        min.x as f32 + PLOT_INSET,
+        low - 0.1,
+        min.y as f32 + PLOT_INSET,
+    );
+    let hi = Vec3::new(
+        (min.x + size.x) as f32 - PLOT_INSET,
+        high + building_height(density),
+        (min.y + size.y) as f32 - PLOT_INSET,
+    );
+    mesh.block(lo, hi, colour, [roof[0], roof[1], roof[2], 1.0]);
+}
+
+/// Every chunk's geometry, for the benchmark and the first build of a view.
+pub fn all_chunks(grid: &PatchGrid, max_density: u16) -> Vec<((u32, u32), MeshData)> {
+    let (cw, ch) = grid.chunk_counts();
+    (0..ch)
+        .flat_map(|cy| (0..cw).map(move |cx| (cx, cy)))
+        .map(|c| (c, chunk_mesh(grid, c, max_density)))
+        .collect()
+}

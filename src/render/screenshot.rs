@@ -1,0 +1,208 @@
+//! `sprawl shot`: grows a city headless, renders it offscreen (no window;
+//! software Vulkan is enough) from a chosen viewpoint and writes a PNG.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use bevy::asset::RenderAssetUsages;
+use bevy::camera::RenderTarget;
+use bevy::core_pipeline::tonemapping::Tonemapping;
+use bevy::prelude::*;
+use bevy::render::RenderPlugin;
+use bevy::render::render_resource::TextureFormat;
+use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
+use bevy::window::ExitCondition;
+use bevy::winit::WinitPlugin;
+
+use crate::cli::CliError;
+use crate::io::atomic::write_atomic;
+use crate::io::level::{Level, LevelError};
+use crate::io::map::encode_png;
+use crate::render::CityViewPlugin;
+use crate::render::city::{CityScene, scene_ready};
+use crate::render::geometry::{corner_height, world_height};
+use crate::sim::grid::PatchGrid;
+use crate::sim::setup::found_city;
+use crate::sim::{SimPaused, SimPlugin, step};
+
+/// Where the screenshot is taken from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShotView {
+    /// Straight down over the whole city.
+    Overview,
+    /// From high up at an angle, like an aerial photo.
+    Oblique,
+    /// From street level near the centre, looking across the city.
+    Street,
+}
+
+/// What `sprawl shot` should render.
+#[derive(Clone, Debug)]
+pub struct ShotRequest {
+    /// Level file.
+    pub level: PathBuf,
+    /// Ticks to grow before the picture.
+    pub ticks: u32,
+    /// PNG to write.
+    pub out: PathBuf,
+    /// Image size in pixels.
+    pub size: (u32, u32),
+    /// Viewpoint.
+    pub view: ShotView,
+    /// Seed override.
+    pub seed: Option<u64>,
+}
+
+/// Frames rendered before capturing: the first few come out black.
+const WARM_UP_FRAMES: u32 = 5;
+/// Frames to wait for the GPU readback before giving up.
+const CAPTURE_TIMEOUT_FRAMES: u32 = 240;
+
+/// Grows the city, renders it offscreen and writes the PNG atomically.
+pub fn shot(req: &ShotRequest) -> Result<(), CliError> {
+    let mut level = Level::load(&req.level)?;
+    if let Some(s) = req.seed {
+        level.seed = s;
+    }
+    let mut app = render_app();
+    found_city(app.world_mut(), &level).map_err(|message| LevelError::Invalid {
+        path: req.level.clone(),
+        message,
+    })?;
+    step(&mut app, req.ticks);
+    // From here on frames only render: no tick may sneak in between them.
+    app.world_mut().resource_mut::<SimPaused>().0 = true;
+    let image = render_view(&mut app, req.size, req.view)?;
+    let rgb = image
+        .try_into_dynamic()
+        .map_err(|e| CliError::Render(format!("captured image has an unexpected format: {e}")))?
+        .to_rgb8();
+    write_atomic(&req.out, &encode_png(&rgb))?;
+    Ok(())
+}
+
+/// A windowless app with the renderer, the simulation and the city view.
+pub fn render_app() -> App {
+    let mut app = App::new();
+    app.add_plugins(
+        DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: None,
+                exit_condition: ExitCondition::DontExit,
+                ..default()
+            })
+            .set(RenderPlugin {
+                synchronous_pipeline_compilation: true,
+                ..default()
+            })
+            .set(bevy::log::LogPlugin {
+                level: bevy::log::Level::ERROR,
+                ..default()
+            })
+            .disable::<WinitPlugin>(),
+    );
+    app.add_plugins((SimPlugin, CityViewPlugin));
+    app.finish();
+    app.cleanup();
+    app
+}
+
+/// Renders the app's city from `view` into an image of `size` pixels.
+pub fn render_view(app: &mut App, size: (u32, u32), view: ShotView) -> Result<Image, CliError> {
+    let mut target = Image::new_target_texture(size.0, size.1, TextureFormat::Rgba8UnormSrgb, None);
+    target.asset_usage = RenderAssetUsages::RENDER_WORLD;
+    let handle = app.world_mut().resource_mut::<Assets<Image>>().add(target);
+    let transform = {
+        let grid = app.world().resource::<PatchGrid>();
+        view_transform(grid, view, size.0 as f32 / size.1 as f32)
+    };
+    app.world_mut().spawn((
+        Camera3d::default(),
+        RenderTarget::Image(handle.clone().into()),
+        Tonemapping::TonyMcMapface,
+        transform,
+    ));
+    let mut frames = 0;
+    while frames < WARM_UP_FRAMES || !scene_ready(app.world().resource::<CityScene>()) {
+        app.update();
+        frames += 1;
+        if frames > CAPTURE_TIMEOUT_FRAMES {
+            return Err(CliError::Render(
+                "the city scene never finished building".into(),
+            ));
+        }
+    }
+    let captured: Arc<Mutex<Option<Image>>> = Arc::default();
+    let sink = captured.clone();
+    app.world_mut().spawn(Screenshot::image(handle)).observe(
+        move |shot: On<ScreenshotCaptured>| {
+            *sink.lock().expect("screenshot sink") = Some(shot.image.clone());
+        },
+    );
+    for _ in 0..CAPTURE_TIMEOUT_FRAMES {
+        app.update();
+        if let Some(image) = captured.lock().expect("screenshot sink").take() {
+            return Ok(image);
+        }
+    }
+    Err(CliError::Render(
+        "the GPU never returned the screenshot".into(),
+    ))
+}
+
+/// Bounding box (in patches) of everything built, or the whole map before anything is.
+fn city_extent(grid: &PatchGrid) -> (Vec2, Vec2) {
+    let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
+    for i in 0..grid.len() {
+        if grid.is_road(i) || grid.density[i] > 0 {
+            let p = grid.position(i).as_vec2();
+            lo = lo.min(p);
+            hi = hi.max(p + Vec2::ONE);
+        }
+    }
+    if lo.x > hi.x {
+        return (
+            Vec2::ZERO,
+            Vec2::new(grid.width() as f32, grid.height() as f32),
+        );
+    }
+    let pad = (hi - lo) * 0.08 + Vec2::splat(4.0);
+    (lo - pad, hi + pad)
+}
+
+/// Camera placement for a view of the grown city.
+pub fn view_transform(grid: &PatchGrid, view: ShotView, aspect: f32) -> Transform {
+    let (lo, hi) = city_extent(grid);
+    let centre = (lo + hi) / 2.0;
+    let span = (hi - lo).max_element().max(16.0);
+    let ground = |p: Vec2| corner_height(grid, p.x as i32, p.y as i32);
+    let focus = Vec3::new(centre.x, ground(centre), centre.y);
+    let half_fov = std::f32::consts::FRAC_PI_8; // Bevy's default 45 degree vertical field of view.
+    let fit = span / 2.0 / half_fov.tan() / aspect.min(1.0);
+    match view {
+        ShotView::Overview => {
+            Transform::from_translation(focus + Vec3::Y * fit * 1.05).looking_at(focus, Vec3::NEG_Z)
+        }
+        ShotView::Oblique => {
+            let dir = Vec3::new(0.45, 0.75, 0.85).normalize();
+            Transform::from_translation(focus + dir * fit * 1.1).looking_at(focus, Vec3::Y)
+        }
+        ShotView::Street => {
+            let start = Vec2::new(centre.x - span * 0.3, centre.y + span * 0.3);
+            let eye_ground = ground(start).max(world_height(0.0));
+            let eye = Vec3::new(start.x, eye_ground + 6.0, start.y);
+            Transform::from_translation(eye).looking_at(focus + Vec3::Y * 3.0, Vec3::Y)
+        }
+    }
+}
+
+/// Checks an output path for `sprawl shot` has a folder that exists.
+pub fn check_out_path(path: &Path) -> Result<(), CliError> {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => Err(CliError::OutDir {
+            path: dir.to_path_buf(),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder"),
+        }),
+        _ => Ok(()),
+    }
+}

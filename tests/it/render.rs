@@ -1,0 +1,57 @@
+//! The real renderer, offscreen: `sprawl shot` draws a small grown city and
+//! the picture must show a city in the land-use colours, not a blank frame.
+//! Needs Vulkan (software lavapipe is enough: package mesa-vulkan-drivers).
+
+use std::process::Command;
+
+#[test]
+fn shot_renders_a_city_in_land_use_colours() {
+    let dir = std::env::temp_dir().join(format!("sprawl-shot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("city.png");
+    let result = Command::new(env!("CARGO_BIN_EXE_sprawl"))
+        .args([
+            "shot",
+            "--level",
+            "levels/default.ron",
+            "--ticks",
+            "1500",
+            "--size",
+            "480x300",
+            "--view",
+            "overview",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let img = image::open(&out).expect("a PNG").to_rgb8();
+    assert_eq!(img.dimensions(), (480, 300));
+    let (mut red, mut blue, mut green, mut dark) = (0u32, 0u32, 0u32, 0u32);
+    for p in img.pixels() {
+        let [r, g, b] = p.0.map(|v| v as i32);
+        if r > g + 50 && r > b + 50 {
+            red += 1;
+        }
+        if b > r + 50 && b > g + 20 && b > 120 {
+            blue += 1;
+        }
+        if g > r + 20 && g > b + 10 {
+            green += 1;
+        }
+        if r + g + b < 30 {
+            dark += 1;
+        }
+    }
+    let n = 480 * 300;
+    println!("red {red} blue {blue} green {green} dark {dark} of {n}");
+    assert!(dark < n / 2, "not a black frame");
+    assert!(red > n / 100, "residential blocks visible: {red}");
+    assert!(blue > n / 400, "commercial blocks visible: {blue}");
+    assert!(green > n / 20, "terrain visible: {green}");
+}
