@@ -33,6 +33,9 @@ pub struct Cli {
     /// Close the game by itself after this many seconds (for smoke tests).
     #[arg(long, value_name = "SECS")]
     pub quit_after_secs: Option<f64>,
+    /// With --quit-after-secs: save a screenshot of the window to FILE just before closing.
+    #[arg(long, value_name = "FILE", requires = "quit_after_secs")]
+    pub screenshot_on_quit: Option<PathBuf>,
 }
 
 /// The subcommands.

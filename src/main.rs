@@ -26,8 +26,10 @@ fn open_game(_cli: &Cli) -> Result<(), CliError> {
 }
 
 #[cfg(feature = "gui")]
-fn open_game(_cli: &Cli) -> Result<(), CliError> {
-    Err(CliError::Unsupported(
-        "the game view is not built yet; use `sprawl run`".into(),
-    ))
+fn open_game(cli: &Cli) -> Result<(), CliError> {
+    sprawl::game::run_game(
+        &cli.level,
+        cli.quit_after_secs,
+        cli.screenshot_on_quit.clone(),
+    )
 }

@@ -4,43 +4,124 @@
 pub mod hud;
 pub mod time;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use bevy::prelude::*;
+use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy_egui::EguiPlugin;
 
 use crate::cli::CliError;
+use crate::io::atomic::write_atomic;
 use crate::io::level::{Level, LevelError};
+use crate::io::map::encode_png;
 use crate::render::CityViewPlugin;
 use crate::render::camera::{self, OverseerCamera};
-use crate::sim::SimPlugin;
 use crate::sim::setup::found_city;
+use crate::sim::{SimClock, SimPlugin};
 
 /// Everything the game adds on top of the simulation and the city view.
 pub struct GamePlugin {
     /// Close by itself after this many seconds (smoke tests).
     pub quit_after_secs: Option<f64>,
+    /// Save a window screenshot here just before closing by itself.
+    pub screenshot_on_quit: Option<PathBuf>,
 }
 
 impl Plugin for GamePlugin {
     fn build(&self, app: &mut App) {
         app.add_plugins((time::plugin, hud::plugin, camera::plugin));
         app.add_systems(Startup, spawn_camera);
+        app.add_systems(Update, screenshot_on_key);
         if let Some(secs) = self.quit_after_secs {
-            app.insert_resource(QuitAfter(secs));
+            app.insert_resource(QuitAfter {
+                secs,
+                screenshot: self.screenshot_on_quit.clone(),
+                requested: false,
+                saved: Arc::default(),
+            });
             app.add_systems(Update, quit_when_due);
         }
     }
 }
 
-/// Seconds of real time after which the game exits.
+/// When the game exits by itself, and what it saves first.
 #[derive(Resource)]
-struct QuitAfter(f64);
+struct QuitAfter {
+    secs: f64,
+    screenshot: Option<PathBuf>,
+    requested: bool,
+    saved: Arc<AtomicBool>,
+}
 
-fn quit_when_due(time: Res<Time<Real>>, quit: Res<QuitAfter>, mut exit: MessageWriter<AppExit>) {
-    if time.elapsed_secs_f64() >= quit.0 {
-        exit.write(AppExit::Success);
+/// Longest wait (seconds past the quit time) for the farewell screenshot:
+/// software rendering can take a while to return a frame.
+const SCREENSHOT_GRACE_SECS: f64 = 60.0;
+
+fn quit_when_due(
+    mut commands: Commands,
+    time: Res<Time<Real>>,
+    mut quit: ResMut<QuitAfter>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    let now = time.elapsed_secs_f64();
+    if now < quit.secs {
+        return;
     }
+    let Some(path) = quit.screenshot.clone() else {
+        exit.write(AppExit::Success);
+        return;
+    };
+    if !quit.requested {
+        quit.requested = true;
+        save_window_screenshot(&mut commands, path, Some(quit.saved.clone()));
+    }
+    if quit.saved.load(Ordering::Acquire) {
+        exit.write(AppExit::Success);
+    } else if now >= quit.secs + SCREENSHOT_GRACE_SECS {
+        error!("the window screenshot never arrived");
+        exit.write(AppExit::error());
+    }
+}
+
+/// F12 saves a screenshot of the window to `screenshots/sprawl-tick-N.png`.
+fn screenshot_on_key(
+    mut commands: Commands,
+    keys: Res<ButtonInput<KeyCode>>,
+    clock: Option<Res<SimClock>>,
+) {
+    if keys.just_pressed(KeyCode::F12) {
+        let tick = clock.map_or(0, |c| c.tick);
+        if let Err(e) = std::fs::create_dir_all("screenshots") {
+            error!("cannot create screenshots/: {e}");
+            return;
+        }
+        save_window_screenshot(
+            &mut commands,
+            PathBuf::from(format!("screenshots/sprawl-tick-{tick}.png")),
+            None,
+        );
+    }
+}
+
+fn save_window_screenshot(commands: &mut Commands, path: PathBuf, done: Option<Arc<AtomicBool>>) {
+    commands
+        .spawn(Screenshot::primary_window())
+        .observe(
+            move |shot: On<ScreenshotCaptured>| match shot.image.clone().try_into_dynamic() {
+                Ok(image) => match write_atomic(&path, &encode_png(&image.to_rgb8())) {
+                    Ok(()) => {
+                        info!("screenshot saved to {}", path.display());
+                        if let Some(done) = &done {
+                            done.store(true, Ordering::Release);
+                        }
+                    }
+                    Err(e) => error!("{e}"),
+                },
+                Err(e) => error!("cannot convert the screenshot: {e}"),
+            },
+        );
 }
 
 fn spawn_camera(mut commands: Commands) {
@@ -53,7 +134,11 @@ fn spawn_camera(mut commands: Commands) {
 }
 
 /// Opens the game window on `level_path` and runs until the window closes.
-pub fn run_game(level_path: &Path, quit_after_secs: Option<f64>) -> Result<(), CliError> {
+pub fn run_game(
+    level_path: &Path,
+    quit_after_secs: Option<f64>,
+    screenshot_on_quit: Option<PathBuf>,
+) -> Result<(), CliError> {
     let level = Level::load(level_path)?;
     let mut app = App::new();
     app.add_plugins(DefaultPlugins.set(WindowPlugin {
@@ -65,7 +150,14 @@ pub fn run_game(level_path: &Path, quit_after_secs: Option<f64>) -> Result<(), C
         ..default()
     }));
     app.add_plugins(EguiPlugin::default());
-    app.add_plugins((SimPlugin, CityViewPlugin, GamePlugin { quit_after_secs }));
+    app.add_plugins((
+        SimPlugin,
+        CityViewPlugin,
+        GamePlugin {
+            quit_after_secs,
+            screenshot_on_quit,
+        },
+    ));
     found_city(app.world_mut(), &level).map_err(|message| LevelError::Invalid {
         path: level_path.to_path_buf(),
         message,

@@ -20,7 +20,11 @@ use crate::sim::setup::{CityEpoch, CityLayout};
 /// Chunk rebuilds allowed per frame before the rest wait for the next frame.
 const CHUNK_BUDGET_PER_FRAME: usize = 64;
 
+/// Colour of the sky behind the city.
+pub const SKY: Color = Color::srgb(0.62, 0.74, 0.86);
+
 pub(super) fn plugin(app: &mut App) {
+    app.insert_resource(ClearColor(SKY));
     app.init_resource::<CityScene>();
     app.add_systems(
         Update,
@@ -126,13 +130,13 @@ fn rebuild_scene_on_new_city(
             };
             parent.spawn((
                 DirectionalLight {
-                    illuminance: 9_000.0,
+                    illuminance: 11_000.0,
                     shadow_maps_enabled: true,
                     ..default()
                 },
                 cascades.build(),
                 Transform::from_xyz(w * 0.5, 0.0, h * 0.5)
-                    .looking_to(Vec3::new(-0.55, -0.7, -0.35), Vec3::Y),
+                    .looking_to(Vec3::new(-0.6, -0.55, -0.45), Vec3::Y),
             ));
         })
         .id();

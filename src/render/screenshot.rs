@@ -185,7 +185,7 @@ pub fn view_transform(grid: &PatchGrid, view: ShotView, aspect: f32) -> Transfor
         }
         ShotView::Oblique => {
             let dir = Vec3::new(0.45, 0.75, 0.85).normalize();
-            Transform::from_translation(focus + dir * fit * 1.1).looking_at(focus, Vec3::Y)
+            Transform::from_translation(focus + dir * fit * 0.85).looking_at(focus, Vec3::Y)
         }
         ShotView::Street => {
             let start = Vec2::new(centre.x - span * 0.3, centre.y + span * 0.3);

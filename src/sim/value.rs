@@ -118,21 +118,26 @@ impl ValueContext<'_> {
                 t.road_density =
                     w.commercial_road_density * ((rd - pivot) / pivot).clamp(-1.5, 1.5);
                 t.road_proximity = w.commercial_road_proximity * frontage;
-                demand = (rd / (2.5 * pivot)).min(1.0) * hood.built;
+                // Agglomeration: dense neighbours raise the demand, so downtowns grow up
+                // where the network is densest.
+                let crowd = hood.mean_density.unwrap_or(0.0) / max_density;
+                demand = (rd / (1.25 * pivot)).min(1.0) * (0.4 * hood.built + 0.6 * crowd);
             }
             _ => {
                 let pivot = w.residential_road_pivot.max(1e-3);
                 t.road_density =
                     w.residential_road_density * ((pivot - rd) / pivot).clamp(-1.5, 0.5);
                 t.road_proximity = w.residential_road_proximity * set_back;
-                demand = 0.4 * hood.built * hood.built;
+                let crowd = hood.mean_density.unwrap_or(0.0) / max_density;
+                demand = 0.3 * hood.built * hood.built + 0.3 * crowd;
             }
         }
         t.cluster = w.cluster * hood.same - w.mixing * hood.other;
         let d = density as f32;
         if let Some(mean) = hood.mean_density {
-            // Small steps are fine; developers avoid standing far above or below their neighbours.
-            let gap = ((d - mean).abs() - 2.0).max(0.0);
+            // Small steps are fine, and taller districts tolerate taller steps;
+            // developers avoid standing far above or below their neighbours.
+            let gap = ((d - mean).abs() - (2.0 + 0.35 * mean)).max(0.0);
             t.disparity = -w.disparity * gap / max_density;
         }
         let target = 1.0 + demand * (max_density - 1.0);

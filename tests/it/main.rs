@@ -11,3 +11,5 @@ mod levels;
 #[cfg(feature = "gui")]
 mod render;
 mod roads;
+#[cfg(feature = "gui")]
+mod window;

@@ -9,19 +9,18 @@ fn shot_renders_a_city_in_land_use_colours() {
     let dir = std::env::temp_dir().join(format!("sprawl-shot-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("city.png");
+    // A dry map, so any saturated blue in the picture is a commercial block.
+    let level = dir.join("dry.ron");
+    std::fs::write(
+        &level,
+        "(size: (128, 128), seed: 2, terrain: Generated((seed: 4, water_level: 0.0, relief: 30.0)))",
+    )
+    .unwrap();
     let result = Command::new(env!("CARGO_BIN_EXE_sprawl"))
-        .args([
-            "shot",
-            "--level",
-            "levels/default.ron",
-            "--ticks",
-            "1500",
-            "--size",
-            "480x300",
-            "--view",
-            "overview",
-            "--out",
-        ])
+        .args(["shot", "--ticks", "1200", "--size", "480x300"])
+        .args(["--view", "overview", "--level"])
+        .arg(&level)
+        .arg("--out")
         .arg(&out)
         .output()
         .unwrap();
@@ -38,7 +37,7 @@ fn shot_renders_a_city_in_land_use_colours() {
         if r > g + 50 && r > b + 50 {
             red += 1;
         }
-        if b > r + 50 && b > g + 20 && b > 120 {
+        if b > 150 && b > r + 70 && b > g + 45 {
             blue += 1;
         }
         if g > r + 20 && g > b + 10 {
@@ -51,7 +50,7 @@ fn shot_renders_a_city_in_land_use_colours() {
     let n = 480 * 300;
     println!("red {red} blue {blue} green {green} dark {dark} of {n}");
     assert!(dark < n / 2, "not a black frame");
-    assert!(red > n / 100, "residential blocks visible: {red}");
-    assert!(blue > n / 400, "commercial blocks visible: {blue}");
+    assert!(red > n / 50, "residential blocks visible: {red}");
+    assert!(blue > n / 200, "commercial blocks visible: {blue}");
     assert!(green > n / 20, "terrain visible: {green}");
 }
