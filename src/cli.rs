@@ -41,7 +41,7 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Grow a city headless, then write DIR/map.png and DIR/stats.csv.
+    /// Grow a city headless (or continue a saved world), then write DIR/map.png, DIR/stats.csv and DIR/world.ron.
     Run(RunArgs),
     /// Grow a city headless and render it offscreen in 3D to a PNG (needs the `gui` feature).
     Shot(ShotArgs),
@@ -103,12 +103,20 @@ fn parse_size(text: &str) -> Result<(u32, u32), String> {
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// Level file (RON) to grow.
-    #[arg(long, value_name = "FILE")]
-    pub level: PathBuf,
+    #[arg(
+        long,
+        value_name = "FILE",
+        required_unless_present = "load",
+        conflicts_with = "load"
+    )]
+    pub level: Option<PathBuf>,
+    /// Continue a saved world (a world.ron) instead of founding a city from a level.
+    #[arg(long, value_name = "WORLD")]
+    pub load: Option<PathBuf>,
     /// Number of simulation ticks to run.
     #[arg(long, value_name = "N")]
     pub ticks: u32,
-    /// Folder to write map.png and stats.csv into (created if missing).
+    /// Folder to write map.png, stats.csv and world.ron into (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Seed of the agents' random streams; overrides the level's seed.
@@ -151,6 +159,9 @@ pub enum CliError {
     /// Rendering failed.
     #[error("rendering failed: {0}")]
     Render(String),
+    /// A world file could not be read or written.
+    #[error(transparent)]
+    Save(#[from] crate::io::save::SaveError),
 }
 
 /// Loads a level and founds its city in a fresh headless app.
@@ -177,6 +188,7 @@ pub fn city_app_from_level(
         path: path.to_path_buf(),
         message,
     })?;
+    app.insert_resource(crate::io::save::LevelSource(Some(path.to_path_buf())));
     Ok(app)
 }
 
@@ -209,9 +221,24 @@ pub fn shot(args: &ShotArgs) -> Result<(), CliError> {
     }
 }
 
-/// `sprawl run`: grows the city and writes the map and the statistics.
+/// `sprawl run`: grows the city and writes the map, the statistics and the world.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
-    let mut app = city_app(&args.level, args.seed, args.threads.map(|t| t as usize))?;
+    let threads = args.threads.map(|t| t as usize);
+    let mut app = match (&args.load, &args.level) {
+        (Some(world), _) => {
+            let save = crate::io::save::read_save(world)?;
+            let mut app = headless_app(threads);
+            crate::io::save::load_into(app.world_mut(), save, world)?;
+            app
+        }
+        (None, Some(level)) => city_app(level, args.seed, threads)?,
+        (None, None) => unreachable!("clap requires --level or --load"),
+    };
+    if let Some(seed) = args.seed.filter(|_| args.load.is_some()) {
+        return Err(CliError::Unsupported(format!(
+            "--seed {seed} cannot change a saved world; it keeps its own random streams"
+        )));
+    }
     app.world_mut().resource_mut::<StatsHistory>().every = args.stats_every;
     std::fs::create_dir_all(&args.out).map_err(|source| CliError::OutDir {
         path: args.out.clone(),
@@ -227,12 +254,10 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         }
     }
     write_outputs(&app, &args.out, args.scale)?;
+    crate::io::save::save_world(app.world(), &args.out.join("world.ron"))?;
     if !args.quiet {
-        eprintln!(
-            "wrote {}/map.png and {}/stats.csv",
-            args.out.display(),
-            args.out.display()
-        );
+        let out = args.out.display();
+        eprintln!("wrote {out}/map.png, {out}/stats.csv and {out}/world.ron");
     }
     Ok(())
 }

@@ -3,3 +3,4 @@
 pub mod atomic;
 pub mod level;
 pub mod map;
+pub mod save;

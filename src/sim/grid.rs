@@ -44,7 +44,23 @@ pub enum LandUse {
     Commercial = 2,
 }
 
+impl RoadClass {
+    /// The class stored as `byte`, if it is one.
+    pub fn from_byte(byte: u8) -> Option<Self> {
+        [RoadClass::None, RoadClass::Tertiary, RoadClass::Primary]
+            .get(byte as usize)
+            .copied()
+    }
+}
+
 impl LandUse {
+    /// The use stored as `byte`, if it is one.
+    pub fn from_byte(byte: u8) -> Option<Self> {
+        [LandUse::Empty, LandUse::Residential, LandUse::Commercial]
+            .get(byte as usize)
+            .copied()
+    }
+
     /// The developer kinds that build something, in a stable order.
     pub const BUILT: [LandUse; 2] = [LandUse::Residential, LandUse::Commercial];
 
@@ -74,6 +90,18 @@ pub enum Zone {
 }
 
 impl Zone {
+    /// The zone stored as `byte`, if it is one.
+    pub fn from_byte(byte: u8) -> Option<Self> {
+        [
+            Zone::Unzoned,
+            Zone::Residential,
+            Zone::Commercial,
+            Zone::NoBuild,
+        ]
+        .get(byte as usize)
+        .copied()
+    }
+
     /// Whether a developer of `kind` may build on a patch with this zone.
     pub fn allows(self, kind: LandUse) -> bool {
         match self {
@@ -81,6 +109,15 @@ impl Zone {
             Zone::Residential => kind == LandUse::Residential,
             Zone::Commercial => kind == LandUse::Commercial,
             Zone::NoBuild => false,
+        }
+    }
+
+    /// Index of `kind` in [`PatchGrid::honey`], if it is a built use.
+    pub fn honey_index(kind: LandUse) -> Option<usize> {
+        match kind {
+            LandUse::Residential => Some(0),
+            LandUse::Commercial => Some(1),
+            LandUse::Empty => None,
         }
     }
 
@@ -150,6 +187,9 @@ pub struct PatchGrid {
     pub road_style: Vec<u8>,
     /// Tick at which the patch was last built or raised (0 when never built).
     pub tick_built: Vec<u32>,
+    /// Painted attractors ("honey"), 0 to 255: index 0 draws residential
+    /// developers, index 1 commercial ones.
+    pub honey: [Vec<u8>; 2],
     /// Every plot ever committed; plot ids index this list (minus one).
     pub plots: Vec<Plot>,
     /// Flat indices of every road patch, in the order they were laid.
@@ -181,6 +221,7 @@ impl PatchGrid {
             zone: vec![Zone::Unzoned; n],
             road_style: vec![0; n],
             tick_built: vec![0; n],
+            honey: [vec![0; n], vec![0; n]],
             plots: Vec::new(),
             road_patches: Vec::new(),
             dirty_chunks: Vec::new(),
@@ -367,6 +408,8 @@ impl PatchGrid {
             h.write_u16(self.density[i]);
             h.write_u32(self.plot_id[i]);
             h.write_u32(self.tick_built[i]);
+            h.write_u8(self.honey[0][i]);
+            h.write_u8(self.honey[1][i]);
         }
         for plot in &self.plots {
             h.write_u32(plot.min.x as u32);

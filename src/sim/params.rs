@@ -93,6 +93,8 @@ pub struct ValueWeights {
     pub density_demand: f32,
     /// Bonus for building the land use a painted zone asks for. Default 1.0.
     pub zone: f32,
+    /// Pull of painted honey on the developer kind it attracts, at full strength. Default 1.5.
+    pub honey: f32,
 }
 
 impl Default for ValueWeights {
@@ -114,6 +116,7 @@ impl Default for ValueWeights {
             residential_road_proximity: 0.2,
             density_demand: 1.0,
             zone: 1.0,
+            honey: 1.5,
         }
     }
 }
@@ -315,6 +318,7 @@ impl ValueWeights {
             ),
             ("density_demand", self.density_demand),
             ("zone", self.zone),
+            ("honey", self.honey),
         ];
         for (name, v) in all {
             if !v.is_finite() {

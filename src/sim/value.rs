@@ -33,6 +33,8 @@ pub struct ValueTerms {
     pub demand: f32,
     /// Bonus from a painted zone asking for this use.
     pub zone: f32,
+    /// Pull of painted honey for this use.
+    pub honey: f32,
 }
 
 impl ValueTerms {
@@ -54,6 +56,7 @@ impl ValueTerms {
             + self.disparity
             + self.demand
             + self.zone
+            + self.honey
     }
 }
 
@@ -144,6 +147,9 @@ impl ValueContext<'_> {
         t.demand = w.density_demand * (1.0 - (d - target).abs() / max_density);
         if self.grid.zone[i].favours(kind) {
             t.zone = w.zone;
+        }
+        if let Some(h) = crate::sim::grid::Zone::honey_index(kind) {
+            t.honey = w.honey * self.grid.honey[h][i] as f32 / 255.0;
         }
         t
     }

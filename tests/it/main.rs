@@ -11,5 +11,6 @@ mod levels;
 #[cfg(feature = "gui")]
 mod render;
 mod roads;
+mod saves;
 #[cfg(feature = "gui")]
 mod window;
