@@ -99,7 +99,7 @@ pub struct AgentSave {
     pub position: (i32, i32),
     /// Its random stream, mid-sequence.
     pub rng: rand_chacha::ChaCha8Rng,
-    /// Developer idle counter (0 for road agents).
+    /// Developer idle ticks, or connector misses (0 for extenders).
     pub idle_ticks: u32,
 }
 
@@ -207,9 +207,10 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
             &AgentRng,
             Option<&Developer>,
             Option<&Extender>,
+            Option<&Connector>,
         )>()
         .ok_or(SaveError::NoCity)?;
-    for (id, pos, rng, dev, ext) in world_agents.iter(world) {
+    for (id, pos, rng, dev, ext, con) in world_agents.iter(world) {
         let kind = match (dev, ext) {
             (Some(d), _) if d.kind == LandUse::Commercial => AgentKind::Commercial,
             (Some(_), _) => AgentKind::Residential,
@@ -221,7 +222,7 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
             kind,
             position: (pos.0.x, pos.0.y),
             rng: rng.0.clone(),
-            idle_ticks: dev.map_or(0, |d| d.idle_ticks),
+            idle_ticks: dev.map_or(con.map_or(0, |c| c.misses), |d| d.idle_ticks),
         });
     }
     agents.sort_by_key(|a| a.id);
@@ -501,7 +502,9 @@ pub fn load_into(world: &mut World, save: WorldSave, path: &Path) -> Result<(), 
                 e.insert(Extender);
             }
             AgentKind::Connector => {
-                e.insert(Connector);
+                e.insert(Connector {
+                    misses: a.idle_ticks,
+                });
             }
             AgentKind::Residential | AgentKind::Commercial => {
                 let kind = if a.kind == AgentKind::Commercial {

@@ -20,7 +20,10 @@ pub struct Extender;
 
 /// A road connector: wanders the network and closes loops where it is too roundabout.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Connector;
+pub struct Connector {
+    /// Proposals in a row that came to nothing; after a while it moves to the city's edge.
+    pub misses: u32,
+}
 
 /// A building developer of one land use.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -167,7 +170,7 @@ pub fn sync_agent_population(
             let mut entity = commands.spawn((AgentId(id), Position(pos), AgentRng(rng)));
             match kind {
                 AgentKind::Extender => entity.insert(Extender),
-                AgentKind::Connector => entity.insert(Connector),
+                AgentKind::Connector => entity.insert(Connector::default()),
                 AgentKind::Residential => entity.insert(Developer {
                     kind: LandUse::Residential,
                     idle_ticks: 0,

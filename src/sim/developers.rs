@@ -8,7 +8,7 @@ use bevy::prelude::*;
 use rand::Rng;
 
 use crate::sim::agents::{AgentId, AgentRng, Developer, Position};
-use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, Plot};
+use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, Plot, Zone};
 use crate::sim::params::SimParams;
 use crate::sim::roads::style_at;
 use crate::sim::schedule::SimClock;
@@ -33,11 +33,10 @@ pub fn run_developers(
     for (_, mut pos, mut rng, mut dev) in order {
         let rng = &mut rng.0;
         if dev.idle_ticks >= RESTLESS_AFTER && !grid.road_patches.is_empty() {
-            let i = grid.road_patches[rng.random_range(0..grid.road_patches.len())];
-            pos.0 = grid.position(i as usize);
+            pos.0 = relocate(&grid, dev.kind, rng);
             dev.idle_ticks = 0;
         }
-        pos.0 = hop(&grid, &params, pos.0, rng);
+        pos.0 = hop(&grid, &params, dev.kind, pos.0, rng);
         let site = Site {
             grid: &mut grid,
             params: &params,
@@ -53,19 +52,59 @@ pub fn run_developers(
     }
 }
 
-/// A random hop that keeps the developer within its roaming distance of a road.
-fn hop(grid: &PatchGrid, params: &SimParams, pos: IVec2, rng: &mut impl Rng) -> IVec2 {
+/// A random hop that keeps the developer within its roaming distance of a
+/// road. Of a few candidate hops it takes the one with the most honey for
+/// its kind, so painted honey draws developers in.
+fn hop(
+    grid: &PatchGrid,
+    params: &SimParams,
+    kind: LandUse,
+    pos: IVec2,
+    rng: &mut impl Rng,
+) -> IVec2 {
     let r = params.developer_hop as i32;
-    let next = pos + IVec2::new(rng.random_range(-r..=r), rng.random_range(-r..=r));
-    match grid.try_index(next) {
-        Some(i)
-            if !grid.water[i] && grid.road_distance[i] as u32 <= params.developer_roam_distance =>
-        {
-            next
+    let honey = Zone::honey_index(kind).map(|h| &grid.honey[h]);
+    let mut best: Option<(u8, IVec2)> = None;
+    for _ in 0..HOP_CANDIDATES {
+        let next = pos + IVec2::new(rng.random_range(-r..=r), rng.random_range(-r..=r));
+        let Some(i) = grid.try_index(next) else {
+            continue;
+        };
+        if grid.water[i] || grid.road_distance[i] as u32 > params.developer_roam_distance {
+            continue;
         }
-        _ => pos,
+        let sweet = honey.map_or(0, |h| h[i]);
+        if best.is_none_or(|(b, _)| sweet > b) {
+            best = Some((sweet, next));
+        }
     }
+    best.map_or(pos, |(_, p)| p)
 }
+
+/// A road patch somewhere in the city for a restless developer: the
+/// sweetest of a few random ones, so honey draws developers from afar.
+fn relocate(grid: &PatchGrid, kind: LandUse, rng: &mut impl Rng) -> IVec2 {
+    let honey = Zone::honey_index(kind).map(|h| &grid.honey[h]);
+    let mut best = (0u8, grid.road_patches[0]);
+    for n in 0..RELOCATE_CANDIDATES {
+        let i = grid.road_patches[rng.random_range(0..grid.road_patches.len())];
+        let sweet = grid
+            .window(grid.position(i as usize), 3)
+            .map(|q| honey.map_or(0, |h| h[grid.index(q)]))
+            .max()
+            .unwrap_or(0);
+        if n == 0 || sweet > best.0 {
+            best = (sweet, i);
+        }
+    }
+    grid.position(best.1 as usize)
+}
+
+/// Road patches a restless developer weighs before moving.
+const RELOCATE_CANDIDATES: usize = 4;
+
+/// Candidate hops a developer weighs each tick.
+const HOP_CANDIDATES: usize = 3;
 
 /// Whether `p` lies within `reach` patches straight ahead of a dead-end road:
 /// that corridor is kept free so the road can always be extended.

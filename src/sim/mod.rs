@@ -13,6 +13,7 @@ pub mod setup;
 pub mod stats;
 pub mod terrain;
 pub mod value;
+pub mod zoning;
 
 use bevy::prelude::*;
 

@@ -88,8 +88,11 @@ impl SearchScratch {
 /// Where a road search should end.
 #[derive(Clone, Copy)]
 pub enum RoadGoal<'a> {
-    /// Next to any road patch (extenders): guided by the road-distance stamps.
-    AnyRoad,
+    /// Next to a road patch that `accept` takes (extenders), guided by the road-distance stamps.
+    AnyRoad {
+        /// Which road patches the new segment may join.
+        accept: &'a dyn Fn(IVec2) -> bool,
+    },
     /// Next to a road patch that `accept` takes (connectors), guided by the
     /// Manhattan distance to `target`.
     Toward {
@@ -181,7 +184,7 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
 
     fn heuristic(&self, p: IVec2, goal: RoadGoal) -> u32 {
         match goal {
-            RoadGoal::AnyRoad => {
+            RoadGoal::AnyRoad { .. } => {
                 let d = self.grid.road_distance[self.grid.index(p)];
                 if d == UNSTAMPED {
                     STEP * 4 * self.max_len
@@ -199,10 +202,10 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
     /// The road patch next to `p` that the goal accepts, if any (fixed neighbour order).
     fn joins(&self, p: IVec2, goal: RoadGoal) -> Option<IVec2> {
         match goal {
-            RoadGoal::AnyRoad => ORTHOGONAL
+            RoadGoal::AnyRoad { accept } => ORTHOGONAL
                 .iter()
                 .map(|d| p + *d)
-                .find(|q| self.grid.is_road_at(*q)),
+                .find(|q| self.grid.is_road_at(*q) && accept(*q)),
             RoadGoal::Toward { accept, .. } => ORTHOGONAL
                 .iter()
                 .map(|d| p + *d)

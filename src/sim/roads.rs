@@ -272,8 +272,16 @@ fn propose_extension(
         slope_cost: params.slope_cost,
         max_len: params.max_segment_length,
     };
+    let spacing = params.min_intersection_spacing as i32;
+    let well_spaced = |q: IVec2| spacing == 0 || !intersection_near(grid, q, spacing);
     let (path, join) = search
-        .find(scratch, &[start], RoadGoal::AnyRoad)
+        .find(
+            scratch,
+            &[start],
+            RoadGoal::AnyRoad {
+                accept: &well_spaced,
+            },
+        )
         .ok_or(Rejection::NoPath)?;
     check_segment(grid, layout, params, &path, path[0], &[join])?;
     Ok(path)
@@ -307,30 +315,54 @@ pub fn run_connectors(
     clock: Res<SimClock>,
     mut stats: ResMut<CityStats>,
     mut scratch: Local<[SearchScratch; 2]>,
-    mut agents: Query<(&AgentId, &mut Position, &mut AgentRng), With<Connector>>,
+    mut agents: Query<(&AgentId, &mut Position, &mut AgentRng, &mut Connector)>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
     order.sort_unstable_by_key(|(id, ..)| **id);
-    for (_, mut pos, mut rng) in order {
+    for (_, mut pos, mut rng, mut connector) in order {
+        if connector.misses >= RESTLESS_CONNECTOR && !grid.road_patches.is_empty() {
+            pos.0 = newest_road(&grid, &mut rng.0);
+            connector.misses = 0;
+        }
         if !grid.is_road_at(pos.0) {
             pos.0 = layout.spawn_points[rng.0.random_range(0..layout.spawn_points.len())];
             continue;
         }
         for _ in 0..params.connector_steps {
             pos.0 = wander_road(&grid, pos.0, &mut rng.0);
+            // Dead ends are where the network most needs another way out.
+            if grid.road_neighbours(pos.0) == 1 {
+                break;
+            }
         }
         let Some(target) = sample_road(&grid, &params, pos.0, &mut rng.0) else {
             continue;
         };
         match propose_connection(&grid, &layout, &params, &mut scratch, pos.0, target) {
-            Ok(None) => {}
+            Ok(None) => connector.misses += 1,
             Ok(Some(path)) => {
                 commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
                 stats.connector_segments += 1;
+                connector.misses = 0;
             }
-            Err(why) => stats.reject(why),
+            Err(why) => {
+                stats.connector_rejections[why as usize] += 1;
+                connector.misses += 1;
+            }
         }
     }
+}
+
+/// Proposals in a row without a new segment before a connector moves on.
+const RESTLESS_CONNECTOR: u32 = 12;
+
+/// A random road patch among the most recently laid: the growing edge of
+/// the city, where open land still leaves room for new links.
+fn newest_road(grid: &PatchGrid, rng: &mut impl Rng) -> IVec2 {
+    let n = grid.road_patches.len();
+    let recent = (n / 5).max(1);
+    let i = grid.road_patches[n - 1 - rng.random_range(0..recent)];
+    grid.position(i as usize)
 }
 
 /// One step along the road network to a random road neighbour.
@@ -395,10 +427,13 @@ fn propose_connection(
         .ceil()
         .min(MAX_NETWORK_SEARCH as f32) as u32;
     network_distances(grid, network, from, reach as i32, reach);
+    let spacing = params.min_intersection_spacing as i32;
     let poorly_connected = |q: IVec2| {
         let m = (q - from).abs();
         let manhattan = (m.x + m.y) as f32;
-        manhattan >= 2.0 && network.reached(q).is_none_or(|d| d as f32 > k * manhattan)
+        manhattan >= 2.0
+            && network.reached(q).is_none_or(|d| d as f32 > k * manhattan)
+            && (spacing == 0 || !intersection_near(grid, q, spacing))
     };
     if !poorly_connected(to) {
         return Ok(None);

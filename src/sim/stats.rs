@@ -52,8 +52,10 @@ pub struct CityStats {
     pub population: [u64; 3],
     /// Sum of the elevation of every built patch, for the city's mean elevation.
     pub built_elevation_sum: f64,
-    /// Segments turned down, per [`Rejection`] reason.
+    /// Extender segments turned down, per [`Rejection`] reason.
     pub rejections: [u32; 5],
+    /// Connector segments turned down, per [`Rejection`] reason.
+    pub connector_rejections: [u32; 5],
     /// Plots demolished because a road was cut through them.
     pub demolished: u32,
     /// Sum of the value of every built patch when it was last built or raised.

@@ -143,14 +143,16 @@ impl ValueContext<'_> {
             let gap = ((d - mean).abs() - (2.0 + 0.35 * mean)).max(0.0);
             t.disparity = -w.disparity * gap / max_density;
         }
+        let sweet = crate::sim::grid::Zone::honey_index(kind)
+            .map_or(0.0, |h| self.grid.honey[h][i] as f32 / 255.0);
+        // Honey also raises the demand for density: painted honey grows a dense district.
+        let demand = (demand + 0.5 * sweet).min(1.0);
         let target = 1.0 + demand * (max_density - 1.0);
         t.demand = w.density_demand * (1.0 - (d - target).abs() / max_density);
         if self.grid.zone[i].favours(kind) {
             t.zone = w.zone;
         }
-        if let Some(h) = crate::sim::grid::Zone::honey_index(kind) {
-            t.honey = w.honey * self.grid.honey[h][i] as f32 / 255.0;
-        }
+        t.honey = w.honey * sweet;
         t
     }
 

@@ -14,3 +14,4 @@ mod roads;
 mod saves;
 #[cfg(feature = "gui")]
 mod window;
+mod zoning;

@@ -1,0 +1,276 @@
+//! Painting by hand steers the agents (the paper's "specify attributes
+//! within a local context"), and every painting action can be undone.
+
+use bevy::math::IVec2;
+use sprawl::sim::grid::{LandUse, PatchGrid, Zone};
+use sprawl::sim::metrics::network_shape;
+use sprawl::sim::params::{RoadStyle, SimParams};
+use sprawl::sim::setup::{CityLayout, found_city};
+use sprawl::sim::stats::CityStats;
+use sprawl::sim::zoning::{PaintHistory, PaintTool, Stroke, add_city_seed, inspect};
+use sprawl::sim::{headless_app, step};
+
+use crate::common::small_level;
+
+fn founded() -> bevy::prelude::App {
+    let mut app = headless_app(Some(2));
+    found_city(app.world_mut(), &small_level()).unwrap();
+    app
+}
+
+fn paint(
+    app: &mut bevy::prelude::App,
+    tool: PaintTool,
+    centre: IVec2,
+    radius: f32,
+) -> sprawl::sim::zoning::PaintEdit {
+    let world = app.world_mut();
+    let mut layout = world.resource::<CityLayout>().clone();
+    let mut stroke = Stroke::default();
+    stroke.dab(
+        &mut world.resource_mut::<PatchGrid>(),
+        &mut layout,
+        tool,
+        centre,
+        radius,
+    );
+    world.insert_resource(layout);
+    stroke.finish()
+}
+
+#[test]
+fn a_painted_no_build_area_stays_empty() {
+    let mut app = founded();
+    let centre = IVec2::new(80, 58);
+    paint(&mut app, PaintTool::Zone(Zone::NoBuild), centre, 12.0);
+    step(&mut app, 1500);
+    let g = app.world().resource::<PatchGrid>();
+    let (mut inside, mut built_around) = (0, 0);
+    for i in 0..g.len() {
+        let d = (g.position(i) - centre).as_vec2().length();
+        if d <= 12.0 {
+            inside += 1;
+            assert_eq!(
+                g.land_use[i],
+                LandUse::Empty,
+                "built in the no-build area at {}",
+                g.position(i)
+            );
+            assert!(
+                !g.is_road(i),
+                "road in the no-build area at {}",
+                g.position(i)
+            );
+        } else if d <= 24.0 && g.land_use[i] != LandUse::Empty {
+            built_around += 1;
+        }
+    }
+    assert!(inside > 400);
+    assert!(
+        built_around > 100,
+        "the city grew right up to it: {built_around}"
+    );
+}
+
+#[test]
+fn a_painted_commercial_zone_ends_up_mostly_commercial() {
+    let mut app = founded();
+    let centre = IVec2::new(64, 64);
+    paint(&mut app, PaintTool::Zone(Zone::Commercial), centre, 14.0);
+    step(&mut app, 1500);
+    let g = app.world().resource::<PatchGrid>();
+    let (mut com, mut built) = (0u32, 0u32);
+    for i in 0..g.len() {
+        if g.zone[i] == Zone::Commercial && g.land_use[i] != LandUse::Empty {
+            built += 1;
+            com += (g.land_use[i] == LandUse::Commercial) as u32;
+        }
+    }
+    println!("commercial zone: {com} of {built} built patches commercial");
+    assert!(built > 200, "{built}");
+    assert!(com as f32 >= 0.9 * built as f32, "{com} of {built}");
+}
+
+#[test]
+fn honey_draws_its_developers() {
+    let spot = IVec2::new(64, 44);
+    let measure = |honey: bool| {
+        let mut app = founded();
+        if honey {
+            let tool = PaintTool::Honey {
+                kind: LandUse::Commercial,
+                strength: 255,
+            };
+            paint(&mut app, tool, spot, 10.0);
+        }
+        step(&mut app, 1200);
+        let g = app.world().resource::<PatchGrid>();
+        let (mut patches, mut people, mut built) = (0u32, 0u32, 0u32);
+        for p in g.window(spot, 8) {
+            let i = g.index(p);
+            built += (g.land_use[i] != LandUse::Empty) as u32;
+            if g.land_use[i] == LandUse::Commercial {
+                patches += 1;
+                people += g.density[i] as u32;
+            }
+        }
+        (patches as f32 / built.max(1) as f32, people)
+    };
+    let (plain, honeyed) = (measure(false), measure(true));
+    println!(
+        "commercial share and population near the spot: {plain:?} without honey, {honeyed:?} with"
+    );
+    assert!(honeyed.0 > plain.0 + 0.15, "share {plain:?} vs {honeyed:?}");
+    assert!(
+        honeyed.1 as f32 > 1.5 * plain.1 as f32,
+        "population {plain:?} vs {honeyed:?}"
+    );
+}
+
+#[test]
+fn undo_and_redo_restore_every_painted_layer() {
+    let mut app = founded();
+    let mut history = PaintHistory::default();
+    let original = app.world().resource::<PatchGrid>().digest();
+    let tools = [
+        PaintTool::Zone(Zone::Residential),
+        PaintTool::Honey {
+            kind: LandUse::Residential,
+            strength: 200,
+        },
+        PaintTool::RoadStyle(RoadStyle {
+            grid_spacing: 5,
+            grid_deviation: 0.0,
+        }),
+        PaintTool::Eraser,
+    ];
+    let mut digests = vec![original];
+    for (n, tool) in tools.into_iter().enumerate() {
+        let edit = paint(&mut app, tool, IVec2::new(40 + 6 * n as i32, 50), 8.0);
+        assert!(!edit.is_empty());
+        history.push(edit);
+        digests.push(app.world().resource::<PatchGrid>().digest());
+    }
+    for k in (0..tools.len()).rev() {
+        assert!(history.undo(&mut app.world_mut().resource_mut::<PatchGrid>()));
+        assert_eq!(app.world().resource::<PatchGrid>().digest(), digests[k]);
+    }
+    assert!(!history.undo(&mut app.world_mut().resource_mut::<PatchGrid>()));
+    for expected in &digests[1..] {
+        assert!(history.redo(&mut app.world_mut().resource_mut::<PatchGrid>()));
+        assert_eq!(app.world().resource::<PatchGrid>().digest(), *expected);
+    }
+}
+
+#[test]
+fn a_painted_grid_region_lays_grid_roads() {
+    let mut app = founded();
+    let style = RoadStyle {
+        grid_spacing: 6,
+        grid_deviation: 0.0,
+    };
+    paint(
+        &mut app,
+        PaintTool::RoadStyle(style),
+        IVec2::new(64, 64),
+        60.0,
+    );
+    step(&mut app, 1200);
+    let g = app.world().resource::<PatchGrid>();
+    let origin = app.world().resource::<CityLayout>().grid_origin;
+    let (mut on, mut total) = (0, 0);
+    for &i in &g.road_patches {
+        let p = g.position(i as usize);
+        if (p - IVec2::new(64, 64)).as_vec2().length() < 50.0 {
+            total += 1;
+            let r = p - origin;
+            on += (style.grid_offset(r.x, r.y) == 0) as u32;
+        }
+    }
+    assert!(total > 100);
+    assert_eq!(
+        on, total,
+        "every road in the painted grid region is on the grid"
+    );
+}
+
+#[test]
+fn an_extra_seed_starts_a_second_town() {
+    let mut app = founded();
+    let world = app.world_mut();
+    let params = world.resource::<SimParams>().clone();
+    let mut layout = world.resource::<CityLayout>().clone();
+    let mut stats = world.resource::<CityStats>().clone();
+    let mut grid = world.resource_mut::<PatchGrid>();
+    assert!(
+        add_city_seed(
+            &mut grid,
+            &mut layout,
+            &params,
+            &mut stats,
+            IVec2::new(-3, 4),
+            0
+        )
+        .is_err()
+    );
+    add_city_seed(
+        &mut grid,
+        &mut layout,
+        &params,
+        &mut stats,
+        IVec2::new(24, 100),
+        0,
+    )
+    .unwrap();
+    world.insert_resource(layout);
+    world.insert_resource(stats);
+    let before = network_shape(app.world().resource::<PatchGrid>()).components;
+    assert_eq!(before, 2);
+    step(&mut app, 400);
+    let g = app.world().resource::<PatchGrid>();
+    let near_new = g
+        .window(IVec2::new(24, 100), 12)
+        .filter(|p| g.land_use[g.index(*p)] != LandUse::Empty)
+        .count();
+    assert!(
+        near_new > 20,
+        "the second town grew: {near_new} built patches"
+    );
+}
+
+#[test]
+fn the_inspector_explains_the_value() {
+    let mut app = founded();
+    step(&mut app, 600);
+    let world = app.world();
+    let g = world.resource::<PatchGrid>();
+    let i = (0..g.len())
+        .find(|&i| g.land_use[i] == LandUse::Commercial)
+        .unwrap();
+    let report = inspect(
+        g,
+        world.resource::<SimParams>(),
+        world.resource::<CityLayout>(),
+        world.resource::<CityStats>(),
+        g.position(i),
+    )
+    .unwrap();
+    assert_eq!(report.land_use, LandUse::Commercial);
+    assert!(report.density >= 1);
+    let t = report.commercial;
+    let sum = t.water
+        + t.elevation
+        + t.road_density
+        + t.road_proximity
+        + t.cluster
+        + t.disparity
+        + t.demand
+        + t.zone
+        + t.honey;
+    assert!((sum - t.total()).abs() < 1e-5);
+    assert_eq!(report.value, g.value[i], "the recorded value is shown");
+    assert!(
+        t.road_proximity > 0.0 && t.land() > 0.0,
+        "the terms say why: {t:?}"
+    );
+}
