@@ -11,3 +11,5 @@ pub mod game;
 pub mod io;
 pub mod render;
 pub mod sim;
+#[cfg(feature = "gui")]
+pub mod ui;

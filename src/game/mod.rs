@@ -153,6 +153,7 @@ pub fn run_game(
     app.add_plugins((
         SimPlugin,
         CityViewPlugin,
+        crate::ui::OverseerUiPlugin,
         GamePlugin {
             quit_after_secs,
             screenshot_on_quit,
@@ -162,6 +163,7 @@ pub fn run_game(
         path: level_path.to_path_buf(),
         message,
     })?;
+    app.insert_resource(crate::io::save::LevelSource(Some(level_path.to_path_buf())));
     match app.run() {
         AppExit::Success => Ok(()),
         AppExit::Error(code) => Err(CliError::Render(format!(

@@ -55,7 +55,16 @@ impl Default for OverseerCamera {
 
 /// Registers the camera systems.
 pub fn plugin(app: &mut App) {
+    app.init_resource::<CameraInputLock>();
     app.add_systems(Update, (frame_new_city, steer_camera).chain());
+}
+
+/// Set by the overseer tools while a brush or click tool owns the left mouse button;
+/// the camera then orbits and looks with the right button only.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CameraInputLock {
+    /// The left mouse button belongs to a tool.
+    pub left_button: bool,
 }
 
 /// Ground height under world point (x, z), or the water surface, whichever is higher.
@@ -115,6 +124,7 @@ fn steer_camera(
     motion: Res<AccumulatedMouseMotion>,
     scroll: Res<AccumulatedMouseScroll>,
     egui: Option<Res<EguiWantsInput>>,
+    lock: Res<CameraInputLock>,
     grid: Option<Res<PatchGrid>>,
     layout: Option<Res<CityLayout>>,
     mut cameras: Query<(&mut OverseerCamera, &mut Transform)>,
@@ -122,6 +132,7 @@ fn steer_camera(
     let (Some(grid), Some(layout)) = (grid, layout) else {
         return;
     };
+    let left = buttons.pressed(MouseButton::Left) && !lock.left_button;
     let pointer_free = egui.as_ref().is_none_or(|e| !e.wants_any_pointer_input());
     let keys_free = egui.as_ref().is_none_or(|e| !e.wants_any_keyboard_input());
     let dt = time.delta_secs().min(0.1);
@@ -153,8 +164,7 @@ fn steer_camera(
                 }
             }
         }
-        let drag = pointer_free
-            && (buttons.pressed(MouseButton::Left) || buttons.pressed(MouseButton::Right));
+        let drag = pointer_free && (left || buttons.pressed(MouseButton::Right));
         let look = if drag { motion.delta } else { Vec2::ZERO };
         let wheel = if pointer_free { scroll.delta.y } else { 0.0 };
         match cam.mode {

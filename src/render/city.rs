@@ -12,7 +12,7 @@ use bevy::light::CascadeShadowConfigBuilder;
 use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 
-use crate::render::geometry::{self, MeshData, world_height};
+use crate::render::geometry::{self, MeshData, Overlay, world_height};
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
 use crate::sim::setup::{CityEpoch, CityLayout};
@@ -26,10 +26,92 @@ pub const SKY: Color = Color::srgb(0.62, 0.74, 0.86);
 pub(super) fn plugin(app: &mut App) {
     app.insert_resource(ClearColor(SKY));
     app.init_resource::<CityScene>();
+    app.init_resource::<ViewSettings>();
     app.add_systems(
         Update,
-        (rebuild_scene_on_new_city, rebuild_dirty_chunks).chain(),
+        (
+            rebuild_scene_on_new_city,
+            rebuild_dirty_chunks,
+            recolour_terrain,
+            show_buildings,
+        )
+            .chain(),
     );
+}
+
+/// What the player chose to see.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct ViewSettings {
+    /// What the terrain is coloured by.
+    pub overlay: Overlay,
+    /// Whether buildings and roads are drawn (hide them to read an overlay).
+    pub show_buildings: bool,
+}
+
+impl Default for ViewSettings {
+    fn default() -> Self {
+        Self {
+            overlay: Overlay::None,
+            show_buildings: true,
+        }
+    }
+}
+
+/// Seconds between overlay refreshes while the city changes under it.
+const OVERLAY_REFRESH_SECS: f32 = 1.0;
+
+fn recolour_terrain(
+    time: Res<Time<Real>>,
+    settings: Res<ViewSettings>,
+    grid: Option<Res<PatchGrid>>,
+    layout: Option<Res<CityLayout>>,
+    params: Option<Res<SimParams>>,
+    mut scene: ResMut<CityScene>,
+    mut meshes: ResMut<Assets<Mesh>>,
+) {
+    let (Some(grid), Some(layout), Some(params)) = (grid, layout, params) else {
+        return;
+    };
+    let Some(handle) = scene.terrain.clone() else {
+        return;
+    };
+    let now = time.elapsed_secs();
+    let changed = scene.shown_overlay != Some(settings.overlay);
+    let stale =
+        settings.overlay != Overlay::None && now - scene.overlay_time > OVERLAY_REFRESH_SECS;
+    if !changed && !stale {
+        return;
+    }
+    scene.shown_overlay = Some(settings.overlay);
+    scene.overlay_time = now;
+    let colours = geometry::terrain_colours(
+        &grid,
+        settings.overlay,
+        layout.relief,
+        layout.water_level,
+        params.max_density,
+        scene.terrain_step,
+    );
+    if let Some(mut mesh) = meshes.get_mut(&handle) {
+        mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, colours);
+    }
+}
+
+fn show_buildings(
+    settings: Res<ViewSettings>,
+    mut chunks: Query<&mut Visibility, With<CityChunk>>,
+) {
+    if !settings.is_changed() {
+        return;
+    }
+    let v = if settings.show_buildings {
+        Visibility::Inherited
+    } else {
+        Visibility::Hidden
+    };
+    for mut vis in &mut chunks {
+        *vis = v;
+    }
 }
 
 /// Scene entities of the current city.
@@ -45,6 +127,10 @@ pub struct CityScene {
     /// Triangles in all chunk meshes.
     pub triangles: usize,
     chunk_triangles: HashMap<(u32, u32), usize>,
+    terrain: Option<Handle<Mesh>>,
+    terrain_step: u32,
+    shown_overlay: Option<Overlay>,
+    overlay_time: f32,
 }
 
 /// Marks the root entity of the city scene.
@@ -114,10 +200,14 @@ fn rebuild_scene_on_new_city(
         ..default()
     });
     let water_y = world_height(layout.water_level) + 0.02;
+    let terrain_handle = meshes.add(to_mesh(terrain));
+    scene.terrain = Some(terrain_handle.clone());
+    scene.terrain_step = step;
+    scene.shown_overlay = None;
     let root = commands
         .spawn((CitySceneRoot, Transform::default(), Visibility::default()))
         .with_children(|parent| {
-            parent.spawn((Mesh3d(meshes.add(to_mesh(terrain))), MeshMaterial3d(ground)));
+            parent.spawn((Mesh3d(terrain_handle), MeshMaterial3d(ground)));
             parent.spawn((
                 Mesh3d(meshes.add(Plane3d::new(Vec3::Y, Vec2::new(w / 2.0, h / 2.0)))),
                 MeshMaterial3d(water),
@@ -150,6 +240,7 @@ fn rebuild_scene_on_new_city(
 
 fn rebuild_dirty_chunks(
     mut commands: Commands,
+    settings: Res<ViewSettings>,
     grid: Option<ResMut<PatchGrid>>,
     params: Option<Res<SimParams>>,
     mut scene: ResMut<CityScene>,
@@ -197,6 +288,11 @@ fn rebuild_dirty_chunks(
                         CityChunk(c),
                         Mesh3d(mesh),
                         MeshMaterial3d(scene.material.clone()),
+                        if settings.show_buildings {
+                            Visibility::Inherited
+                        } else {
+                            Visibility::Hidden
+                        },
                     ))
                     .id();
                 commands.entity(root).add_child(e);
@@ -205,6 +301,13 @@ fn rebuild_dirty_chunks(
         }
     }
     scene.last_rebuild_ms = started.elapsed().as_secs_f32() * 1000.0;
+}
+
+impl CityScene {
+    /// Recolours the terrain overlay on the next frame (after painting).
+    pub fn refresh_overlay(&mut self) {
+        self.shown_overlay = None;
+    }
 }
 
 /// Whether every chunk of the current city has been built.

@@ -272,3 +272,166 @@ pub fn all_chunks(grid: &PatchGrid, max_density: u16) -> Vec<((u32, u32), MeshDa
         .map(|c| (c, chunk_mesh(grid, c, max_density)))
         .collect()
 }
+
+/// What the terrain is coloured by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Overlay {
+    /// Natural ground colours.
+    #[default]
+    None,
+    /// Land value of each patch (low dark blue to high yellow).
+    LandValue,
+    /// Distance to the nearest road (near green to far red).
+    RoadDistance,
+    /// Building density (none dark to dense white).
+    Density,
+    /// Elevation (low dark to high light), water blue.
+    Elevation,
+    /// Painted zones, no-build, road-style regions and honey.
+    Zones,
+}
+
+impl Overlay {
+    /// Every overlay, in menu order.
+    pub const ALL: [Overlay; 6] = [
+        Overlay::None,
+        Overlay::LandValue,
+        Overlay::RoadDistance,
+        Overlay::Density,
+        Overlay::Elevation,
+        Overlay::Zones,
+    ];
+
+    /// Menu label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Overlay::None => "None",
+            Overlay::LandValue => "Land value",
+            Overlay::RoadDistance => "Road distance",
+            Overlay::Density => "Density",
+            Overlay::Elevation => "Elevation",
+            Overlay::Zones => "Painted zones",
+        }
+    }
+
+    /// Legend entries: (sRGB colour, meaning).
+    pub fn legend(self) -> Vec<([u8; 3], String)> {
+        match self {
+            Overlay::None => vec![],
+            Overlay::LandValue => ramp_legend(VALUE_RAMP, "low value", "high value"),
+            Overlay::RoadDistance => ramp_legend(DISTANCE_RAMP, "on a road", "16+ patches away"),
+            Overlay::Density => ramp_legend(DENSITY_RAMP, "empty", "densest"),
+            Overlay::Elevation => ramp_legend(ELEVATION_RAMP, "lowest land", "highest land"),
+            Overlay::Zones => vec![
+                (ZONE_RESIDENTIAL, "residential zone".into()),
+                (ZONE_COMMERCIAL, "commercial zone".into()),
+                (ZONE_NO_BUILD, "no-build".into()),
+                (ZONE_GRID, "road-style region".into()),
+                (HONEY_RESIDENTIAL, "honey for residential".into()),
+                (HONEY_COMMERCIAL, "honey for commercial".into()),
+            ],
+        }
+    }
+}
+
+const VALUE_RAMP: [[u8; 3]; 3] = [[20, 30, 90], [40, 160, 130], [250, 230, 60]];
+const DISTANCE_RAMP: [[u8; 3]; 3] = [[40, 170, 60], [230, 210, 60], [200, 50, 40]];
+const DENSITY_RAMP: [[u8; 3]; 3] = [[30, 30, 40], [200, 90, 40], [255, 250, 240]];
+const ELEVATION_RAMP: [[u8; 3]; 3] = [[40, 60, 30], [140, 150, 90], [245, 245, 235]];
+const ZONE_RESIDENTIAL: [u8; 3] = [230, 120, 120];
+const ZONE_COMMERCIAL: [u8; 3] = [110, 140, 240];
+const ZONE_NO_BUILD: [u8; 3] = [60, 60, 60];
+const ZONE_GRID: [u8; 3] = [200, 200, 120];
+const HONEY_RESIDENTIAL: [u8; 3] = [255, 170, 40];
+const HONEY_COMMERCIAL: [u8; 3] = [60, 220, 230];
+
+fn ramp_legend(ramp: [[u8; 3]; 3], low: &str, high: &str) -> Vec<([u8; 3], String)> {
+    vec![
+        (ramp[0], low.into()),
+        (ramp[1], String::new()),
+        (ramp[2], high.into()),
+    ]
+}
+
+fn ramp(colours: [[u8; 3]; 3], t: f32) -> [u8; 3] {
+    let t = t.clamp(0.0, 1.0) * 2.0;
+    let (a, b, u) = if t < 1.0 {
+        (colours[0], colours[1], t)
+    } else {
+        (colours[1], colours[2], t - 1.0)
+    };
+    [0, 1, 2].map(|k| (a[k] as f32 + (b[k] as f32 - a[k] as f32) * u) as u8)
+}
+
+/// Colour of patch `i` under `overlay` (sRGB), or `None` for the natural ground colour.
+pub fn overlay_colour(
+    grid: &PatchGrid,
+    overlay: Overlay,
+    i: usize,
+    relief: f32,
+    max_density: u16,
+) -> Option<[u8; 3]> {
+    let water = [38, 78, 140];
+    Some(match overlay {
+        Overlay::None => return None,
+        _ if grid.water[i] && overlay != Overlay::Zones => water,
+        Overlay::LandValue => ramp(VALUE_RAMP, (grid.value[i] / 2.5).max(0.0)),
+        Overlay::RoadDistance => ramp(DISTANCE_RAMP, grid.road_distance[i].min(16) as f32 / 16.0),
+        Overlay::Density => ramp(
+            DENSITY_RAMP,
+            grid.density[i] as f32 / max_density.max(1) as f32,
+        ),
+        Overlay::Elevation => ramp(ELEVATION_RAMP, grid.elevation[i] / relief.max(1e-3)),
+        Overlay::Zones => {
+            let base = match grid.zone[i] {
+                crate::sim::grid::Zone::Residential => ZONE_RESIDENTIAL,
+                crate::sim::grid::Zone::Commercial => ZONE_COMMERCIAL,
+                crate::sim::grid::Zone::NoBuild => ZONE_NO_BUILD,
+                crate::sim::grid::Zone::Unzoned if grid.road_style[i] != 0 => ZONE_GRID,
+                crate::sim::grid::Zone::Unzoned if grid.water[i] => water,
+                crate::sim::grid::Zone::Unzoned => [120, 150, 100],
+            };
+            let (hr, hc) = (grid.honey[0][i], grid.honey[1][i]);
+            let (tint, amount) = if hr >= hc {
+                (HONEY_RESIDENTIAL, hr)
+            } else {
+                (HONEY_COMMERCIAL, hc)
+            };
+            let t = amount as f32 / 255.0 * 0.8;
+            [0, 1, 2].map(|k| (base[k] as f32 + (tint[k] as f32 - base[k] as f32) * t) as u8)
+        }
+    })
+}
+
+/// Vertex colours of [`terrain_mesh`] (same `step`) under an overlay.
+pub fn terrain_colours(
+    grid: &PatchGrid,
+    overlay: Overlay,
+    relief: f32,
+    water_level: f32,
+    max_density: u16,
+    step: u32,
+) -> Vec<[f32; 4]> {
+    let step = step.max(1) as i32;
+    let (w, h) = (grid.width() as i32, grid.height() as i32);
+    let cols = w / step + 1 + (w % step != 0) as i32;
+    let rows = h / step + 1 + (h % step != 0) as i32;
+    let mut out = Vec::with_capacity((cols * rows) as usize);
+    for r in 0..rows {
+        for c in 0..cols {
+            let (x, y) = ((c * step).min(w), (r * step).min(h));
+            let i = grid.index(IVec2::new(x.min(w - 1), y.min(h - 1)));
+            out.push(
+                match overlay_colour(grid, overlay, i, relief, max_density) {
+                    Some(rgb) => linear(rgb),
+                    None => {
+                        let metres =
+                            corner_height(grid, x, y) / VERTICAL_EXAGGERATION * METRES_PER_PATCH;
+                        ground_colour(metres, relief, water_level)
+                    }
+                },
+            );
+        }
+    }
+    out
+}

@@ -1,0 +1,535 @@
+//! The overseer's side panel: time, city (levels, new city, save/load,
+//! autosave), tools, overlays with legend, every model parameter with a
+//! reset, statistics plots and the inspector.
+
+use bevy::prelude::*;
+use bevy_egui::{EguiContexts, EguiPrimaryContextPass, egui};
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+
+use crate::game::time::{MeasuredRate, SPEEDS, SimSpeed};
+use crate::io::level::{GeneratedTerrain, Level, TerrainSource};
+use crate::render::city::ViewSettings;
+use crate::render::geometry::Overlay;
+use crate::sim::grid::{LandUse, PatchGrid};
+use crate::sim::params::SimParams;
+use crate::sim::setup::CityLayout;
+use crate::sim::stats::{CityStats, StatsHistory};
+use crate::sim::zoning::{PaintHistory, inspect};
+use crate::ui::requests::{WorldRequest, WorldRequests};
+use crate::ui::{LevelBaseline, ToolKind, UiState};
+
+pub(super) fn plugin(app: &mut App) {
+    app.add_systems(EguiPrimaryContextPass, draw_panel);
+}
+
+fn draw_panel(
+    mut contexts: EguiContexts,
+    mut ui_state: ResMut<UiState>,
+    mut speed: ResMut<SimSpeed>,
+    rate: Res<MeasuredRate>,
+    mut view: ResMut<ViewSettings>,
+    mut params: Option<ResMut<SimParams>>,
+    baseline: Res<LevelBaseline>,
+    mut history: ResMut<PaintHistory>,
+    mut requests: ResMut<WorldRequests>,
+    mut grid: Option<ResMut<PatchGrid>>,
+    layout: Option<Res<CityLayout>>,
+    stats: Option<Res<CityStats>>,
+    stats_history: Option<Res<StatsHistory>>,
+) -> Result {
+    let ctx = contexts.ctx_mut()?;
+    egui::Window::new("Overseer")
+        .anchor(egui::Align2::RIGHT_TOP, [-8.0, 8.0])
+        .default_width(340.0)
+        .max_height(ctx.content_rect().height() - 24.0)
+        .resizable(true)
+        .collapsible(true)
+        .show(ctx, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                if let Some((text, error)) = &ui_state.message {
+                    let colour = if *error {
+                        egui::Color32::from_rgb(230, 90, 80)
+                    } else {
+                        egui::Color32::from_rgb(120, 200, 120)
+                    };
+                    ui.colored_label(colour, text);
+                }
+                egui::CollapsingHeader::new("Time")
+                    .default_open(true)
+                    .show(ui, |ui| {
+                        time_section(ui, &mut speed, &rate);
+                    });
+                egui::CollapsingHeader::new("City").show(ui, |ui| {
+                    city_section(ui, &mut ui_state, &mut requests);
+                });
+                egui::CollapsingHeader::new("Tools")
+                    .default_open(true)
+                    .show(ui, |ui| {
+                        tools_section(ui, &mut ui_state, &mut history, grid.as_deref_mut());
+                    });
+                egui::CollapsingHeader::new("Overlays").show(ui, |ui| {
+                    overlay_section(ui, &mut view);
+                });
+                if let Some(params) = params.as_deref_mut() {
+                    egui::CollapsingHeader::new("Parameters").show(ui, |ui| {
+                        params_section(ui, params, &baseline.params);
+                    });
+                }
+                if let Some(history) = &stats_history {
+                    egui::CollapsingHeader::new("Statistics")
+                        .default_open(true)
+                        .show(ui, |ui| {
+                            stats_section(ui, history);
+                        });
+                }
+                if let (Some(grid), Some(layout), Some(stats), Some(params)) = (
+                    grid.as_deref(),
+                    layout.as_deref(),
+                    stats.as_deref(),
+                    params.as_deref(),
+                ) {
+                    egui::CollapsingHeader::new("Inspector")
+                        .default_open(true)
+                        .show(ui, |ui| {
+                            inspector_section(ui, &ui_state, grid, params, layout, stats);
+                        });
+                }
+                ui.separator();
+                ui.small("F1: every shortcut");
+            });
+        });
+    Ok(())
+}
+
+fn time_section(ui: &mut egui::Ui, speed: &mut SimSpeed, rate: &MeasuredRate) {
+    ui.horizontal(|ui| {
+        let label = if speed.paused { "Resume" } else { "Pause" };
+        if ui.button(label).clicked() {
+            speed.paused = !speed.paused;
+        }
+        if ui.button("Step 1 tick").clicked() {
+            speed.paused = true;
+            speed.step_once = true;
+        }
+    });
+    ui.horizontal_wrapped(|ui| {
+        for (n, tps) in SPEEDS.iter().enumerate() {
+            let text = tps.map_or("max".to_string(), |t| format!("{t:.0}/s"));
+            if ui.selectable_label(speed.speed == n, text).clicked() {
+                speed.speed = n;
+                speed.paused = false;
+            }
+        }
+    });
+    ui.label(format!(
+        "{:.0} ticks per second measured",
+        rate.ticks_per_second
+    ));
+}
+
+fn city_section(ui: &mut egui::Ui, state: &mut UiState, requests: &mut WorldRequests) {
+    ui.label("Open a level");
+    let names: Vec<String> = state
+        .levels
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    let current = names
+        .get(state.picked_level)
+        .cloned()
+        .unwrap_or_else(|| "(no levels found)".into());
+    ui.horizontal(|ui| {
+        egui::ComboBox::from_id_salt("level picker")
+            .selected_text(current)
+            .show_ui(ui, |ui| {
+                for (n, name) in names.iter().enumerate() {
+                    ui.selectable_value(&mut state.picked_level, n, name);
+                }
+            });
+        if ui.button("Open").clicked()
+            && let Some(path) = state.levels.get(state.picked_level).cloned()
+        {
+            match Level::load(&path) {
+                Ok(level) => requests
+                    .0
+                    .push(WorldRequest::Found(Box::new(level), Some(path))),
+                Err(e) => state.warn(e.to_string()),
+            }
+        }
+        if ui.button("Rescan").clicked() {
+            state.levels = crate::ui::list_levels();
+        }
+    });
+    ui.separator();
+    ui.label("New city on generated terrain");
+    ui.add(egui::DragValue::new(&mut state.new_terrain_seed).prefix("terrain seed "));
+    ui.add(egui::Slider::new(&mut state.new_size, 64..=2048).text("size (patches)"));
+    ui.add(egui::Slider::new(&mut state.new_water_level, 0.0..=0.8).text("water level"));
+    if ui.button("Found new city").clicked() {
+        let level = Level {
+            name: format!("Generated {}", state.new_terrain_seed),
+            size: (state.new_size, state.new_size),
+            seed: state.new_terrain_seed as u64,
+            terrain: TerrainSource::Generated(GeneratedTerrain {
+                seed: state.new_terrain_seed,
+                water_level: state.new_water_level,
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        requests.0.push(WorldRequest::Found(Box::new(level), None));
+    }
+    ui.separator();
+    ui.label("Save and load the world");
+    ui.text_edit_singleline(&mut state.save_path);
+    ui.horizontal(|ui| {
+        if ui.button("Save").clicked() {
+            requests
+                .0
+                .push(WorldRequest::Save(state.save_path.clone().into()));
+        }
+        if ui.button("Load").clicked() {
+            requests
+                .0
+                .push(WorldRequest::Load(state.save_path.clone().into()));
+        }
+    });
+    ui.add(
+        egui::Slider::new(&mut state.autosave_minutes, 0.0..=30.0)
+            .text("autosave every (min, 0 off)"),
+    );
+    ui.add(egui::Slider::new(&mut state.autosave_keep, 1..=10).text("autosaves kept"));
+}
+
+fn tools_section(
+    ui: &mut egui::Ui,
+    state: &mut UiState,
+    history: &mut PaintHistory,
+    grid: Option<&mut PatchGrid>,
+) {
+    for tool in ToolKind::ALL {
+        ui.radio_value(&mut state.tool, tool, tool.label());
+    }
+    if state.tool.is_brush() {
+        ui.add(egui::Slider::new(&mut state.brush_radius, 0.5..=40.0).text("brush radius"));
+    }
+    match state.tool {
+        ToolKind::GridRoads => {
+            ui.add(egui::Slider::new(&mut state.grid_spacing, 2..=32).text("grid spacing"));
+            ui.add(egui::Slider::new(&mut state.grid_deviation, 0.0..=8.0).text("grid deviation"));
+        }
+        ToolKind::OrganicRoads => {
+            ui.add(egui::Slider::new(&mut state.organic_spacing, 2..=32).text("organic deviation"));
+        }
+        ToolKind::Honey => {
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut state.honey_kind, LandUse::Residential, "residential");
+                ui.radio_value(&mut state.honey_kind, LandUse::Commercial, "commercial");
+            });
+            ui.add(egui::Slider::new(&mut state.honey_strength, 1..=255).text("strength"));
+        }
+        _ => {}
+    }
+    if state.tool != ToolKind::Inspect {
+        ui.small("Left button uses the tool; orbit with the right button. Esc: back to Inspect.");
+    }
+    ui.horizontal(|ui| {
+        let (undo, redo) = (history.undo_len(), history.redo_len());
+        if let Some(grid) = grid {
+            if ui
+                .add_enabled(undo > 0, egui::Button::new(format!("Undo ({undo})")))
+                .clicked()
+            {
+                history.undo(grid);
+            }
+            if ui
+                .add_enabled(redo > 0, egui::Button::new(format!("Redo ({redo})")))
+                .clicked()
+            {
+                history.redo(grid);
+            }
+        }
+    });
+}
+
+fn overlay_section(ui: &mut egui::Ui, view: &mut ViewSettings) {
+    egui::ComboBox::from_id_salt("overlay")
+        .selected_text(view.overlay.label())
+        .show_ui(ui, |ui| {
+            for o in Overlay::ALL {
+                ui.selectable_value(&mut view.overlay, o, o.label());
+            }
+        });
+    ui.checkbox(&mut view.show_buildings, "Show buildings and roads");
+    for (rgb, meaning) in view.overlay.legend() {
+        ui.horizontal(|ui| {
+            let (rect, _) = ui.allocate_exact_size(egui::vec2(18.0, 12.0), egui::Sense::hover());
+            ui.painter()
+                .rect_filled(rect, 2.0, egui::Color32::from_rgb(rgb[0], rgb[1], rgb[2]));
+            ui.label(meaning);
+        });
+    }
+}
+
+fn slider_u32(ui: &mut egui::Ui, v: &mut u32, range: std::ops::RangeInclusive<u32>, text: &str) {
+    ui.add(egui::Slider::new(v, range).text(text));
+}
+
+fn slider_f32(ui: &mut egui::Ui, v: &mut f32, range: std::ops::RangeInclusive<f32>, text: &str) {
+    ui.add(egui::Slider::new(v, range).text(text));
+}
+
+fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams) {
+    if ui.button("Reset to the level's values").clicked() {
+        *p = baseline.clone();
+    }
+    ui.strong("Agents");
+    slider_u32(ui, &mut p.extenders, 0..=200, "extenders");
+    slider_u32(ui, &mut p.connectors, 0..=200, "connectors");
+    slider_u32(
+        ui,
+        &mut p.residential_developers,
+        0..=2000,
+        "residential developers",
+    );
+    slider_u32(
+        ui,
+        &mut p.commercial_developers,
+        0..=2000,
+        "commercial developers",
+    );
+    ui.strong("Roads");
+    slider_u32(ui, &mut p.road_style.grid_spacing, 2..=32, "grid spacing");
+    slider_f32(
+        ui,
+        &mut p.road_style.grid_deviation,
+        0.0..=16.0,
+        "grid deviation (0 = on the grid)",
+    );
+    slider_f32(
+        ui,
+        &mut p.connector_k,
+        1.0..=8.0,
+        "connector k (low = more loops)",
+    );
+    slider_u32(ui, &mut p.connector_radius, 2..=40, "connector radius");
+    slider_u32(ui, &mut p.service_distance, 1..=12, "service distance");
+    slider_u32(
+        ui,
+        &mut p.extender_roam_distance,
+        0..=30,
+        "extender roam distance",
+    );
+    slider_u32(ui, &mut p.max_segment_length, 2..=64, "max segment length");
+    slider_f32(ui, &mut p.max_detour, 1.0..=5.0, "max detour");
+    slider_f32(ui, &mut p.max_road_density, 0.05..=1.0, "max road density");
+    slider_u32(
+        ui,
+        &mut p.min_intersection_spacing,
+        0..=8,
+        "intersection spacing",
+    );
+    slider_f32(ui, &mut p.max_road_slope, 0.1..=20.0, "max road slope (m)");
+    slider_f32(ui, &mut p.slope_cost, 0.0..=10.0, "slope cost");
+    ui.add(
+        egui::Slider::new(&mut p.max_demolish_density, 0..=24)
+            .text("roads may demolish up to density"),
+    );
+    ui.strong("Developers");
+    slider_u32(
+        ui,
+        &mut p.developer_roam_distance,
+        0..=12,
+        "roam distance from roads",
+    );
+    slider_u32(ui, &mut p.developer_hop, 1..=16, "hop");
+    slider_u32(ui, &mut p.max_plot_side, 1..=6, "max plot side");
+    ui.add(egui::Slider::new(&mut p.max_density, 1..=60).text("max density"));
+    slider_u32(
+        ui,
+        &mut p.neighbourhood_radius,
+        1..=6,
+        "neighbourhood radius",
+    );
+    ui.strong("Value weights");
+    let w = &mut p.value;
+    for (v, range, text) in [
+        (&mut w.water, 0.0..=3.0, "water"),
+        (&mut w.elevation, 0.0..=3.0, "elevation"),
+        (
+            &mut w.elevation_preference,
+            -0.5..=0.5,
+            "preferred height above mean",
+        ),
+        (&mut w.cluster, 0.0..=3.0, "same-use neighbours"),
+        (&mut w.mixing, 0.0..=3.0, "other-use neighbours (penalty)"),
+        (&mut w.disparity, 0.0..=6.0, "density disparity (penalty)"),
+        (
+            &mut w.commercial_road_density,
+            0.0..=6.0,
+            "commercial: road density",
+        ),
+        (
+            &mut w.commercial_road_pivot,
+            0.01..=0.6,
+            "commercial: break-even road density",
+        ),
+        (
+            &mut w.commercial_road_proximity,
+            0.0..=3.0,
+            "commercial: frontage",
+        ),
+        (
+            &mut w.residential_road_density,
+            0.0..=6.0,
+            "residential: road density (penalty)",
+        ),
+        (
+            &mut w.residential_road_pivot,
+            0.01..=0.6,
+            "residential: tolerated road density",
+        ),
+        (
+            &mut w.residential_road_proximity,
+            0.0..=3.0,
+            "residential: set back from road",
+        ),
+        (&mut w.density_demand, 0.0..=3.0, "density demand"),
+        (&mut w.zone, 0.0..=3.0, "painted zone bonus"),
+        (&mut w.honey, 0.0..=5.0, "honey pull"),
+    ] {
+        ui.add(egui::Slider::new(v, range).text(text));
+    }
+    if let Err(e) = p.validate() {
+        ui.colored_label(egui::Color32::from_rgb(230, 90, 80), e);
+    }
+}
+
+fn stats_section(ui: &mut egui::Ui, history: &StatsHistory) {
+    let series = |f: &dyn Fn(&crate::sim::stats::StatsRow) -> f64| -> PlotPoints<'static> {
+        history.rows.iter().map(|r| [r.tick as f64, f(r)]).collect()
+    };
+    ui.label("Population");
+    Plot::new("population")
+        .height(110.0)
+        .legend(Legend::default())
+        .show(ui, |plot| {
+            plot.line(
+                Line::new("residential", series(&|r| r.residential_population as f64))
+                    .color(egui::Color32::from_rgb(200, 60, 60)),
+            );
+            plot.line(
+                Line::new("commercial", series(&|r| r.commercial_population as f64))
+                    .color(egui::Color32::from_rgb(70, 110, 230)),
+            );
+        });
+    ui.label("Buildings and road length (km)");
+    Plot::new("buildings")
+        .height(110.0)
+        .legend(Legend::default())
+        .show(ui, |plot| {
+            plot.line(
+                Line::new("residential", series(&|r| r.residential_buildings as f64))
+                    .color(egui::Color32::from_rgb(200, 60, 60)),
+            );
+            plot.line(
+                Line::new("commercial", series(&|r| r.commercial_buildings as f64))
+                    .color(egui::Color32::from_rgb(70, 110, 230)),
+            );
+            plot.line(
+                Line::new("roads, km x 100", series(&|r| r.road_patches as f64))
+                    .color(egui::Color32::GRAY),
+            );
+        });
+    ui.label("Mean land value of built patches");
+    Plot::new("value").height(90.0).show(ui, |plot| {
+        plot.line(
+            Line::new("value", series(&|r| r.mean_value as f64))
+                .color(egui::Color32::from_rgb(220, 200, 60)),
+        );
+    });
+}
+
+fn inspector_section(
+    ui: &mut egui::Ui,
+    state: &UiState,
+    grid: &PatchGrid,
+    params: &SimParams,
+    layout: &CityLayout,
+    stats: &CityStats,
+) {
+    let Some(p) = state.inspected.or(state.hovered) else {
+        ui.label("Point at the terrain (click with Inspect to pin a patch).");
+        return;
+    };
+    let Some(r) = inspect(grid, params, layout, stats, p) else {
+        return;
+    };
+    let pinned = if state.inspected == Some(p) {
+        " (pinned)"
+    } else {
+        ""
+    };
+    ui.strong(format!("Patch ({}, {}){pinned}", p.x, p.y));
+    egui::Grid::new("patch").striped(true).show(ui, |ui| {
+        let mut row = |k: &str, v: String| {
+            ui.label(k);
+            ui.label(v);
+            ui.end_row();
+        };
+        row(
+            "elevation",
+            format!(
+                "{:.1} m{}",
+                r.elevation,
+                if r.water { " (water)" } else { "" }
+            ),
+        );
+        row("land use", format!("{:?}", r.land_use));
+        row("density", r.density.to_string());
+        row("value", format!("{:.3}", r.value));
+        row(
+            "road",
+            format!(
+                "{:?}, nearest {} patches",
+                r.road,
+                if r.road_distance == u16::MAX {
+                    "far".into()
+                } else {
+                    r.road_distance.to_string()
+                }
+            ),
+        );
+        row("zone", format!("{:?}", r.zone));
+        row(
+            "honey",
+            format!("residential {}, commercial {}", r.honey[0], r.honey[1]),
+        );
+        row("built at tick", r.tick_built.to_string());
+    });
+    ui.label("Value terms if built as:");
+    egui::Grid::new("terms").striped(true).show(ui, |ui| {
+        ui.strong("term");
+        ui.strong("residential");
+        ui.strong("commercial");
+        ui.end_row();
+        let (a, b) = (r.residential, r.commercial);
+        for (name, x, y) in [
+            ("water", a.water, b.water),
+            ("elevation", a.elevation, b.elevation),
+            ("road density", a.road_density, b.road_density),
+            ("road proximity", a.road_proximity, b.road_proximity),
+            ("neighbours", a.cluster, b.cluster),
+            ("disparity", a.disparity, b.disparity),
+            ("demand", a.demand, b.demand),
+            ("zone", a.zone, b.zone),
+            ("honey", a.honey, b.honey),
+            ("total", a.total(), b.total()),
+        ] {
+            ui.label(name);
+            ui.label(format!("{x:+.3}"));
+            ui.label(format!("{y:+.3}"));
+            ui.end_row();
+        }
+    });
+}

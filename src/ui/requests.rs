@@ -1,0 +1,84 @@
+//! Actions the panels ask for that need the whole world (found a city,
+//! save, load, place a seed), carried out by one exclusive system.
+
+use std::path::PathBuf;
+
+use bevy::math::IVec2;
+use bevy::prelude::*;
+
+use crate::io::level::Level;
+use crate::io::save::{LevelSource, load_world, save_world};
+use crate::sim::SimClock;
+use crate::sim::grid::PatchGrid;
+use crate::sim::params::SimParams;
+use crate::sim::setup::{CityLayout, found_city};
+use crate::sim::stats::CityStats;
+use crate::sim::zoning::add_city_seed;
+use crate::ui::UiState;
+
+/// A request from the panels.
+#[derive(Clone, Debug)]
+pub enum WorldRequest {
+    /// Found a new city from a level (and remember where it came from).
+    Found(Box<Level>, Option<PathBuf>),
+    /// Save the world to a file.
+    Save(PathBuf),
+    /// Replace the world with a saved one.
+    Load(PathBuf),
+    /// Place an extra city seed.
+    Seed(IVec2),
+}
+
+/// Requests waiting for the next frame.
+#[derive(Resource, Default)]
+pub struct WorldRequests(pub Vec<WorldRequest>);
+
+pub(super) fn plugin(app: &mut App) {
+    app.init_resource::<WorldRequests>();
+    app.add_systems(Update, apply_requests);
+}
+
+fn apply_requests(world: &mut World) {
+    let requests = std::mem::take(&mut world.resource_mut::<WorldRequests>().0);
+    for request in requests {
+        let outcome = apply(world, request);
+        let mut ui = world.resource_mut::<UiState>();
+        match outcome {
+            Ok(news) => ui.say(news),
+            Err(e) => ui.warn(e),
+        }
+    }
+}
+
+fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
+    match request {
+        WorldRequest::Found(level, path) => {
+            found_city(world, &level)?;
+            world.insert_resource(LevelSource(path));
+            Ok(format!("founded {}", level.name))
+        }
+        WorldRequest::Save(path) => {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            save_world(world, &path).map_err(|e| e.to_string())?;
+            Ok(format!("saved {}", path.display()))
+        }
+        WorldRequest::Load(path) => {
+            load_world(world, &path).map_err(|e| e.to_string())?;
+            Ok(format!("loaded {}", path.display()))
+        }
+        WorldRequest::Seed(p) => {
+            let tick = world.get_resource::<SimClock>().map_or(0, |c| c.tick);
+            let params = world.get_resource::<SimParams>().ok_or("no city")?.clone();
+            let mut layout = world.get_resource::<CityLayout>().ok_or("no city")?.clone();
+            let mut stats = world.get_resource::<CityStats>().ok_or("no city")?.clone();
+            let mut grid = world.get_resource_mut::<PatchGrid>().ok_or("no city")?;
+            add_city_seed(&mut grid, &mut layout, &params, &mut stats, p, tick)
+                .map_err(|e| format!("cannot place a seed: {e}"))?;
+            world.insert_resource(layout);
+            world.insert_resource(stats);
+            Ok(format!("new city seed at ({}, {})", p.x, p.y))
+        }
+    }
+}

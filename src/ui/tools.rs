@@ -1,0 +1,241 @@
+//! Tools on the 3D terrain: the cursor's ray is followed down to the ground
+//! to find the patch under it; the left button then inspects, paints with
+//! the brush (one undoable edit per stroke) or places a city seed.
+
+use bevy::math::IVec2;
+use bevy::prelude::*;
+use bevy::window::PrimaryWindow;
+use bevy_egui::input::EguiWantsInput;
+
+use crate::render::camera::{CameraInputLock, OverseerCamera};
+use crate::render::city::CityScene;
+use crate::render::geometry::{corner_height, world_height};
+use crate::sim::grid::{LandUse, PatchGrid, Zone};
+use crate::sim::params::RoadStyle;
+use crate::sim::setup::CityLayout;
+use crate::sim::zoning::{PaintHistory, PaintTool, Stroke};
+use crate::ui::requests::{WorldRequest, WorldRequests};
+use crate::ui::{ToolKind, UiState};
+
+/// The brush stroke being painted, if the button is down.
+#[derive(Resource, Default)]
+struct ActiveStroke(Option<Stroke>);
+
+pub(super) fn plugin(app: &mut App) {
+    app.init_resource::<ActiveStroke>();
+    app.add_systems(
+        Update,
+        (pick_patch, use_tool, undo_keys, draw_brush).chain(),
+    );
+}
+
+/// The patch where a ray meets the ground (or the water surface), if it does.
+pub fn ray_to_patch(grid: &PatchGrid, layout: &CityLayout, ray: Ray3d) -> Option<IVec2> {
+    let water = world_height(layout.water_level);
+    let ground = |p: Vec3| corner_height(grid, p.x.round() as i32, p.z.round() as i32).max(water);
+    let side = grid.width().max(grid.height()) as f32;
+    let dir = *ray.direction;
+    let mut t = 0.0;
+    let step = 0.5;
+    let mut prev = ray.origin;
+    while t < 6.0 * side {
+        let p = ray.origin + dir * t;
+        if p.y <= ground(p) {
+            // Halve the last step a few times for a precise hit.
+            let (mut lo, mut hi) = (prev, p);
+            for _ in 0..8 {
+                let mid = (lo + hi) / 2.0;
+                if mid.y <= ground(mid) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            let patch = IVec2::new(hi.x.floor() as i32, hi.z.floor() as i32);
+            return grid.contains(patch).then_some(patch);
+        }
+        prev = p;
+        t += step;
+    }
+    None
+}
+
+fn pick_patch(
+    windows: Query<&Window, With<PrimaryWindow>>,
+    cameras: Query<(&Camera, &GlobalTransform), With<OverseerCamera>>,
+    grid: Option<Res<PatchGrid>>,
+    layout: Option<Res<CityLayout>>,
+    egui: Option<Res<EguiWantsInput>>,
+    mut ui: ResMut<UiState>,
+) {
+    let (Some(grid), Some(layout)) = (grid, layout) else {
+        ui.hovered = None;
+        return;
+    };
+    let over_ui = egui.is_some_and(|e| e.wants_any_pointer_input());
+    let cursor = windows.iter().next().and_then(|w| w.cursor_position());
+    let hovered = match (cursor, cameras.iter().next()) {
+        (Some(cursor), Some((camera, transform))) if !over_ui => camera
+            .viewport_to_world(transform, cursor)
+            .ok()
+            .and_then(|ray| ray_to_patch(&grid, &layout, ray)),
+        _ => None,
+    };
+    if ui.hovered != hovered {
+        ui.hovered = hovered;
+    }
+}
+
+fn paint_tool(ui: &UiState) -> Option<PaintTool> {
+    Some(match ui.tool {
+        ToolKind::ResidentialZone => PaintTool::Zone(Zone::Residential),
+        ToolKind::CommercialZone => PaintTool::Zone(Zone::Commercial),
+        ToolKind::NoBuild => PaintTool::Zone(Zone::NoBuild),
+        ToolKind::GridRoads => PaintTool::RoadStyle(RoadStyle {
+            grid_spacing: ui.grid_spacing.max(1),
+            grid_deviation: ui.grid_deviation,
+        }),
+        ToolKind::OrganicRoads => PaintTool::RoadStyle(RoadStyle {
+            grid_spacing: ui.organic_spacing.max(1),
+            grid_deviation: ui.organic_spacing as f32,
+        }),
+        ToolKind::Honey => PaintTool::Honey {
+            kind: ui.honey_kind,
+            strength: ui.honey_strength.max(1),
+        },
+        ToolKind::Eraser => PaintTool::Eraser,
+        ToolKind::Inspect | ToolKind::Seed => return None,
+    })
+}
+
+fn use_tool(
+    buttons: Res<ButtonInput<MouseButton>>,
+    keys: Res<ButtonInput<KeyCode>>,
+    egui: Option<Res<EguiWantsInput>>,
+    mut ui: ResMut<UiState>,
+    mut lock: ResMut<CameraInputLock>,
+    mut stroke: ResMut<ActiveStroke>,
+    mut history: ResMut<PaintHistory>,
+    mut requests: ResMut<WorldRequests>,
+    mut scene: ResMut<CityScene>,
+    grid: Option<ResMut<PatchGrid>>,
+    layout: Option<ResMut<CityLayout>>,
+) {
+    if keys.just_pressed(KeyCode::Escape) {
+        ui.tool = ToolKind::Inspect;
+    }
+    lock.left_button = ui.tool != ToolKind::Inspect;
+    let over_ui = egui.is_some_and(|e| e.wants_any_pointer_input());
+    let (Some(mut grid), Some(mut layout)) = (grid, layout) else {
+        return;
+    };
+    if buttons.just_released(MouseButton::Left)
+        && let Some(done) = stroke.0.take()
+    {
+        history.push(done.finish());
+    }
+    let Some(patch) = ui.hovered else {
+        return;
+    };
+    if over_ui {
+        return;
+    }
+    match ui.tool {
+        ToolKind::Inspect => {
+            if buttons.just_pressed(MouseButton::Left) {
+                ui.inspected = Some(patch);
+            }
+        }
+        ToolKind::Seed => {
+            if buttons.just_pressed(MouseButton::Left) {
+                requests.0.push(WorldRequest::Seed(patch));
+            }
+        }
+        _ => {
+            if buttons.pressed(MouseButton::Left)
+                && let Some(tool) = paint_tool(&ui)
+            {
+                let active = stroke.0.get_or_insert_with(Stroke::default);
+                active.dab(&mut grid, &mut layout, tool, patch, ui.brush_radius);
+                scene.refresh_overlay();
+            }
+        }
+    }
+}
+
+fn undo_keys(
+    keys: Res<ButtonInput<KeyCode>>,
+    egui: Option<Res<EguiWantsInput>>,
+    mut history: ResMut<PaintHistory>,
+    mut scene: ResMut<CityScene>,
+    mut ui: ResMut<UiState>,
+    grid: Option<ResMut<PatchGrid>>,
+) {
+    let Some(mut grid) = grid else {
+        return;
+    };
+    if egui.is_some_and(|e| e.wants_any_keyboard_input()) {
+        return;
+    }
+    let ctrl = keys.any_pressed([KeyCode::ControlLeft, KeyCode::ControlRight]);
+    let shift = keys.any_pressed([KeyCode::ShiftLeft, KeyCode::ShiftRight]);
+    if !ctrl {
+        return;
+    }
+    let redo = (shift && keys.just_pressed(KeyCode::KeyZ)) || keys.just_pressed(KeyCode::KeyY);
+    let undo = !shift && keys.just_pressed(KeyCode::KeyZ);
+    if undo {
+        if history.undo(&mut grid) {
+            ui.say("undid the last painting");
+        } else {
+            ui.warn("nothing to undo");
+        }
+        scene.refresh_overlay();
+    } else if redo {
+        if history.redo(&mut grid) {
+            ui.say("redid the painting");
+        } else {
+            ui.warn("nothing to redo");
+        }
+        scene.refresh_overlay();
+    }
+}
+
+/// Outlines the brush (or the picked patch) on the ground.
+fn draw_brush(
+    mut gizmos: Gizmos,
+    ui: Res<UiState>,
+    grid: Option<Res<PatchGrid>>,
+    layout: Option<Res<CityLayout>>,
+) {
+    let (Some(grid), Some(layout), Some(p)) = (grid, layout, ui.hovered) else {
+        return;
+    };
+    let water = world_height(layout.water_level);
+    let centre = Vec3::new(p.x as f32 + 0.5, 0.0, p.y as f32 + 0.5);
+    let colour = match ui.tool {
+        ToolKind::ResidentialZone => Color::srgb(0.9, 0.3, 0.3),
+        ToolKind::CommercialZone => Color::srgb(0.3, 0.5, 1.0),
+        ToolKind::NoBuild => Color::srgb(0.1, 0.1, 0.1),
+        ToolKind::Honey if ui.honey_kind == LandUse::Residential => Color::srgb(1.0, 0.65, 0.15),
+        ToolKind::Honey => Color::srgb(0.2, 0.9, 0.9),
+        ToolKind::Eraser => Color::WHITE,
+        _ => Color::srgb(1.0, 1.0, 0.2),
+    };
+    let radius = if ui.tool.is_brush() {
+        ui.brush_radius.max(0.5)
+    } else {
+        0.7
+    };
+    let segments = 48;
+    let point = |k: usize| {
+        let a = k as f32 / segments as f32 * std::f32::consts::TAU;
+        let x = centre.x + radius * a.cos();
+        let z = centre.z + radius * a.sin();
+        let y = corner_height(&grid, x.round() as i32, z.round() as i32).max(water) + 0.3;
+        Vec3::new(x, y, z)
+    };
+    for k in 0..segments {
+        gizmos.line(point(k), point(k + 1), colour);
+    }
+}
