@@ -538,3 +538,28 @@ pub fn load_world(world: &mut World, path: &Path) -> Result<(), SaveError> {
     let save = read_save(path)?;
     load_into(world, save, path)
 }
+
+/// Saves the world as the newest of `keep` rotating autosaves in `dir`
+/// (`autosave-1.ron` newest, `autosave-2.ron` older, ...). The new save is
+/// written completely before any older one is shifted or dropped.
+pub fn autosave(world: &World, dir: &Path, keep: u32) -> Result<PathBuf, SaveError> {
+    let keep = keep.max(1);
+    let name = |n: u32| dir.join(format!("autosave-{n}.ron"));
+    let write_error = |path: &Path, source| {
+        SaveError::Write(WriteError {
+            path: path.to_path_buf(),
+            source,
+        })
+    };
+    std::fs::create_dir_all(dir).map_err(|e| write_error(dir, e))?;
+    let fresh = dir.join("autosave-new.ron");
+    save_world(world, &fresh)?;
+    let _ = std::fs::remove_file(name(keep));
+    for n in (1..keep).rev() {
+        if name(n).exists() {
+            std::fs::rename(name(n), name(n + 1)).map_err(|e| write_error(&name(n), e))?;
+        }
+    }
+    std::fs::rename(&fresh, name(1)).map_err(|e| write_error(&name(1), e))?;
+    Ok(name(1))
+}

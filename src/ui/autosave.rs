@@ -6,7 +6,6 @@ use std::path::PathBuf;
 
 use bevy::prelude::*;
 
-use crate::io::save::save_world;
 use crate::sim::grid::PatchGrid;
 use crate::ui::UiState;
 
@@ -21,11 +20,6 @@ struct AutosaveClock {
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<AutosaveClock>();
     app.add_systems(Update, autosave);
-}
-
-/// Path of the `n`-th newest autosave (1 = newest).
-pub fn autosave_path(n: u32) -> PathBuf {
-    PathBuf::from(AUTOSAVE_DIR).join(format!("autosave-{n}.ron"))
 }
 
 fn autosave(world: &mut World) {
@@ -51,14 +45,6 @@ fn autosave(world: &mut World) {
 }
 
 fn rotate_and_save(world: &World, keep: u32) -> Result<PathBuf, String> {
-    std::fs::create_dir_all(AUTOSAVE_DIR).map_err(|e| format!("{AUTOSAVE_DIR}: {e}"))?;
-    // Save first, under a fresh name, so a failed save never costs an old one.
-    let fresh = PathBuf::from(AUTOSAVE_DIR).join("autosave-new.ron");
-    save_world(world, &fresh).map_err(|e| e.to_string())?;
-    let _ = std::fs::remove_file(autosave_path(keep));
-    for n in (1..keep).rev() {
-        let _ = std::fs::rename(autosave_path(n), autosave_path(n + 1));
-    }
-    std::fs::rename(&fresh, autosave_path(1)).map_err(|e| e.to_string())?;
-    Ok(autosave_path(1))
+    crate::io::save::autosave(world, std::path::Path::new(AUTOSAVE_DIR), keep)
+        .map_err(|e| e.to_string())
 }

@@ -125,3 +125,33 @@ fn cli_run_writes_a_world_that_continues_exactly() {
     assert_eq!(read("straight/map.png"), read("second/map.png"));
     assert_eq!(read("straight/world.ron"), read("second/world.ron"));
 }
+
+#[test]
+fn autosaves_rotate_and_keep_the_last_few() {
+    let dir = std::env::temp_dir().join(format!("sprawl-autosave-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut app = grow(&small_level(), 10);
+    let mut ticks_saved = Vec::new();
+    for _ in 0..5 {
+        sprawl::io::save::autosave(app.world(), &dir, 3).unwrap();
+        ticks_saved.push(app.world().resource::<SimClock>().tick);
+        step(&mut app, 7);
+    }
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["autosave-1.ron", "autosave-2.ron", "autosave-3.ron"]
+    );
+    for (n, tick) in [
+        (1, ticks_saved[4]),
+        (2, ticks_saved[3]),
+        (3, ticks_saved[2]),
+    ] {
+        let save = sprawl::io::save::read_save(&dir.join(format!("autosave-{n}.ron"))).unwrap();
+        assert_eq!(save.tick, tick, "autosave-{n} holds tick {tick}");
+    }
+}
