@@ -17,8 +17,9 @@ use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
 use crate::sim::setup::{CityEpoch, CityLayout};
 
-/// Chunk rebuilds allowed per frame before the rest wait for the next frame.
-const CHUNK_BUDGET_PER_FRAME: usize = 64;
+/// Time a frame may spend rebuilding dirty chunks before the rest wait for
+/// the next frame (the first build of a city is done in one go).
+const CHUNK_BUDGET_PER_FRAME: std::time::Duration = std::time::Duration::from_millis(4);
 
 /// Colour of the sky behind the city.
 pub const SKY: Color = Color::srgb(0.62, 0.74, 0.86);
@@ -262,9 +263,14 @@ fn rebuild_dirty_chunks(
         return;
     }
     let started = Instant::now();
-    let take = scene.pending.len().min(CHUNK_BUDGET_PER_FRAME);
-    let batch: Vec<(u32, u32)> = scene.pending.drain(..take).collect();
-    for c in batch {
+    let first_build = scene.chunks.is_empty();
+    let mut built = 0;
+    while let Some(&c) = scene.pending.first() {
+        if !first_build && built > 0 && started.elapsed() >= CHUNK_BUDGET_PER_FRAME {
+            break;
+        }
+        scene.pending.remove(0);
+        built += 1;
         let data = geometry::chunk_mesh(&grid, c, params.max_density);
         let tris = data.triangles();
         let old = scene.chunk_triangles.insert(c, tris).unwrap_or(0);
