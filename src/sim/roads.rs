@@ -174,6 +174,22 @@ pub fn check_segment(
     Ok(())
 }
 
+/// The path search every road agent uses: over pave-able land, avoiding
+/// steep steps, at most a segment long.
+fn road_search<'a>(
+    grid: &'a PatchGrid,
+    layout: &'a CityLayout,
+    params: &'a SimParams,
+) -> RoadSearch<'a, impl Fn(IVec2) -> Option<u32> + 'a> {
+    RoadSearch {
+        grid,
+        pave_cost: move |p| pave_cost(grid, layout, params, p),
+        max_slope: params.max_road_slope,
+        slope_cost: params.slope_cost,
+        max_len: params.max_segment_length,
+    }
+}
+
 /// Lays a checked segment and counts it.
 fn commit_segment(
     grid: &mut PatchGrid,
@@ -265,13 +281,7 @@ fn propose_extension(
     start: IVec2,
 ) -> Result<Vec<IVec2>, Rejection> {
     let start = snap_to_grid(grid, layout, params, start).ok_or(Rejection::NoPath)?;
-    let search = RoadSearch {
-        grid,
-        pave_cost: |p| pave_cost(grid, layout, params, p),
-        max_slope: params.max_road_slope,
-        slope_cost: params.slope_cost,
-        max_len: params.max_segment_length,
-    };
+    let search = road_search(grid, layout, params);
     let spacing = params.min_intersection_spacing as i32;
     let well_spaced = |q: IVec2| spacing == 0 || !intersection_near(grid, q, spacing);
     let (path, join) = search
@@ -446,13 +456,7 @@ fn propose_connection(
     if starts.is_empty() {
         return Err(Rejection::NoPath);
     }
-    let search = RoadSearch {
-        grid,
-        pave_cost: |p| pave_cost(grid, layout, params, p),
-        max_slope: params.max_road_slope,
-        slope_cost: params.slope_cost,
-        max_len: params.max_segment_length,
-    };
+    let search = road_search(grid, layout, params);
     let goal = RoadGoal::Toward {
         target: to,
         accept: &poorly_connected,
