@@ -227,16 +227,6 @@ pub enum LevelError {
         /// Which field and why.
         message: String,
     },
-    /// The heightmap could not be read as an image.
-    #[error("{path}: heightmap {image}: {message}")]
-    Heightmap {
-        /// The level file.
-        path: PathBuf,
-        /// The heightmap path.
-        image: PathBuf,
-        /// What went wrong.
-        message: String,
-    },
 }
 
 impl Level {
