@@ -54,3 +54,55 @@ fn shot_renders_a_city_in_land_use_colours() {
     assert!(blue > n / 200, "commercial blocks visible: {blue}");
     assert!(green > n / 20, "terrain visible: {green}");
 }
+
+#[test]
+fn shot_reports_bad_input_in_one_line() {
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_sprawl"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run(&[
+        "shot",
+        "--level",
+        "nope.ron",
+        "--ticks",
+        "1",
+        "--out",
+        "/tmp/x.png",
+    ]);
+    assert_eq!(code, Some(1));
+    assert!(
+        err.starts_with("error: nope.ron: cannot read level file"),
+        "{err}"
+    );
+    let (code, err) = run(&[
+        "shot",
+        "--level",
+        "levels/default.ron",
+        "--ticks",
+        "1",
+        "--size",
+        "12x9000",
+        "--out",
+        "/tmp/x.png",
+    ]);
+    assert_eq!(code, Some(2), "clap refuses the size: {err}");
+    assert!(err.contains("16 to 8192"), "{err}");
+    let (code, err) = run(&[
+        "shot",
+        "--level",
+        "levels/default.ron",
+        "--ticks",
+        "1",
+        "--out",
+        "/no/such/dir/x.png",
+    ]);
+    assert_eq!(code, Some(1));
+    assert!(err.contains("/no/such/dir"), "{err}");
+}
