@@ -70,6 +70,29 @@ pub struct ShotArgs {
     /// Seed of the agents' random streams; overrides the level's seed.
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
+    /// Colour the terrain by a data layer, as the game's overlays do.
+    #[arg(long, value_name = "LAYER", default_value = "none")]
+    pub overlay: OverlayArg,
+    /// Leave buildings and roads out (to read an overlay).
+    #[arg(long)]
+    pub hide_buildings: bool,
+}
+
+/// Overlays of `sprawl shot`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OverlayArg {
+    /// Natural ground colours.
+    None,
+    /// Land value.
+    Value,
+    /// Distance to the nearest road.
+    RoadDistance,
+    /// Building density.
+    Density,
+    /// Elevation.
+    Elevation,
+    /// Painted zones, road-style regions and honey.
+    Zones,
 }
 
 /// Viewpoints of `sprawl shot`.
@@ -210,6 +233,15 @@ pub fn shot(args: &ShotArgs) -> Result<(), CliError> {
             size: args.size,
             view,
             seed: args.seed,
+            overlay: match args.overlay {
+                OverlayArg::None => crate::render::geometry::Overlay::None,
+                OverlayArg::Value => crate::render::geometry::Overlay::LandValue,
+                OverlayArg::RoadDistance => crate::render::geometry::Overlay::RoadDistance,
+                OverlayArg::Density => crate::render::geometry::Overlay::Density,
+                OverlayArg::Elevation => crate::render::geometry::Overlay::Elevation,
+                OverlayArg::Zones => crate::render::geometry::Overlay::Zones,
+            },
+            show_buildings: !args.hide_buildings,
         })
     }
     #[cfg(not(feature = "gui"))]

@@ -51,6 +51,10 @@ pub struct ShotRequest {
     pub view: ShotView,
     /// Seed override.
     pub seed: Option<u64>,
+    /// What the terrain is coloured by.
+    pub overlay: crate::render::geometry::Overlay,
+    /// Whether buildings and roads are drawn.
+    pub show_buildings: bool,
 }
 
 /// Frames rendered before capturing: the first few come out black.
@@ -72,6 +76,10 @@ pub fn shot(req: &ShotRequest) -> Result<(), CliError> {
     step(&mut app, req.ticks);
     // From here on frames only render: no tick may sneak in between them.
     app.world_mut().resource_mut::<SimPaused>().0 = true;
+    app.insert_resource(crate::render::city::ViewSettings {
+        overlay: req.overlay,
+        show_buildings: req.show_buildings,
+    });
     let image = render_view(&mut app, req.size, req.view)?;
     let rgb = image
         .try_into_dynamic()
