@@ -75,6 +75,9 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let stats = world.resource::<CityStats>();
     let grid = world.resource::<PatchGrid>();
     let max_density = world.resource::<SimParams>().max_density;
+    let water_level = world
+        .resource::<crate::sim::setup::CityLayout>()
+        .water_level;
     println!("map                {}x{}", grid.width(), grid.height());
     println!("agents             {agents}");
     println!(
@@ -99,7 +102,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     );
 
     let t = Instant::now();
-    let chunks = geometry::all_chunks(grid, max_density);
+    let chunks = geometry::all_chunks(grid, max_density, water_level);
     let full_ms = t.elapsed().as_secs_f64() * 1000.0;
     let triangles: usize = chunks.iter().map(|(_, m)| m.triangles()).sum();
     let (busiest, _) = chunks
@@ -110,7 +113,12 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let t = Instant::now();
     let rounds = 20;
     for _ in 0..rounds {
-        std::hint::black_box(geometry::chunk_mesh(grid, busiest, max_density));
+        std::hint::black_box(geometry::chunk_mesh(
+            grid,
+            busiest,
+            max_density,
+            water_level,
+        ));
     }
     let chunk_ms = t.elapsed().as_secs_f64() * 1000.0 / rounds as f64;
     println!(

@@ -242,14 +242,16 @@ fn rebuild_scene_on_new_city(
 fn rebuild_dirty_chunks(
     mut commands: Commands,
     settings: Res<ViewSettings>,
+    layout: Option<Res<CityLayout>>,
     grid: Option<ResMut<PatchGrid>>,
     params: Option<Res<SimParams>>,
     mut scene: ResMut<CityScene>,
     mut meshes: ResMut<Assets<Mesh>>,
 ) {
-    let (Some(mut grid), Some(params)) = (grid, params) else {
+    let (Some(mut grid), Some(params), Some(layout)) = (grid, params, layout) else {
         return;
     };
+    let water_level = layout.water_level;
     let Some(root) = scene.root else {
         return;
     };
@@ -271,7 +273,7 @@ fn rebuild_dirty_chunks(
         }
         scene.pending.remove(0);
         built += 1;
-        let data = geometry::chunk_mesh(&grid, c, params.max_density);
+        let data = geometry::chunk_mesh(&grid, c, params.max_density, water_level);
         let tris = data.triangles();
         let old = scene.chunk_triangles.insert(c, tris).unwrap_or(0);
         scene.triangles = scene.triangles + tris - old;

@@ -185,7 +185,13 @@ fn ground_colour(metres: f32, relief: f32, water_level: f32) -> [f32; 4] {
 ///
 /// A plot belongs to the chunk holding its lowest corner, so each block is
 /// drawn exactly once even when the plot straddles a chunk border.
-pub fn chunk_mesh(grid: &PatchGrid, chunk: (u32, u32), max_density: u16) -> MeshData {
+pub fn chunk_mesh(
+    grid: &PatchGrid,
+    chunk: (u32, u32),
+    max_density: u16,
+    water_level: f32,
+) -> MeshData {
+    let deck = world_height(water_level);
     let mut mesh = MeshData::default();
     let x0 = (chunk.0 * CHUNK_SIDE) as i32;
     let y0 = (chunk.1 * CHUNK_SIDE) as i32;
@@ -198,7 +204,7 @@ pub fn chunk_mesh(grid: &PatchGrid, chunk: (u32, u32), max_density: u16) -> Mesh
             match grid.road[i] {
                 RoadClass::None => {}
                 class => {
-                    road_quad(&mut mesh, grid, p, class);
+                    road_quad(&mut mesh, grid, p, class, deck);
                     continue;
                 }
             }
@@ -215,7 +221,7 @@ pub fn chunk_mesh(grid: &PatchGrid, chunk: (u32, u32), max_density: u16) -> Mesh
     mesh
 }
 
-fn road_quad(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, class: RoadClass) {
+fn road_quad(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, class: RoadClass, deck: f32) {
     let colour = linear(if class == RoadClass::Primary {
         PRIMARY_ROAD
     } else {
@@ -223,7 +229,12 @@ fn road_quad(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, class: RoadClass) 
     });
     let corner = |dx: i32, dy: i32| {
         let (x, y) = (p.x + dx, p.y + dy);
-        Vec3::new(x as f32, corner_height(grid, x, y) + ROAD_LIFT, y as f32)
+        // Over water the road is a bridge deck at the water surface.
+        Vec3::new(
+            x as f32,
+            corner_height(grid, x, y).max(deck) + ROAD_LIFT,
+            y as f32,
+        )
     };
     mesh.quad(
         [corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)],
@@ -265,11 +276,15 @@ fn building_block(
 }
 
 /// Every chunk's geometry, for the benchmark and the first build of a view.
-pub fn all_chunks(grid: &PatchGrid, max_density: u16) -> Vec<((u32, u32), MeshData)> {
+pub fn all_chunks(
+    grid: &PatchGrid,
+    max_density: u16,
+    water_level: f32,
+) -> Vec<((u32, u32), MeshData)> {
     let (cw, ch) = grid.chunk_counts();
     (0..ch)
         .flat_map(|cy| (0..cw).map(move |cx| (cx, cy)))
-        .map(|c| (c, chunk_mesh(grid, c, max_density)))
+        .map(|c| (c, chunk_mesh(grid, c, max_density, water_level)))
         .collect()
 }
 

@@ -345,6 +345,19 @@ impl PatchGrid {
         self.is_road_at(p) && self.road_neighbours(p) >= 3
     }
 
+    /// Whether water patch `p` lies on a straight crossing along `axis` of at
+    /// most `max_len` water patches with land at both ends (a bridge site).
+    pub fn crossing_along(&self, p: IVec2, axis: IVec2, max_len: u32) -> bool {
+        if max_len == 0 {
+            return false;
+        }
+        let bank = |dir: IVec2| {
+            (1..=max_len as i32)
+                .find(|&k| self.try_index(p + dir * k).is_some_and(|j| !self.water[j]))
+        };
+        matches!((bank(axis), bank(-axis)), (Some(a), Some(b)) if (a + b - 1) as u32 <= max_len)
+    }
+
     /// The plot covering patch `i`, if any.
     pub fn plot_at(&self, i: usize) -> Option<&Plot> {
         match self.plot_id[i] {

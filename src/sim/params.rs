@@ -158,6 +158,8 @@ pub struct SimParams {
     pub slope_cost: f32,
     /// Buildings up to this density may be cut through (demolished) by a new road; denser ones block it. Default 6.
     pub max_demolish_density: u16,
+    /// Longest stretch of water (patches) a road may bridge; 0 forbids bridges. Default 6.
+    pub max_bridge_length: u32,
     /// The road style outside any road region. Default: organic (spacing 8, deviation 8).
     pub road_style: RoadStyle,
     /// Origin of the road grid as (x, y). Default: the first city seed.
@@ -204,6 +206,7 @@ impl Default for SimParams {
             max_road_slope: 3.0,
             slope_cost: 1.0,
             max_demolish_density: 6,
+            max_bridge_length: 6,
             road_style: RoadStyle::default(),
             grid_origin: None,
             connector_radius: 10,
@@ -254,6 +257,7 @@ impl SimParams {
             ("max_plot_side", self.max_plot_side, 1),
             ("neighbourhood_radius", self.neighbourhood_radius, 1),
             ("road_style.grid_spacing", self.road_style.grid_spacing, 1),
+            ("max_bridge_length", self.max_bridge_length, 0),
         ];
         for (name, v, min) in radii {
             if v < min || v > MAX_RADIUS {

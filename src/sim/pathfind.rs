@@ -107,6 +107,10 @@ pub enum RoadGoal<'a> {
 pub struct RoadSearch<'a, F: Fn(IVec2) -> Option<u32>> {
     /// The grid searched.
     pub grid: &'a PatchGrid,
+    /// The water surface, metres: bridges run at this height, not on the river bed.
+    pub surface_floor: f32,
+    /// Longest bridge, in patches; steps over water must run straight across it.
+    pub max_bridge: u32,
     /// Extra cost (in patch steps) of laying a road at a patch, `None` where it may not go.
     pub pave_cost: F,
     /// Steepest elevation change allowed between two path patches, metres.
@@ -164,7 +168,12 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 let Some(extra) = (self.pave_cost)(q) else {
                     continue;
                 };
-                let dz = (self.grid.elevation[iq] - self.grid.elevation[here]).abs();
+                // Bridges cross water straight; a road never runs along a river.
+                if self.grid.water[iq] && !self.grid.crossing_along(q, d.abs(), self.max_bridge) {
+                    continue;
+                }
+                let surface = |i: usize| self.grid.elevation[i].max(self.surface_floor);
+                let dz = (surface(iq) - surface(here)).abs();
                 if dz > self.max_slope {
                     continue;
                 }

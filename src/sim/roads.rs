@@ -54,18 +54,32 @@ pub fn pave_cost(
     p: IVec2,
 ) -> Option<u32> {
     let i = grid.try_index(p)?;
-    if grid.water[i] || grid.is_road(i) || grid.zone[i] == Zone::NoBuild {
+    if grid.is_road(i) || grid.zone[i] == Zone::NoBuild {
         return None;
     }
     let rel = p - layout.grid_origin;
     if !style_at(grid, layout, params, i).allows(rel.x, rel.y) {
         return None;
     }
+    if grid.water[i] {
+        return bridgeable(grid, p, params.max_bridge_length).then_some(BRIDGE_COST);
+    }
     match grid.land_use[i] {
         LandUse::Empty => Some(0),
         _ if grid.density[i] <= params.max_demolish_density => Some(2 + 2 * grid.density[i] as u32),
         _ => None,
     }
+}
+
+/// Extra cost per patch of bridge, so roads cross water only where it pays.
+const BRIDGE_COST: u32 = 5;
+
+/// Whether water patch `p` lies on a straight crossing, along x or y, of at
+/// most `max_len` water patches between two banks: a narrow river or inlet.
+pub fn bridgeable(grid: &PatchGrid, p: IVec2, max_len: u32) -> bool {
+    [IVec2::X, IVec2::Y]
+        .into_iter()
+        .any(|axis| grid.crossing_along(p, axis, max_len))
 }
 
 /// Removes the plot covering patch `i` (a road is cutting through it).
@@ -183,6 +197,8 @@ fn road_search<'a>(
 ) -> RoadSearch<'a, impl Fn(IVec2) -> Option<u32> + 'a> {
     RoadSearch {
         grid,
+        surface_floor: layout.water_level,
+        max_bridge: params.max_bridge_length,
         pave_cost: move |p| pave_cost(grid, layout, params, p),
         max_slope: params.max_road_slope,
         slope_cost: params.slope_cost,
@@ -255,7 +271,8 @@ fn roam_step(
         return pos;
     };
     let d = grid.developed_distance[i];
-    if grid.water[i] || (d as u32 > params.extender_roam_distance && d > here) {
+    let wet = grid.water[i] && !bridgeable(grid, next, params.max_bridge_length);
+    if wet || (d as u32 > params.extender_roam_distance && d > here) {
         return pos;
     }
     next

@@ -10,7 +10,7 @@ use crate::common::{grow, small_level};
 fn every_plot_is_one_block_and_every_road_patch_one_strip() {
     let app = grow(&small_level(), 800);
     let grid = app.world().resource::<PatchGrid>();
-    let chunks = all_chunks(grid, 24);
+    let chunks = all_chunks(grid, 24, 10.0);
     let triangles: usize = chunks.iter().map(|(_, m)| m.triangles()).sum();
     let standing = grid
         .plots
@@ -68,7 +68,7 @@ fn terrain_mesh_covers_the_map() {
     assert_eq!(mesh.triangles(), 128 * 128 * 2);
     let coarse = terrain_mesh(grid, 40.0, 10.0, 3);
     assert!(coarse.positions.len() < mesh.positions.len() / 8);
-    let chunk = chunk_mesh(grid, (0, 0), 24);
+    let chunk = chunk_mesh(grid, (0, 0), 24, 10.0);
     assert!(
         chunk.positions.len() == chunk.normals.len() && chunk.normals.len() == chunk.colors.len()
     );

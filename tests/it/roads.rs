@@ -50,6 +50,7 @@ fn several_seeds_grow_at_most_one_network_each() {
 #[test]
 fn roads_never_cross_water_or_no_build_zones() {
     let mut level = small_level();
+    level.params.max_bridge_length = 0;
     level.zones.push(sprawl::io::level::ZoneRegion {
         area: sprawl::io::level::Area::Rect {
             min: (70, 40),
@@ -193,4 +194,51 @@ fn extenders_stay_near_developed_land() {
             "extender at {p} is {d} patches from developed land (max {roam})"
         );
     }
+}
+
+#[test]
+fn bridges_cross_narrow_rivers_straight() {
+    let mut level = small_level();
+    level.terrain =
+        sprawl::io::level::TerrainSource::Generated(sprawl::io::level::GeneratedTerrain {
+            seed: 9,
+            octaves: 3,
+            frequency: 1.5,
+            water_level: 0.12,
+            relief: 30.0,
+            river: Some(sprawl::io::level::River {
+                width: 4.0,
+                north_south: true,
+                meander: 0.1,
+            }),
+            ..Default::default()
+        });
+    level.city_seeds = vec![(40, 64)];
+    let max = level.params.max_bridge_length;
+    let app = grow(&level, 2500);
+    let g = grid(&app);
+    let (mut bridge, mut east_built) = (0, 0);
+    for i in 0..g.len() {
+        let p = g.position(i);
+        if g.is_road(i) && g.water[i] {
+            bridge += 1;
+            let straight = g.crossing_along(p, bevy::math::IVec2::X, max)
+                || g.crossing_along(p, bevy::math::IVec2::Y, max);
+            assert!(
+                straight,
+                "road on water at {p} is not a short straight crossing"
+            );
+        }
+        if p.x > 80 && g.land_use[i] != sprawl::sim::grid::LandUse::Empty {
+            east_built += 1;
+        }
+        assert!(
+            !(g.water[i] && g.land_use[i] != sprawl::sim::grid::LandUse::Empty),
+            "building on water"
+        );
+    }
+    println!("{bridge} bridge patches, {east_built} built patches beyond the river");
+    assert!(bridge > 0, "the river was bridged");
+    assert!(east_built > 100, "the city crossed the river: {east_built}");
+    assert_eq!(network_shape(g).components, 1);
 }
