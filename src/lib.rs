@@ -4,6 +4,8 @@
 //! The simulation ([`sim`]) never depends on rendering; the `gui` feature adds
 //! the game on top of the very same plugin.
 
+#![warn(missing_docs)]
+
 pub mod bench;
 pub mod cli;
 #[cfg(feature = "gui")]
