@@ -475,6 +475,31 @@ fn check_save(save: &WorldSave) -> Result<(), String> {
     if save.layout.region_styles.len() > 255 {
         return Err("more than 255 road styles".into());
     }
+    let max = crate::sim::params::MAX_RADIUS as i32;
+    for (name, r) in [
+        ("stamp radius", save.layout.stamp_radius),
+        ("road density radius", save.layout.density_radius),
+    ] {
+        if !(1..=max).contains(&r) {
+            return Err(format!("layout {name} {r} is out of range (1 to {max})"));
+        }
+    }
+    let finite = [
+        save.layout.relief,
+        save.layout.water_level,
+        save.layout.seed_elevation,
+    ];
+    if !finite.iter().all(|v| v.is_finite()) || save.layout.relief <= 0.0 {
+        return Err("layout heights are not finite numbers".into());
+    }
+    for style in &save.layout.region_styles {
+        if style.grid_spacing == 0
+            || !style.grid_deviation.is_finite()
+            || style.grid_deviation < 0.0
+        {
+            return Err(format!("road style {style:?} is invalid"));
+        }
+    }
     Ok(())
 }
 

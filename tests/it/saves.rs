@@ -85,6 +85,12 @@ fn a_corrupt_layer_is_refused() {
     let mut bad = text.clone();
     bad.replace_range(start..start + 8, "");
     assert!(refused(&bad).contains("layer density"));
+    let huge_stamp = text.replacen(" stamp_radius: 16,", " stamp_radius: 2000000000,", 1);
+    assert!(
+        huge_stamp != text,
+        "the layout's stamp radius is in the file"
+    );
+    assert!(refused(&huge_stamp).contains("stamp radius"));
     let not_a_world = "(format: \"something-else\", version: 1, width: 10, height: 10)";
     assert!(refused(not_a_world).contains("not a Sprawl world file"));
 }
