@@ -332,6 +332,9 @@ impl Level {
         for (i, region) in self.zones.iter().enumerate() {
             check_area(&region.area, &format!("zones[{i}]"))?;
         }
+        if let Some(origin) = self.params.grid_origin {
+            check_coordinate("params.grid_origin", origin)?;
+        }
         self.params.validate()
     }
 }
@@ -354,13 +357,31 @@ fn check_relief(relief: f32) -> Result<(), String> {
     Ok(())
 }
 
-fn check_area(area: &Area, name: &str) -> Result<(), String> {
-    if let Area::Circle { radius, .. } = area
-        && (!radius.is_finite() || *radius < 0.0)
-    {
+/// Farthest coordinate (patches, either sign) an area or grid origin may name.
+const MAX_COORDINATE: i32 = 4 * MAX_GRID_SIDE as i32;
+
+fn check_coordinate(name: &str, (x, y): (i32, i32)) -> Result<(), String> {
+    if x.unsigned_abs() > MAX_COORDINATE as u32 || y.unsigned_abs() > MAX_COORDINATE as u32 {
         return Err(format!(
-            "{name}.area radius = {radius} must be a number of at least 0"
+            "{name} = ({x}, {y}) is too far off the map (at most {MAX_COORDINATE} either way)"
         ));
     }
     Ok(())
+}
+
+fn check_area(area: &Area, name: &str) -> Result<(), String> {
+    match area {
+        Area::Circle { centre, radius } => {
+            if !radius.is_finite() || *radius < 0.0 || *radius > MAX_COORDINATE as f32 {
+                return Err(format!(
+                    "{name}.area radius = {radius} must be a number from 0 to {MAX_COORDINATE}"
+                ));
+            }
+            check_coordinate(&format!("{name}.area centre"), *centre)
+        }
+        Area::Rect { min, max } => {
+            check_coordinate(&format!("{name}.area min"), *min)?;
+            check_coordinate(&format!("{name}.area max"), *max)
+        }
+    }
 }

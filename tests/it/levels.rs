@@ -196,3 +196,13 @@ fn atomic_write_keeps_the_old_file_when_it_fails() {
         .collect();
     assert!(leftovers.is_empty(), "no temp files left: {leftovers:?}");
 }
+
+#[test]
+fn coordinates_far_off_the_map_are_refused() {
+    let m = message("(params: (grid_origin: Some((2147483647, 0))))");
+    assert!(m.contains("grid_origin"), "{m}");
+    let m = message("(zones: [(area: Circle(centre: (5, 5), radius: 1e30), zone: NoBuild)])");
+    assert!(m.contains("radius"), "{m}");
+    let m = message("(zones: [(area: Rect(min: (-2147483648, 0), max: (5, 5)), zone: NoBuild)])");
+    assert!(m.contains("too far off the map"), "{m}");
+}
