@@ -335,6 +335,29 @@ fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams) {
         egui::Slider::new(&mut p.max_demolish_density, 0..=24)
             .text("roads may demolish up to density"),
     );
+    slider_u32(
+        ui,
+        &mut p.max_bridge_length,
+        0..=20,
+        "longest bridge (0: none)",
+    );
+    slider_u32(ui, &mut p.extender_steps, 1..=20, "extender steps per tick");
+    slider_u32(
+        ui,
+        &mut p.connector_steps,
+        1..=20,
+        "connector steps per tick",
+    );
+    slider_u32(
+        ui,
+        &mut p.seed_road_length,
+        1..=20,
+        "seed road arm length (new seeds)",
+    );
+    ui.small(format!(
+        "Fixed when the city was founded: road stamp radius {}, road density radius {}, grid origin {:?}",
+        p.road_stamp_radius, p.road_density_radius, p.grid_origin
+    ));
     ui.strong("Developers");
     slider_u32(
         ui,
@@ -355,6 +378,16 @@ fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams) {
     let w = &mut p.value;
     for (v, range, text) in [
         (&mut w.water, 0.0..=3.0, "water"),
+        (
+            &mut w.water_falloff,
+            1.0..=60.0,
+            "water: distance it halves over",
+        ),
+        (
+            &mut w.elevation_tolerance,
+            0.01..=1.0,
+            "elevation tolerance",
+        ),
         (&mut w.elevation, 0.0..=3.0, "elevation"),
         (
             &mut w.elevation_preference,
