@@ -13,5 +13,7 @@ mod render;
 mod roads;
 mod saves;
 #[cfg(feature = "gui")]
+mod view;
+#[cfg(feature = "gui")]
 mod window;
 mod zoning;
