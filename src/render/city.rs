@@ -4,7 +4,7 @@
 //! Chunk meshes are rebuilt only for chunks the simulation marked dirty, at
 //! most a budget per frame so a burst of growth never stalls the view.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet, VecDeque};
 use std::time::Instant;
 
 use bevy::asset::RenderAssetUsages;
@@ -121,7 +121,9 @@ pub struct CityScene {
     epoch: u64,
     root: Option<Entity>,
     chunks: HashMap<(u32, u32), Entity>,
-    pending: Vec<(u32, u32)>,
+    pending: VecDeque<(u32, u32)>,
+    queued: HashSet<(u32, u32)>,
+    first_build: bool,
     material: Handle<StandardMaterial>,
     /// Milliseconds the last frame spent rebuilding chunk meshes.
     pub last_rebuild_ms: f32,
@@ -180,6 +182,8 @@ fn rebuild_scene_on_new_city(
     let _ = grid.take_dirty_chunks();
     let (cw, ch) = grid.chunk_counts();
     scene.pending = (0..ch).flat_map(|y| (0..cw).map(move |x| (x, y))).collect();
+    scene.queued = scene.pending.iter().copied().collect();
+    scene.first_build = true;
 
     let (w, h) = (grid.width() as f32, grid.height() as f32);
     let step = grid.width().max(grid.height()).div_ceil(768).max(1);
@@ -256,22 +260,25 @@ fn rebuild_dirty_chunks(
         return;
     };
     for c in grid.take_dirty_chunks() {
-        if !scene.pending.contains(&c) {
-            scene.pending.push(c);
+        if scene.queued.insert(c) {
+            scene.pending.push_back(c);
         }
     }
     if scene.pending.is_empty() {
+        scene.first_build = false;
         scene.last_rebuild_ms = 0.0;
         return;
     }
     let started = Instant::now();
-    let first_build = scene.chunks.is_empty();
     let mut built = 0;
-    while let Some(&c) = scene.pending.first() {
-        if !first_build && built > 0 && started.elapsed() >= CHUNK_BUDGET_PER_FRAME {
+    while !scene.pending.is_empty() {
+        if !scene.first_build && built > 0 && started.elapsed() >= CHUNK_BUDGET_PER_FRAME {
             break;
         }
-        scene.pending.remove(0);
+        let Some(c) = scene.pending.pop_front() else {
+            break;
+        };
+        scene.queued.remove(&c);
         built += 1;
         let data = geometry::chunk_mesh(&grid, c, params.max_density, water_level);
         let tris = data.triangles();
