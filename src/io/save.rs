@@ -442,6 +442,34 @@ fn check_grid(grid: &PatchGrid) -> Result<(), String> {
     Ok(())
 }
 
+/// The running totals must count what the layers hold (the agents keep
+/// them up to date incrementally, so a mismatch means a damaged file).
+fn check_totals(grid: &PatchGrid, stats: &CityStats) -> Result<(), String> {
+    let mut patches = [0u32; 3];
+    let mut population = [0u64; 3];
+    for i in 0..grid.len() {
+        let k = grid.land_use[i] as usize;
+        if grid.land_use[i] != LandUse::Empty {
+            patches[k] += 1;
+            population[k] += grid.density[i] as u64;
+        }
+    }
+    let mut buildings = [0u32; 3];
+    for plot in &grid.plots {
+        if plot.land_use != LandUse::Empty {
+            buildings[plot.land_use as usize] += 1;
+        }
+    }
+    if patches != stats.built_patches
+        || population != stats.population
+        || buildings != stats.buildings
+        || grid.road_patches.len() as u32 != stats.road_patches
+    {
+        return Err("the city's totals do not match its map".into());
+    }
+    Ok(())
+}
+
 /// Everything that must hold of a save besides its layers.
 fn check_save(save: &WorldSave) -> Result<(), String> {
     save.params.validate()?;
@@ -505,10 +533,12 @@ fn check_save(save: &WorldSave) -> Result<(), String> {
 
 /// Replaces the world's city with a checked save (nothing is touched if the save is bad).
 pub fn load_into(world: &mut World, save: WorldSave, path: &Path) -> Result<(), SaveError> {
-    let grid = grid_from(&save).map_err(|message| SaveError::Corrupt {
-        path: path.to_path_buf(),
-        message,
-    })?;
+    let grid = grid_from(&save)
+        .and_then(|grid| check_totals(&grid, &save.stats).map(|()| grid))
+        .map_err(|message| SaveError::Corrupt {
+            path: path.to_path_buf(),
+            message,
+        })?;
     let old: Vec<Entity> = world
         .query_filtered::<Entity, With<AgentId>>()
         .iter(world)

@@ -91,7 +91,7 @@ pub fn demolish_plot(grid: &mut PatchGrid, stats: &mut CityStats, i: usize) {
     let id = grid.plot_id[i];
     for q in plot.patches() {
         let j = grid.index(q);
-        stats.population[kind] -= grid.density[j] as u64;
+        stats.population[kind] = stats.population[kind].saturating_sub(grid.density[j] as u64);
         stats.built_elevation_sum -= grid.elevation[j] as f64;
         stats.built_value_sum -= grid.value[j] as f64;
         grid.land_use[j] = LandUse::Empty;
@@ -99,8 +99,8 @@ pub fn demolish_plot(grid: &mut PatchGrid, stats: &mut CityStats, i: usize) {
         grid.plot_id[j] = 0;
         grid.mark_dirty(q);
     }
-    stats.buildings[kind] -= 1;
-    stats.built_patches[kind] -= plot.area() as u32;
+    stats.buildings[kind] = stats.buildings[kind].saturating_sub(1);
+    stats.built_patches[kind] = stats.built_patches[kind].saturating_sub(plot.area() as u32);
     stats.demolished += 1;
     // The plot stays in the list so ids stay stable; an empty use marks it as gone.
     grid.plots[id as usize - 1].land_use = LandUse::Empty;

@@ -6,6 +6,7 @@ mod cli;
 mod common;
 mod determinism;
 mod developers;
+mod fuzz;
 mod geometry;
 mod levels;
 #[cfg(feature = "gui")]
