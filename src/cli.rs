@@ -207,12 +207,23 @@ pub fn city_app_from_level(
     threads: Option<usize>,
 ) -> Result<App, CliError> {
     let mut app = headless_app(threads);
-    found_city(app.world_mut(), level).map_err(|message| LevelError::Invalid {
-        path: path.to_path_buf(),
-        message,
-    })?;
+    found_level_city(app.world_mut(), level, path)?;
     app.insert_resource(crate::io::save::LevelSource(Some(path.to_path_buf())));
     Ok(app)
+}
+
+/// Founds `level`'s city in `world`; a refusal names the level file `path`.
+pub fn found_level_city(
+    world: &mut bevy::prelude::World,
+    level: &Level,
+    path: &Path,
+) -> Result<(), CliError> {
+    found_city(world, level).map_err(|message| {
+        CliError::Level(LevelError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        })
+    })
 }
 
 /// `sprawl shot`: renders the grown city offscreen (needs the `gui` feature).

@@ -14,11 +14,10 @@ use bevy_egui::EguiPlugin;
 
 use crate::cli::CliError;
 use crate::io::atomic::write_atomic;
-use crate::io::level::{Level, LevelError};
+use crate::io::level::Level;
 use crate::io::map::encode_png;
 use crate::render::CityViewPlugin;
 use crate::render::camera::{self, OverseerCamera};
-use crate::sim::setup::found_city;
 use crate::sim::{SimClock, SimPlugin};
 
 /// Everything the game adds on top of the simulation and the city view.
@@ -159,10 +158,7 @@ pub fn run_game(
             screenshot_on_quit,
         },
     ));
-    found_city(app.world_mut(), &level).map_err(|message| LevelError::Invalid {
-        path: level_path.to_path_buf(),
-        message,
-    })?;
+    crate::cli::found_level_city(app.world_mut(), &level, level_path)?;
     app.insert_resource(crate::io::save::LevelSource(Some(level_path.to_path_buf())));
     match app.run() {
         AppExit::Success => Ok(()),

@@ -16,13 +16,12 @@ use bevy::winit::WinitPlugin;
 
 use crate::cli::CliError;
 use crate::io::atomic::write_atomic;
-use crate::io::level::{Level, LevelError};
+use crate::io::level::Level;
 use crate::io::map::encode_png;
 use crate::render::CityViewPlugin;
 use crate::render::city::{CityScene, scene_ready};
 use crate::render::geometry::{corner_height, world_height};
 use crate::sim::grid::PatchGrid;
-use crate::sim::setup::found_city;
 use crate::sim::{SimPaused, SimPlugin, step};
 
 /// Where the screenshot is taken from.
@@ -69,10 +68,7 @@ pub fn shot(req: &ShotRequest) -> Result<(), CliError> {
         level.seed = s;
     }
     let mut app = render_app();
-    found_city(app.world_mut(), &level).map_err(|message| LevelError::Invalid {
-        path: req.level.clone(),
-        message,
-    })?;
+    crate::cli::found_level_city(app.world_mut(), &level, &req.level)?;
     step(&mut app, req.ticks);
     // From here on frames only render: no tick may sneak in between them.
     app.world_mut().resource_mut::<SimPaused>().0 = true;

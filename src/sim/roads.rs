@@ -29,17 +29,8 @@ pub fn style_at(grid: &PatchGrid, layout: &CityLayout, params: &SimParams, i: us
 
 /// Whether a new road may be laid on patch `p`.
 pub fn can_pave(grid: &PatchGrid, layout: &CityLayout, params: &SimParams, p: IVec2) -> bool {
-    let Some(i) = grid.try_index(p) else {
-        return false;
-    };
-    if grid.water[i] || grid.is_road(i) || grid.land_use[i] != LandUse::Empty {
-        return false;
-    }
-    if grid.zone[i] == Zone::NoBuild {
-        return false;
-    }
-    let rel = p - layout.grid_origin;
-    style_at(grid, layout, params, i).allows(rel.x, rel.y)
+    // Open, empty, dry land is exactly where paving costs nothing extra.
+    pave_cost(grid, layout, params, p) == Some(0)
 }
 
 /// Extra cost (patch steps) of paving `p`, or `None` where no road may go.

@@ -7,7 +7,7 @@ use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 use bevy_egui::input::EguiWantsInput;
 
-use crate::render::camera::{CameraInputLock, OverseerCamera};
+use crate::render::camera::{CameraInputLock, OverseerCamera, ground_under};
 use crate::render::city::CityScene;
 use crate::render::geometry::{corner_height, world_height};
 use crate::sim::grid::{LandUse, PatchGrid, Zone};
@@ -31,8 +31,7 @@ pub(super) fn plugin(app: &mut App) {
 
 /// The patch where a ray meets the ground (or the water surface), if it does.
 pub fn ray_to_patch(grid: &PatchGrid, layout: &CityLayout, ray: Ray3d) -> Option<IVec2> {
-    let water = world_height(layout.water_level);
-    let ground = |p: Vec3| corner_height(grid, p.x.round() as i32, p.z.round() as i32).max(water);
+    let ground = |p: Vec3| ground_under(grid, layout, p.x, p.z);
     let side = grid.width().max(grid.height()) as f32;
     let dir = *ray.direction;
     let mut t = 0.0;
