@@ -32,6 +32,79 @@ pub struct BenchArgs {
     /// Worker threads.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Instead: grow a 256x256 city, then put every count and radius at the
+    /// top of its range at once and report the slowest tick.
+    #[arg(long)]
+    pub worst_case: bool,
+}
+
+/// Ticks the worst case is timed over, after the grown city switches to maxima.
+const WORST_CASE_TICKS: u32 = 200;
+
+/// `sprawl bench --worst-case`: the work one tick can take with every count
+/// and radius at its maximum at once, on a grown 256x256 city.
+fn worst_case(args: &BenchArgs) -> Result<(), CliError> {
+    let mut level = bench_level(256, 1.0);
+    // Founding-time radii at their maxima too.
+    for mut f in level.params.fields_mut() {
+        if !f.live {
+            set_to_max(&mut f);
+        }
+    }
+    let mut app = city_app_from_level(&level, std::path::Path::new("<bench>"), args.threads)?;
+    let grow = args.ticks.min(3000);
+    step(&mut app, grow);
+    {
+        let mut params = app.world_mut().resource_mut::<SimParams>();
+        for mut f in params.fields_mut() {
+            if f.group != crate::sim::params::ParamGroup::Value {
+                set_to_max(&mut f);
+            }
+        }
+        params.validate().map_err(CliError::Unsupported)?;
+    }
+    let t = Instant::now();
+    step(&mut app, 1);
+    let first_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let mut times = Vec::new();
+    for _ in 0..WORST_CASE_TICKS {
+        let t = Instant::now();
+        step(&mut app, 1);
+        times.push(t.elapsed().as_secs_f64() * 1000.0);
+    }
+    let agents: u32 = app.world().resource::<AgentCounts>().0.iter().sum();
+    let stats = app.world().resource::<CityStats>();
+    let slowest = times.iter().copied().fold(0.0, f64::max);
+    let mean = times.iter().sum::<f64>() / times.len() as f64;
+    let profile = if cfg!(debug_assertions) {
+        "dev"
+    } else {
+        "release"
+    };
+    println!(
+        "worst case         256x256 grown {grow} ticks, then every count and radius at its maximum"
+    );
+    println!("profile            {profile}");
+    println!("agents             {agents}");
+    println!(
+        "city               {} road patches, {} buildings",
+        stats.road_patches,
+        stats.buildings.iter().sum::<u32>()
+    );
+    println!("first tick         {first_ms:.1} ms (with the births)");
+    println!(
+        "slowest tick       {slowest:.1} ms of {WORST_CASE_TICKS} (mean {mean:.1} ms); limit 100 ms"
+    );
+    Ok(())
+}
+
+fn set_to_max(f: &mut crate::sim::params::ParamField<'_>) {
+    use crate::sim::params::ParamSlot;
+    match &mut f.slot {
+        ParamSlot::U32(v) => **v = f.max as u32,
+        ParamSlot::U16(v) => **v = f.max as u16,
+        ParamSlot::F32(v) => **v = f.max,
+    }
 }
 
 /// The benchmark's level: hills, water, one seed in the middle, many agents.
@@ -62,6 +135,9 @@ pub fn bench_level(size: u32, agent_scale: f32) -> Level {
 
 /// Runs the benchmark and prints its figures on stdout.
 pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
+    if args.worst_case {
+        return worst_case(args);
+    }
     let level = match &args.level {
         Some(path) => Level::load(path)?,
         None => bench_level(args.size, args.agent_scale),

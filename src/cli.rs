@@ -8,7 +8,7 @@ use bevy::prelude::App;
 use clap::{Args, Parser, Subcommand};
 use thiserror::Error;
 
-use crate::io::atomic::{WriteError, write_atomic};
+use crate::io::atomic::{AtomicWriter, WriteError};
 use crate::io::level::{Level, LevelError};
 use crate::io::map::write_map;
 use crate::sim::agents::AgentCounts;
@@ -271,7 +271,11 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         (Some(world), _) => {
             let save = crate::io::save::read_save(world)?;
             let mut app = headless_app(threads);
-            crate::io::save::load_into(app.world_mut(), save, world)?;
+            for note in crate::io::save::load_into(app.world_mut(), save, world)? {
+                if !args.quiet {
+                    eprintln!("note: {note}");
+                }
+            }
             app
         }
         (None, Some(level)) => city_app(level, args.seed, threads)?,
@@ -287,16 +291,44 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         path: args.out.clone(),
         source,
     })?;
+    // stats.csv is streamed as rows are made; the history kept in memory
+    // (and in world.ron) is thinned, the file keeps every row.
+    let mut csv = AtomicWriter::create(&args.out.join("stats.csv"))?;
+    csv.write(&format!("{}\n", StatsRow::CSV_HEADER))?;
+    let mut last_row = None;
+    for row in &app.world().resource::<StatsHistory>().rows {
+        csv.write(&format!("{}\n", row.csv()))?;
+        last_row = Some(row.tick);
+    }
     let started = Instant::now();
     let mut last_report = Instant::now();
     for done in 1..=args.ticks {
         step(&mut app, 1);
+        let world = app.world();
+        let tick = world.resource::<SimClock>().tick;
+        if let Some(row) = &world.resource::<StatsHistory>().latest
+            && row.tick == tick
+        {
+            csv.write(&format!("{}\n", row.csv()))?;
+            last_row = Some(tick);
+        }
         if !args.quiet && (last_report.elapsed().as_secs_f32() >= 1.0 || done == args.ticks) {
             last_report = Instant::now();
             report_progress(&app, done, args.ticks, started);
         }
     }
-    write_outputs(&app, &args.out, args.scale)?;
+    let world = app.world();
+    let tick = world.resource::<SimClock>().tick;
+    if last_row != Some(tick) {
+        let row = current_row(
+            tick,
+            world.resource::<CityStats>(),
+            world.resource::<AgentCounts>(),
+        );
+        csv.write(&format!("{}\n", row.csv()))?;
+    }
+    write_map_of(&app, &args.out.join("map.png"), args.scale)?;
+    csv.commit()?;
     crate::io::save::save_world(app.world(), &args.out.join("world.ron"))?;
     if !args.quiet {
         let out = args.out.display();
@@ -318,42 +350,19 @@ fn report_progress(app: &App, done: u32, total: u32, started: Instant) {
     );
 }
 
-/// The CSV text of the sampled statistics, with a final row for the last tick.
-pub fn stats_csv(app: &App) -> String {
-    let world = app.world();
-    let history = world.resource::<StatsHistory>();
-    let tick = world.resource::<SimClock>().tick;
-    let mut rows: Vec<StatsRow> = history.rows.clone();
-    if rows.last().is_none_or(|r| r.tick != tick) {
-        rows.push(current_row(
-            tick,
-            world.resource::<CityStats>(),
-            world.resource::<AgentCounts>(),
-        ));
-    }
-    let mut out = String::from(StatsRow::CSV_HEADER);
-    out.push('\n');
-    for row in rows {
-        out.push_str(&row.csv());
-        out.push('\n');
-    }
-    out
-}
-
-/// Writes `map.png` and `stats.csv` of the app's city into `dir`.
-pub fn write_outputs(app: &App, dir: &Path, scale: u32) -> Result<(), CliError> {
+/// Writes the top-down map of the app's city to `path`.
+pub fn write_map_of(app: &App, path: &Path, scale: u32) -> Result<(), CliError> {
     let world = app.world();
     let grid = world.resource::<PatchGrid>();
     let layout = world.resource::<CityLayout>();
     let params = world.resource::<SimParams>();
     write_map(
-        &dir.join("map.png"),
+        path,
         grid,
         layout.relief,
         layout.water_level,
         params.max_density,
         scale,
     )?;
-    write_atomic(&dir.join("stats.csv"), stats_csv(app).as_bytes())?;
     Ok(())
 }

@@ -13,7 +13,10 @@ use crate::sim::stats::CityStats;
 
 pub(super) fn plugin(app: &mut App) {
     app.add_plugins(FrameTimeDiagnosticsPlugin::default());
-    app.add_systems(EguiPrimaryContextPass, draw_status);
+    app.add_systems(
+        EguiPrimaryContextPass,
+        draw_status.in_set(crate::ui::OverseerUiSystems::Draw),
+    );
 }
 
 fn draw_status(

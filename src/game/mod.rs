@@ -132,22 +132,66 @@ fn spawn_camera(mut commands: Commands) {
     ));
 }
 
-/// Opens the game window on `level_path` and runs until the window closes.
-pub fn run_game(
-    level_path: &Path,
-    quit_after_secs: Option<f64>,
-    screenshot_on_quit: Option<PathBuf>,
-) -> Result<(), CliError> {
-    let level = Level::load(level_path)?;
+/// Where the game app shows itself.
+#[derive(Clone, Debug)]
+pub enum GameWindow {
+    /// A real window (winit), closing by itself after `quit_after_secs` if given.
+    Real {
+        /// Close by itself after this many seconds (smoke tests).
+        quit_after_secs: Option<f64>,
+        /// Save a window screenshot here just before closing by itself.
+        screenshot_on_quit: Option<PathBuf>,
+    },
+    /// No operating-system window and no GPU: a window entity of the game's
+    /// size that input is sent to, and the caller steps frames with
+    /// `App::update`. Every game system runs; nothing is drawn. The
+    /// integration tests drive the game this way.
+    Headless,
+}
+
+/// The game app on `level`: window, simulation, city view, overseer UI and
+/// game controls, with the city founded. `level_path` names it in errors.
+pub fn game_app(level: &Level, level_path: &Path, window: GameWindow) -> Result<App, CliError> {
     let mut app = App::new();
-    app.add_plugins(DefaultPlugins.set(WindowPlugin {
-        primary_window: Some(Window {
-            title: format!("Sprawl: {}", level.name),
-            resolution: (1280, 800).into(),
-            ..default()
-        }),
+    let primary = Window {
+        title: format!("Sprawl: {}", level.name),
+        resolution: (1280, 800).into(),
         ..default()
-    }));
+    };
+    let (quit_after_secs, screenshot_on_quit) = match window {
+        GameWindow::Real {
+            quit_after_secs,
+            screenshot_on_quit,
+        } => {
+            app.add_plugins(DefaultPlugins.set(WindowPlugin {
+                primary_window: Some(primary),
+                ..default()
+            }));
+            (quit_after_secs, screenshot_on_quit)
+        }
+        GameWindow::Headless => {
+            app.add_plugins(
+                DefaultPlugins
+                    .set(WindowPlugin {
+                        primary_window: Some(primary),
+                        exit_condition: bevy::window::ExitCondition::DontExit,
+                        close_when_requested: false,
+                        ..default()
+                    })
+                    .set(bevy::render::RenderPlugin {
+                        render_creation: bevy::render::settings::WgpuSettings {
+                            backends: None,
+                            ..default()
+                        }
+                        .into(),
+                        ..default()
+                    })
+                    .disable::<bevy::winit::WinitPlugin>()
+                    .disable::<bevy::log::LogPlugin>(),
+            );
+            (None, None)
+        }
+    };
     app.add_plugins(EguiPlugin::default());
     app.add_plugins((
         SimPlugin,
@@ -158,8 +202,26 @@ pub fn run_game(
             screenshot_on_quit,
         },
     ));
-    crate::cli::found_level_city(app.world_mut(), &level, level_path)?;
+    crate::cli::found_level_city(app.world_mut(), level, level_path)?;
     app.insert_resource(crate::io::save::LevelSource(Some(level_path.to_path_buf())));
+    Ok(app)
+}
+
+/// Opens the game window on `level_path` and runs until the window closes.
+pub fn run_game(
+    level_path: &Path,
+    quit_after_secs: Option<f64>,
+    screenshot_on_quit: Option<PathBuf>,
+) -> Result<(), CliError> {
+    let level = Level::load(level_path)?;
+    let mut app = game_app(
+        &level,
+        level_path,
+        GameWindow::Real {
+            quit_after_secs,
+            screenshot_on_quit,
+        },
+    )?;
     match app.run() {
         AppExit::Success => Ok(()),
         AppExit::Error(code) => Err(CliError::Render(format!(

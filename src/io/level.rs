@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::sim::grid::{MAX_GRID_SIDE, Zone};
-use crate::sim::params::{RoadStyle, SimParams};
+use crate::sim::params::{MAX_CITY_SEEDS, MAX_COORDINATE, RoadStyle, SimParams};
 
 /// A whole level as written in a `.ron` file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -280,6 +280,12 @@ impl Level {
                 ));
             }
         }
+        if self.city_seeds.len() > MAX_CITY_SEEDS {
+            return Err(format!(
+                "city_seeds lists {} seeds (expected at most {MAX_CITY_SEEDS})",
+                self.city_seeds.len()
+            ));
+        }
         for (i, &(x, y)) in self.seeds().iter().enumerate() {
             if x < 0 || y < 0 || x as u32 >= w || y as u32 >= h {
                 return Err(format!(
@@ -318,12 +324,7 @@ impl Level {
             }
         }
         for (i, region) in self.road_regions.iter().enumerate() {
-            let s = region.style;
-            if s.grid_spacing == 0 || !s.grid_deviation.is_finite() || s.grid_deviation < 0.0 {
-                return Err(format!(
-                    "road_regions[{i}].style needs grid_spacing >= 1 and grid_deviation >= 0"
-                ));
-            }
+            region.style.validate(&format!("road_regions[{i}].style"))?;
             check_area(&region.area, &format!("road_regions[{i}]"))?;
         }
         if self.road_regions.len() > 250 {
@@ -332,8 +333,8 @@ impl Level {
         for (i, region) in self.zones.iter().enumerate() {
             check_area(&region.area, &format!("zones[{i}]"))?;
         }
-        if let Some(origin) = self.params.grid_origin {
-            check_coordinate("params.grid_origin", origin)?;
+        if self.zones.len() > MAX_ZONES {
+            return Err(format!("at most {MAX_ZONES} zones are supported"));
         }
         self.params.validate()
     }
@@ -357,8 +358,8 @@ fn check_relief(relief: f32) -> Result<(), String> {
     Ok(())
 }
 
-/// Farthest coordinate (patches, either sign) an area or grid origin may name.
-const MAX_COORDINATE: i32 = 4 * MAX_GRID_SIDE as i32;
+/// Most zone regions a level may give.
+pub const MAX_ZONES: usize = 1000;
 
 fn check_coordinate(name: &str, (x, y): (i32, i32)) -> Result<(), String> {
     if x.unsigned_abs() > MAX_COORDINATE as u32 || y.unsigned_abs() > MAX_COORDINATE as u32 {

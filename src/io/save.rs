@@ -3,9 +3,17 @@
 //! RON file, written atomically.
 //!
 //! Loading checks the format version and the claimed grid size before
-//! anything of that size is allocated, then checks every layer's length and
-//! every index, and only then touches the running world: a bad file leaves
-//! it exactly as it was.
+//! anything of that size is allocated, then checks every value (the agents
+//! and their ids, the seeds, every layer's values and the running totals)
+//! and only then touches the running world: a bad file leaves it exactly as
+//! it was. Layers derived from others (distance to water, road distances and
+//! counts, developed distances) are not stored but recomputed on load.
+//!
+//! Version 2 files store, instead of the developed-distance stamps, the
+//! patches they were stamped from (city seeds and every patch ever built).
+//! Version 1 files (which stored every layer) still load: the stamp centres
+//! are read off their developed-distance layer (distance 0), so they
+//! continue exactly.
 
 use std::path::{Path, PathBuf};
 
@@ -19,16 +27,20 @@ use thiserror::Error;
 use crate::io::atomic::{WriteError, write_atomic};
 use crate::sim::agents::{
     AgentCounts, AgentId, AgentKind, AgentRegistry, AgentRng, Connector, Developer, Extender,
-    Position,
+    MAX_AGENT_ID, Position, kind_of,
 };
 use crate::sim::grid::{LandUse, MAX_GRID_SIDE, PatchGrid, Plot, RoadClass, Zone};
-use crate::sim::params::{MAX_AGENTS_PER_KIND, SimParams};
+use crate::sim::params::{MAX_COORDINATE, MAX_DENSITY_CAP, SimParams};
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::{CityEpoch, CityLayout};
+use crate::sim::stats::HISTORY_CAP;
 use crate::sim::stats::{CityStats, StatsHistory};
+use crate::sim::zoning::MAX_SPAWN_POINTS;
 
-/// Version of the save format this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the save format this build writes.
+pub const FORMAT_VERSION: u32 = 2;
+/// Oldest version this build still reads.
+pub const OLDEST_VERSION: u32 = 1;
 /// Tag at the top of every save.
 pub const FORMAT_TAG: &str = "sprawl-world";
 
@@ -132,6 +144,9 @@ pub struct WorldSave {
     pub agents: Vec<AgentSave>,
     /// Grid layers, base64 of little-endian values, by name.
     pub layers: Layers,
+    /// What loading found worth saying (an old version, recomputed layers); not stored.
+    #[serde(skip)]
+    pub notes: Vec<String>,
 }
 
 /// The grid layers of a save, each a base64 string.
@@ -139,11 +154,7 @@ pub struct WorldSave {
 pub struct Layers {
     elevation: String,
     water: String,
-    water_distance: String,
     road: String,
-    road_distance: String,
-    road_count: String,
-    developed_distance: String,
     land_use: String,
     density: String,
     plot_id: String,
@@ -155,6 +166,65 @@ pub struct Layers {
     honey_commercial: String,
     plots: String,
     road_patches: String,
+    /// Version 2: one bit per patch, set where a developed-distance stamp
+    /// was centred (city seeds and every patch ever built).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "plain",
+        deserialize_with = "some"
+    )]
+    developed: Option<String>,
+    /// Version 1 only: derived layers, read and recomputed.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "plain",
+        deserialize_with = "some"
+    )]
+    water_distance: Option<String>,
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "plain",
+        deserialize_with = "some"
+    )]
+    road_distance: Option<String>,
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "plain",
+        deserialize_with = "some"
+    )]
+    road_count: Option<String>,
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "plain",
+        deserialize_with = "some"
+    )]
+    developed_distance: Option<String>,
+}
+
+/// Writes a present optional layer as a plain string.
+fn plain<S: serde::Serializer>(v: &Option<String>, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(v.as_deref().unwrap_or_default())
+}
+
+/// Reads a plain string into `Some` (layer fields are optional by version).
+fn some<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, D::Error> {
+    String::deserialize(d).map(Some)
+}
+
+/// Version 1 kept the city seeds in the agent registry too.
+#[derive(Deserialize)]
+struct V1Seeds {
+    registry: V1Registry,
+}
+
+#[derive(Deserialize)]
+struct V1Registry {
+    spawn_points: Vec<IVec2>,
 }
 
 /// The level a world came from, for saves.
@@ -175,11 +245,7 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
     let layers = Layers {
         elevation: encode(&grid.elevation, |v| v.to_le_bytes().to_vec()),
         water: encode(&grid.water, |v| vec![v as u8]),
-        water_distance: encode(&grid.water_distance, |v| v.to_le_bytes().to_vec()),
         road: encode(&grid.road, |v| vec![v as u8]),
-        road_distance: encode(&grid.road_distance, |v| v.to_le_bytes().to_vec()),
-        road_count: encode(&grid.road_count, |v| v.to_le_bytes().to_vec()),
-        developed_distance: encode(&grid.developed_distance, |v| v.to_le_bytes().to_vec()),
         land_use: encode(&grid.land_use, |v| vec![v as u8]),
         density: encode(&grid.density, |v| v.to_le_bytes().to_vec()),
         plot_id: encode(&grid.plot_id, |v| v.to_le_bytes().to_vec()),
@@ -198,6 +264,11 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
             b
         }),
         road_patches: encode(&grid.road_patches, |v| v.to_le_bytes().to_vec()),
+        developed: Some(BASE64.encode(pack_bits(grid.len(), grid.developed_centres()))),
+        water_distance: None,
+        road_distance: None,
+        road_count: None,
+        developed_distance: None,
     };
     let mut agents = Vec::new();
     let mut world_agents = world
@@ -211,12 +282,7 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
         )>()
         .ok_or(SaveError::NoCity)?;
     for (id, pos, rng, dev, ext, con) in world_agents.iter(world) {
-        let kind = match (dev, ext) {
-            (Some(d), _) if d.kind == LandUse::Commercial => AgentKind::Commercial,
-            (Some(_), _) => AgentKind::Residential,
-            (None, Some(_)) => AgentKind::Extender,
-            (None, None) => AgentKind::Connector,
-        };
+        let kind = kind_of(dev, ext);
         agents.push(AgentSave {
             id: id.0,
             kind,
@@ -261,6 +327,7 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
             .unwrap_or_default(),
         agents,
         layers,
+        notes: Vec::new(),
     })
 }
 
@@ -305,9 +372,9 @@ pub fn parse_save(text: &str, path: &Path) -> Result<WorldSave, SaveError> {
             header.format
         )));
     }
-    if header.version != FORMAT_VERSION {
+    if !(OLDEST_VERSION..=FORMAT_VERSION).contains(&header.version) {
         return Err(version_error(format!(
-            "world file format version {} cannot be read by this Sprawl (it reads version {FORMAT_VERSION})",
+            "world file format version {} cannot be read by this Sprawl (it reads versions {OLDEST_VERSION} to {FORMAT_VERSION})",
             header.version
         )));
     }
@@ -322,8 +389,18 @@ pub fn parse_save(text: &str, path: &Path) -> Result<WorldSave, SaveError> {
             )));
         }
     }
-    let save: WorldSave = ron::from_str(text).map_err(syntax)?;
+    let mut save: WorldSave = ron::from_str(text).map_err(syntax)?;
     check_save(&save).map_err(corrupt)?;
+    if save.version == 1 {
+        let v1: V1Seeds = ron::from_str(text).map_err(syntax)?;
+        if v1.registry.spawn_points != save.layout.spawn_points {
+            save.notes.push(
+                "this version 1 file kept two lists of city seeds that differ (a seed was placed by hand); \
+                 new agents are now born at every seed, so it does not continue exactly as it would have"
+                    .into(),
+            );
+        }
+    }
     Ok(save)
 }
 
@@ -368,27 +445,45 @@ fn le_f32(c: &[u8]) -> Option<f32> {
     le_u32(c).map(f32::from_bits).filter(|v| v.is_finite())
 }
 
-/// Rebuilds the grid from a checked save's layers.
-fn grid_from(save: &WorldSave) -> Result<PatchGrid, String> {
+/// One bit per patch, set for the patches `set` lists.
+fn pack_bits(n: usize, set: impl Iterator<Item = usize>) -> Vec<u8> {
+    let mut bytes = vec![0u8; n.div_ceil(8)];
+    for i in set {
+        bytes[i / 8] |= 1 << (i % 8);
+    }
+    bytes
+}
+
+/// Rebuilds the grid from a save's layers, checking every value, and
+/// recomputes the derived layers. Returns notes for the player.
+fn grid_from(save: &WorldSave) -> Result<(PatchGrid, Vec<String>), String> {
     let n = save.width as usize * save.height as usize;
     let l = &save.layers;
+    let mut notes = Vec::new();
     let mut grid = PatchGrid::new(save.width, save.height);
-    grid.elevation = decode("elevation", &l.elevation, n, 4, le_f32)?;
+    grid.elevation = decode("elevation", &l.elevation, n, 4, |c| {
+        le_f32(c).filter(|v| v.abs() <= MAX_ELEVATION)
+    })?;
     grid.water = decode("water", &l.water, n, 1, |c| {
         (c[0] <= 1).then_some(c[0] == 1)
     })?;
-    grid.water_distance = decode("water_distance", &l.water_distance, n, 2, le_u16)?;
     grid.road = decode("road", &l.road, n, 1, |c| RoadClass::from_byte(c[0]))?;
-    grid.road_distance = decode("road_distance", &l.road_distance, n, 2, le_u16)?;
-    grid.road_count = decode("road_count", &l.road_count, n, 2, le_u16)?;
-    grid.developed_distance = decode("developed_distance", &l.developed_distance, n, 2, le_u16)?;
     grid.land_use = decode("land_use", &l.land_use, n, 1, |c| LandUse::from_byte(c[0]))?;
-    grid.density = decode("density", &l.density, n, 2, le_u16)?;
+    grid.density = decode("density", &l.density, n, 2, |c| {
+        le_u16(c).filter(|d| *d <= MAX_DENSITY_CAP)
+    })?;
     grid.plot_id = decode("plot_id", &l.plot_id, n, 4, le_u32)?;
-    grid.value = decode("value", &l.value, n, 4, le_f32)?;
+    grid.value = decode("value", &l.value, n, 4, |c| {
+        le_f32(c).filter(|v| v.abs() <= MAX_VALUE)
+    })?;
     grid.zone = decode("zone", &l.zone, n, 1, |c| Zone::from_byte(c[0]))?;
-    grid.road_style = decode("road_style", &l.road_style, n, 1, |c| Some(c[0]))?;
-    grid.tick_built = decode("tick_built", &l.tick_built, n, 4, le_u32)?;
+    let styles = save.layout.region_styles.len();
+    grid.road_style = decode("road_style", &l.road_style, n, 1, |c| {
+        (c[0] as usize <= styles).then_some(c[0])
+    })?;
+    grid.tick_built = decode("tick_built", &l.tick_built, n, 4, |c| {
+        le_u32(c).filter(|t| *t <= save.tick)
+    })?;
     grid.honey[0] = decode("honey_residential", &l.honey_residential, n, 1, |c| {
         Some(c[0])
     })?;
@@ -397,7 +492,9 @@ fn grid_from(save: &WorldSave) -> Result<PatchGrid, String> {
     })?;
     let plot_count = l.plots.len() / 4 * 3 / 17;
     if plot_count > n {
-        return Err(format!("{plot_count} plots on a map of {n} patches"));
+        return Err(format!(
+            "layers.plots lists {plot_count} plots on a map of {n} patches"
+        ));
     }
     grid.plots = decode("plots", &l.plots, plot_count, 17, |c| {
         let i = |k: usize| i32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
@@ -409,34 +506,148 @@ fn grid_from(save: &WorldSave) -> Result<PatchGrid, String> {
     })?;
     let road_count = l.road_patches.len() / 4 * 3 / 4;
     if road_count > n {
-        return Err(format!("{road_count} road patches on a map of {n} patches"));
+        return Err(format!(
+            "layers.road_patches lists {road_count} road patches on a map of {n} patches"
+        ));
     }
     grid.road_patches = decode("road_patches", &l.road_patches, road_count, 4, le_u32)?;
     check_grid(&grid)?;
-    Ok(grid)
+    let developed: Vec<usize> = match (&l.developed, &l.developed_distance) {
+        (Some(bits), _) => {
+            let bytes = decode("developed", bits, n.div_ceil(8), 1, |c| Some(c[0]))?;
+            (0..n)
+                .filter(|i| bytes[i / 8] & (1 << (i % 8)) != 0)
+                .collect()
+        }
+        (None, Some(stamps)) => decode("developed_distance", stamps, n, 2, le_u16)?
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| **d == 0)
+            .map(|(i, _)| i)
+            .collect(),
+        (None, None) => return Err("layers.developed is missing".into()),
+    };
+    let mut centres: Vec<IVec2> = developed.iter().map(|&i| grid.position(i)).collect();
+    for (k, s) in save.layout.spawn_points.iter().enumerate() {
+        if grid.water[grid.index(*s)] {
+            return Err(format!(
+                "layout.spawn_points[{k}] = ({}, {}) is on water",
+                s.x, s.y
+            ));
+        }
+        centres.push(*s);
+    }
+    grid.rebuild_derived(
+        save.layout.stamp_radius,
+        save.layout.density_radius,
+        centres,
+    );
+    if save.version == 1 {
+        let stored = [
+            ("water_distance", &l.water_distance, &grid.water_distance),
+            ("road_distance", &l.road_distance, &grid.road_distance),
+            ("road_count", &l.road_count, &grid.road_count),
+            (
+                "developed_distance",
+                &l.developed_distance,
+                &grid.developed_distance,
+            ),
+        ];
+        for (name, text, derived) in stored {
+            let text = text.as_deref().ok_or(format!("layers.{name} is missing"))?;
+            if decode(name, text, n, 2, le_u16)? != *derived {
+                notes.push(format!(
+                    "layers.{name} did not match the map it is derived from; recomputed"
+                ));
+            }
+        }
+    }
+    Ok((grid, notes))
 }
+
+/// Largest elevation (metres, either sign) a world file may hold.
+const MAX_ELEVATION: f32 = 1.0e6;
+/// Largest land value (either sign) a world file may hold.
+const MAX_VALUE: f32 = 1.0e6;
+/// Largest plot side a world file may hold (the `max_plot_side` range is far below).
+const MAX_PLOT_SIDE: i32 = 64;
 
 fn check_grid(grid: &PatchGrid) -> Result<(), String> {
     let n = grid.len();
-    for plot in &grid.plots {
-        if plot.size.x < 1 || plot.size.y < 1 || !plot.patches().all(|p| grid.contains(p)) {
-            return Err(format!("plot {plot:?} lies outside the map"));
+    let plots = grid.plots.len();
+    for i in 0..n {
+        let at = || {
+            let p = grid.position(i);
+            format!("({}, {})", p.x, p.y)
+        };
+        let (id, usage, density) = (grid.plot_id[i], grid.land_use[i], grid.density[i]);
+        if id as usize > plots {
+            return Err(format!(
+                "layers.plot_id at {} is {id}, but there are only {plots} plots",
+                at()
+            ));
+        }
+        let plot_use = grid.plot_at(i).map_or(LandUse::Empty, |p| p.land_use);
+        if usage != plot_use || (id != 0 && usage == LandUse::Empty) {
+            return Err(format!(
+                "layers.land_use at {} is {} but its plot is {}",
+                at(),
+                usage.name(),
+                plot_use.name()
+            ));
+        }
+        if (usage == LandUse::Empty) != (density == 0) {
+            return Err(format!(
+                "layers.density at {} is {density} on {} land",
+                at(),
+                usage.name()
+            ));
+        }
+        if usage != LandUse::Empty && (grid.is_road(i) || grid.water[i]) {
+            return Err(format!(
+                "layers.land_use at {}: a building stands on a road or on water",
+                at()
+            ));
         }
     }
-    if let Some(bad) = grid
-        .plot_id
-        .iter()
-        .find(|id| **id as usize > grid.plots.len())
-    {
-        return Err(format!("plot id {bad} refers to no plot"));
+    for (k, plot) in grid.plots.iter().enumerate() {
+        let sides = 1..=MAX_PLOT_SIDE;
+        if !sides.contains(&plot.size.x)
+            || !sides.contains(&plot.size.y)
+            || !grid.contains(plot.min)
+            || !grid.contains(plot.min + plot.size - IVec2::ONE)
+        {
+            return Err(format!(
+                "layers.plots[{k}] at ({}, {}) size {}x{} lies outside the map",
+                plot.min.x, plot.min.y, plot.size.x, plot.size.y
+            ));
+        }
+        if plot.land_use != LandUse::Empty
+            && let Some(q) = plot
+                .patches()
+                .find(|q| grid.plot_id[grid.index(*q)] as usize != k + 1)
+        {
+            return Err(format!(
+                "layers.plots[{k}] covers ({}, {}), which the plot_id layer gives to another plot",
+                q.x, q.y
+            ));
+        }
     }
-    if let Some(bad) = grid
-        .road_patches
-        .iter()
-        .find(|i| **i as usize >= n || !grid.is_road(**i as usize))
-    {
+    let mut listed = vec![false; n];
+    for (k, &i) in grid.road_patches.iter().enumerate() {
+        let i = i as usize;
+        if i >= n || !grid.is_road(i) || listed[i] {
+            return Err(format!(
+                "layers.road_patches[{k}] = {i} names no road patch, or one already listed"
+            ));
+        }
+        listed[i] = true;
+    }
+    if let Some(i) = (0..n).find(|&i| grid.is_road(i) && !listed[i]) {
+        let p = grid.position(i);
         return Err(format!(
-            "road list names patch {bad}, which carries no road"
+            "layers.road at ({}, {}) is a road the road_patches list misses",
+            p.x, p.y
         ));
     }
     Ok(())
@@ -447,11 +658,14 @@ fn check_grid(grid: &PatchGrid) -> Result<(), String> {
 fn check_totals(grid: &PatchGrid, stats: &CityStats) -> Result<(), String> {
     let mut patches = [0u32; 3];
     let mut population = [0u64; 3];
+    let (mut elevation, mut value) = (0f64, 0f64);
     for i in 0..grid.len() {
         let k = grid.land_use[i] as usize;
         if grid.land_use[i] != LandUse::Empty {
             patches[k] += 1;
             population[k] += grid.density[i] as u64;
+            elevation += grid.elevation[i] as f64;
+            value += grid.value[i] as f64;
         }
     }
     let mut buildings = [0u32; 3];
@@ -460,85 +674,229 @@ fn check_totals(grid: &PatchGrid, stats: &CityStats) -> Result<(), String> {
             buildings[plot.land_use as usize] += 1;
         }
     }
-    if patches != stats.built_patches
-        || population != stats.population
-        || buildings != stats.buildings
-        || grid.road_patches.len() as u32 != stats.road_patches
-    {
-        return Err("the city's totals do not match its map".into());
+    let checks = [
+        ("stats.built_patches", patches != stats.built_patches),
+        ("stats.population", population != stats.population),
+        ("stats.buildings", buildings != stats.buildings),
+        (
+            "stats.road_patches",
+            grid.road_patches.len() as u32 != stats.road_patches,
+        ),
+        (
+            "stats.built_elevation_sum",
+            !close(stats.built_elevation_sum, elevation),
+        ),
+        (
+            "stats.built_value_sum",
+            !close(stats.built_value_sum, value),
+        ),
+    ];
+    for (name, wrong) in checks {
+        if wrong {
+            return Err(format!("{name} does not match the map"));
+        }
     }
     Ok(())
 }
+
+/// Whether a running sum (kept in another order) matches its recount.
+fn close(running: f64, recount: f64) -> bool {
+    running.is_finite() && (running - recount).abs() <= 1e-6 * (1.0 + recount.abs())
+}
+
+/// Latest tick a world file may be at (the clock counts on far past any run).
+pub const MAX_TICK: u32 = 2_000_000_000;
 
 /// Everything that must hold of a save besides its layers.
 fn check_save(save: &WorldSave) -> Result<(), String> {
     save.params.validate()?;
     let (w, h) = (save.width as i32, save.height as i32);
     let inside = |(x, y): (i32, i32)| x >= 0 && y >= 0 && x < w && y < h;
-    if save.agents.len() as u64 > 4 * MAX_AGENTS_PER_KIND as u64 {
+    let map = format!("{w}x{h}");
+    if save.tick > MAX_TICK {
         return Err(format!(
-            "{} agents is more than any world holds",
+            "tick {} is out of range (0 to {MAX_TICK})",
+            save.tick
+        ));
+    }
+    if save.registry.next_id > MAX_AGENT_ID {
+        return Err(format!(
+            "registry.next_id {} is out of range (0 to {MAX_AGENT_ID})",
+            save.registry.next_id
+        ));
+    }
+    let mut per_kind = [0u32; 4];
+    let mut ids: Vec<u64> = Vec::with_capacity(save.agents.len());
+    let limit: u32 = AgentKind::ALL.iter().map(|k| kind_limit(*k)).sum();
+    if save.agents.len() > limit as usize {
+        return Err(format!(
+            "agents lists {} agents (a world holds at most {limit})",
             save.agents.len()
         ));
     }
-    for a in &save.agents {
+    for (k, a) in save.agents.iter().enumerate() {
         if !inside(a.position) {
             return Err(format!(
-                "agent {} stands outside the map at {:?}",
-                a.id, a.position
+                "agents[{k}].position ({}, {}) is off the {map} map",
+                a.position.0, a.position.1
             ));
         }
         if a.id >= save.registry.next_id {
             return Err(format!(
-                "agent {} was born after the registry's last id",
-                a.id
+                "agents[{k}].id {} is not below registry.next_id {}",
+                a.id, save.registry.next_id
+            ));
+        }
+        per_kind[a.kind as usize] += 1;
+        ids.push(a.id);
+    }
+    for kind in AgentKind::ALL {
+        let (n, max) = (per_kind[kind as usize], kind_limit(kind));
+        if n > max {
+            return Err(format!(
+                "agents holds {n} {} (expected at most {max})",
+                kind.name()
             ));
         }
     }
-    if save.layout.spawn_points.is_empty()
-        || !save.layout.spawn_points.iter().all(|p| inside((p.x, p.y)))
-    {
-        return Err("city seeds missing or outside the map".into());
+    ids.sort_unstable();
+    if let Some(pair) = ids.windows(2).find(|p| p[0] == p[1]) {
+        return Err(format!("agents: id {} is used twice", pair[0]));
     }
-    if save.layout.region_styles.len() > 255 {
-        return Err("more than 255 road styles".into());
+    let layout = &save.layout;
+    if layout.spawn_points.is_empty() {
+        return Err("layout.spawn_points is empty (a city needs at least one seed)".into());
     }
-    let max = crate::sim::params::MAX_RADIUS as i32;
-    for (name, r) in [
-        ("stamp radius", save.layout.stamp_radius),
-        ("road density radius", save.layout.density_radius),
+    if layout.spawn_points.len() > MAX_SPAWN_POINTS {
+        return Err(format!(
+            "layout.spawn_points lists {} seeds (expected at most {MAX_SPAWN_POINTS})",
+            layout.spawn_points.len()
+        ));
+    }
+    for (k, p) in layout.spawn_points.iter().enumerate() {
+        if !inside((p.x, p.y)) {
+            return Err(format!(
+                "layout.spawn_points[{k}] = ({}, {}) is off the {map} map",
+                p.x, p.y
+            ));
+        }
+    }
+    let o = layout.grid_origin;
+    if o.x.unsigned_abs() > MAX_COORDINATE as u32 || o.y.unsigned_abs() > MAX_COORDINATE as u32 {
+        return Err(format!(
+            "layout.grid_origin = ({}, {}) is too far off the map (expected -{MAX_COORDINATE} to {MAX_COORDINATE} either way)",
+            o.x, o.y
+        ));
+    }
+    if layout.region_styles.len() > 255 {
+        return Err(format!(
+            "layout.region_styles lists {} styles (expected at most 255)",
+            layout.region_styles.len()
+        ));
+    }
+    for (k, style) in layout.region_styles.iter().enumerate() {
+        style.validate(&format!("layout.region_styles[{k}]"))?;
+    }
+    let mut radii = SimParams {
+        road_stamp_radius: layout.stamp_radius.max(0) as u32,
+        road_density_radius: layout.density_radius.max(0) as u32,
+        ..SimParams::default()
+    };
+    for f in radii.fields_mut() {
+        let (name, v) = match f.name {
+            "road_stamp_radius" => ("layout.stamp_radius", layout.stamp_radius),
+            "road_density_radius" => ("layout.density_radius", layout.density_radius),
+            _ => continue,
+        };
+        if v < 0 || !f.in_range() {
+            return Err(format!(
+                "{name} = {v} is out of range (expected {})",
+                f.range_text()
+            ));
+        }
+    }
+    for (name, v) in [
+        ("layout.relief", layout.relief),
+        ("layout.water_level", layout.water_level),
+        ("layout.seed_elevation", layout.seed_elevation),
     ] {
-        if !(1..=max).contains(&r) {
-            return Err(format!("layout {name} {r} is out of range (1 to {max})"));
+        if !v.is_finite() || v.abs() > MAX_ELEVATION {
+            return Err(format!(
+                "{name} = {v} is out of range (expected a number of metres within {MAX_ELEVATION})"
+            ));
         }
     }
-    let finite = [
-        save.layout.relief,
-        save.layout.water_level,
-        save.layout.seed_elevation,
-    ];
-    if !finite.iter().all(|v| v.is_finite()) || save.layout.relief <= 0.0 {
-        return Err("layout heights are not finite numbers".into());
+    if layout.relief <= 0.0 {
+        return Err(format!(
+            "layout.relief = {} is out of range (expected above 0)",
+            layout.relief
+        ));
     }
-    for style in &save.layout.region_styles {
-        if style.grid_spacing == 0
-            || !style.grid_deviation.is_finite()
-            || style.grid_deviation < 0.0
-        {
-            return Err(format!("road style {style:?} is invalid"));
-        }
+    let history = &save.history;
+    if history.rows.len() > 4 * HISTORY_CAP {
+        return Err(format!(
+            "history.rows lists {} rows (expected at most {})",
+            history.rows.len(),
+            4 * HISTORY_CAP
+        ));
+    }
+    if !history.stride.is_power_of_two() {
+        return Err(format!(
+            "history.stride = {} is not a power of two",
+            history.stride
+        ));
+    }
+    if let Some(k) = (0..history.rows.len()).find(|&k| {
+        history.rows[k].tick > save.tick
+            || (k > 0 && history.rows[k].tick <= history.rows[k - 1].tick)
+    }) {
+        return Err(format!(
+            "history.rows[{k}].tick {} is out of order or after the world's tick {}",
+            history.rows[k].tick, save.tick
+        ));
     }
     Ok(())
 }
 
+/// Most agents of one kind a world holds: the top of its parameter's range.
+fn kind_limit(kind: AgentKind) -> u32 {
+    let mut p = SimParams::default();
+    p.fields_mut()
+        .iter()
+        .find(|f| f.name == kind.name())
+        .map_or(0, |f| f.max as u32)
+}
+
 /// Replaces the world's city with a checked save (nothing is touched if the save is bad).
-pub fn load_into(world: &mut World, save: WorldSave, path: &Path) -> Result<(), SaveError> {
-    let grid = grid_from(&save)
-        .and_then(|grid| check_totals(&grid, &save.stats).map(|()| grid))
+///
+/// Returns notes for the player: an old version, layers recomputed.
+pub fn load_into(
+    world: &mut World,
+    mut save: WorldSave,
+    path: &Path,
+) -> Result<Vec<String>, SaveError> {
+    let (grid, notes) = check_save(&save)
+        .and_then(|()| grid_from(&save))
+        .and_then(|(grid, notes)| check_totals(&grid, &save.stats).map(|()| (grid, notes)))
         .map_err(|message| SaveError::Corrupt {
             path: path.to_path_buf(),
             message,
         })?;
+    let mut notes = std::mem::take(&mut save.notes)
+        .into_iter()
+        .chain(notes)
+        .collect::<Vec<_>>();
+    if save.version < FORMAT_VERSION {
+        notes.insert(
+            0,
+            format!(
+                "{} is a version {} world file; it was read and will be saved as version {FORMAT_VERSION}",
+                path.display(),
+                save.version
+            ),
+        );
+    }
+    save.history.thin();
     let old: Vec<Entity> = world
         .query_filtered::<Entity, With<AgentId>>()
         .iter(world)
@@ -585,11 +943,11 @@ pub fn load_into(world: &mut World, save: WorldSave, path: &Path) -> Result<(), 
     world.insert_resource(LevelSource(save.level_path));
     let epoch = world.get_resource::<CityEpoch>().map_or(0, |e| e.0);
     world.insert_resource(CityEpoch(epoch + 1));
-    Ok(())
+    Ok(notes)
 }
 
 /// Reads `path` and loads it into `world`; on any error the world is unchanged.
-pub fn load_world(world: &mut World, path: &Path) -> Result<(), SaveError> {
+pub fn load_world(world: &mut World, path: &Path) -> Result<Vec<String>, SaveError> {
     let save = read_save(path)?;
     load_into(world, save, path)
 }

@@ -11,8 +11,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use bevy::ecs::system::SystemState;
+
 use crate::sim::grid::{LandUse, PatchGrid};
 use crate::sim::params::SimParams;
+use crate::sim::setup::CityLayout;
 
 /// A road extender: roams unserviced land and builds roads back to the network.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -91,16 +94,19 @@ impl AgentKind {
     }
 }
 
-/// Seed, spawn points and id counter shared by all agents.
+/// Seed and id counter shared by all agents. New agents start at the city
+/// seeds of [`CityLayout::spawn_points`], the one list of seeds.
 #[derive(Resource, Clone, Debug, Serialize, Deserialize)]
 pub struct AgentRegistry {
     /// The world seed every agent stream derives from.
     pub seed: u64,
     /// Id the next agent will get.
     pub next_id: u64,
-    /// City seed points; new agents start at one of them.
-    pub spawn_points: Vec<IVec2>,
 }
+
+/// Highest agent id a world may reach (far beyond any run; keeps the
+/// id counter clear of overflow whatever a file says).
+pub const MAX_AGENT_ID: u64 = 1 << 48;
 
 impl AgentRegistry {
     /// The random stream of agent `id`: ChaCha8 keyed by the world seed, on stream `id`.
@@ -130,58 +136,121 @@ pub fn sync_agent_population(
     mut commands: Commands,
     params: Res<SimParams>,
     grid: Res<PatchGrid>,
+    layout: Res<CityLayout>,
     mut registry: ResMut<AgentRegistry>,
     mut counts: ResMut<AgentCounts>,
-    extenders: Query<(Entity, &AgentId), With<Extender>>,
-    connectors: Query<(Entity, &AgentId), With<Connector>>,
-    developers: Query<(Entity, &AgentId, &Developer)>,
+    agents: Query<(Entity, &AgentId, AgentKindQuery)>,
 ) {
-    let mut by_kind: [Vec<(AgentId, Entity)>; 4] = Default::default();
-    by_kind[AgentKind::Extender as usize].extend(extenders.iter().map(|(e, id)| (*id, e)));
-    by_kind[AgentKind::Connector as usize].extend(connectors.iter().map(|(e, id)| (*id, e)));
-    for (e, id, dev) in &developers {
-        let kind = match dev.kind {
-            LandUse::Commercial => AgentKind::Commercial,
-            _ => AgentKind::Residential,
-        };
-        by_kind[kind as usize].push((*id, e));
-    }
+    let mut by_kind = agents_by_kind(&agents);
     for kind in AgentKind::ALL {
         let list = &mut by_kind[kind as usize];
         let wanted = kind.wanted(&params) as usize;
         if list.len() > wanted {
-            list.sort_unstable();
             for (_, e) in list.drain(wanted..) {
                 commands.entity(e).despawn();
             }
         }
         while list.len() < wanted {
             let id = registry.next_id;
-            registry.next_id += 1;
-            let mut rng = registry.stream(id);
-            let spawn = registry.spawn_points[(id as usize) % registry.spawn_points.len()];
-            let jitter = IVec2::new(rng.random_range(-1..=1), rng.random_range(-1..=1));
-            let pos = grid.clamp(spawn + jitter);
-            let pos = if kind == AgentKind::Extender || grid.is_road_at(pos) {
-                pos
-            } else {
-                spawn
-            };
-            let mut entity = commands.spawn((AgentId(id), Position(pos), AgentRng(rng)));
-            match kind {
-                AgentKind::Extender => entity.insert(Extender),
-                AgentKind::Connector => entity.insert(Connector::default()),
-                AgentKind::Residential => entity.insert(Developer {
-                    kind: LandUse::Residential,
-                    idle_ticks: 0,
-                }),
-                AgentKind::Commercial => entity.insert(Developer {
-                    kind: LandUse::Commercial,
-                    idle_ticks: 0,
-                }),
-            };
+            let spawn = layout.spawn_points[(id as usize) % layout.spawn_points.len()];
+            spawn_agent(&mut commands, &mut registry, &grid, kind, spawn);
             list.push((AgentId(id), Entity::PLACEHOLDER));
         }
         counts.0[kind as usize] = wanted as u32;
     }
+}
+
+/// What tells the agent kinds apart, for queries over every agent.
+pub type AgentKindQuery = (Option<&'static Developer>, Option<&'static Extender>);
+
+/// The kind of an agent from its components.
+pub fn kind_of(dev: Option<&Developer>, ext: Option<&Extender>) -> AgentKind {
+    match (dev, ext) {
+        (Some(d), _) if d.kind == LandUse::Commercial => AgentKind::Commercial,
+        (Some(_), _) => AgentKind::Residential,
+        (None, Some(_)) => AgentKind::Extender,
+        (None, None) => AgentKind::Connector,
+    }
+}
+
+/// Every agent per kind, sorted by id.
+fn agents_by_kind(
+    agents: &Query<(Entity, &AgentId, AgentKindQuery)>,
+) -> [Vec<(AgentId, Entity)>; 4] {
+    let mut by_kind: [Vec<(AgentId, Entity)>; 4] = Default::default();
+    for (e, id, (dev, ext)) in agents {
+        by_kind[kind_of(dev, ext) as usize].push((*id, e));
+    }
+    for list in &mut by_kind {
+        list.sort_unstable();
+    }
+    by_kind
+}
+
+/// Spawns one new agent of `kind` next to `spawn`, with the next id and its stream.
+fn spawn_agent(
+    commands: &mut Commands,
+    registry: &mut AgentRegistry,
+    grid: &PatchGrid,
+    kind: AgentKind,
+    spawn: IVec2,
+) {
+    let id = registry.next_id;
+    registry.next_id += 1;
+    let mut rng = registry.stream(id);
+    let jitter = IVec2::new(rng.random_range(-1..=1), rng.random_range(-1..=1));
+    let pos = grid.clamp(spawn + jitter);
+    let pos = if kind == AgentKind::Extender || grid.is_road_at(pos) {
+        pos
+    } else {
+        spawn
+    };
+    let mut entity = commands.spawn((AgentId(id), Position(pos), AgentRng(rng)));
+    match kind {
+        AgentKind::Extender => entity.insert(Extender),
+        AgentKind::Connector => entity.insert(Connector::default()),
+        AgentKind::Residential => entity.insert(Developer {
+            kind: LandUse::Residential,
+            idle_ticks: 0,
+        }),
+        AgentKind::Commercial => entity.insert(Developer {
+            kind: LandUse::Commercial,
+            idle_ticks: 0,
+        }),
+    };
+}
+
+/// Gives a newly placed city seed its share of every agent population: of
+/// each kind, the oldest `ceil(n / seeds)` agents retire and as many new
+/// ones are born at the seed (so the populations keep the sizes the
+/// parameters ask for). Returns how many agents were born.
+pub fn settle_new_seed(world: &mut World, seed: IVec2) -> u32 {
+    let mut state: SystemState<(
+        Commands,
+        Res<SimParams>,
+        Res<PatchGrid>,
+        Res<CityLayout>,
+        ResMut<AgentRegistry>,
+        Query<(Entity, &AgentId, AgentKindQuery)>,
+    )> = SystemState::new(world);
+    let Ok((mut commands, params, grid, layout, mut registry, agents)) = state.get_mut(world)
+    else {
+        return 0;
+    };
+    let seeds = layout.spawn_points.len().max(1) as u32;
+    let by_kind = agents_by_kind(&agents);
+    let mut born = 0;
+    for kind in AgentKind::ALL {
+        let list = &by_kind[kind as usize];
+        let share = (kind.wanted(&params).div_ceil(seeds) as usize).min(list.len());
+        for (_, e) in &list[..share] {
+            commands.entity(*e).despawn();
+        }
+        for _ in 0..share {
+            spawn_agent(&mut commands, &mut registry, &grid, kind, seed);
+        }
+        born += share as u32;
+    }
+    state.apply(world);
+    born
 }

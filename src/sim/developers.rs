@@ -47,7 +47,7 @@ pub fn run_developers(
         if site.develop(pos.0, dev.kind, rng) {
             dev.idle_ticks = 0;
         } else {
-            dev.idle_ticks += 1;
+            dev.idle_ticks = dev.idle_ticks.saturating_add(1);
         }
     }
 }
@@ -209,8 +209,7 @@ impl Site<'_> {
             return false;
         }
         let grid = self.grid;
-        grid.plots.push(plot);
-        let id = grid.plots.len() as u32;
+        let id = grid.add_plot(plot);
         let kind = plot.land_use as usize;
         let (w, h) = (grid.width(), grid.height());
         for (q, v) in plot.patches().zip(values) {
@@ -231,7 +230,7 @@ impl Site<'_> {
             self.stats.built_elevation_sum += grid.elevation[i] as f64;
             self.stats.built_value_sum += v as f64;
         }
-        self.stats.buildings[kind] += 1;
+        self.stats.buildings[kind] = self.stats.buildings[kind].saturating_add(1);
         self.stats.built_patches[kind] += plot.area() as u32;
         self.stats.population[kind] += plot.area() as u64;
         true

@@ -5,6 +5,9 @@
 //! that depends on roads or buildings (distance stamps, road density) is kept
 //! up to date incrementally when a road or building is placed.
 
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, VecDeque};
+
 use bevy::math::IVec2;
 use bevy::prelude::Resource;
 use serde::{Deserialize, Serialize};
@@ -198,6 +201,11 @@ pub struct PatchGrid {
     /// (see [`PatchGrid::take_dirty_chunks`]); not part of the world state.
     #[serde(skip)]
     dirty_chunks: Vec<bool>,
+    /// Ids of demolished plots, lowest first: the next plot reuses the
+    /// lowest, so the list never grows past the most plots standing at once.
+    /// Derived from [`PatchGrid::plots`] (see [`PatchGrid::rebuild_free_plots`]).
+    #[serde(skip)]
+    free_plots: BinaryHeap<Reverse<u32>>,
 }
 
 impl PatchGrid {
@@ -225,6 +233,7 @@ impl PatchGrid {
             plots: Vec::new(),
             road_patches: Vec::new(),
             dirty_chunks: Vec::new(),
+            free_plots: BinaryHeap::new(),
         }
     }
 
@@ -358,6 +367,96 @@ impl PatchGrid {
         matches!((bank(axis), bank(-axis)), (Some(a), Some(b)) if (a + b - 1) as u32 <= max_len)
     }
 
+    /// Stores a new plot and returns its id (reusing the lowest id of a
+    /// demolished plot, if there is one).
+    pub fn add_plot(&mut self, plot: Plot) -> u32 {
+        match self.free_plots.pop() {
+            Some(Reverse(id)) => {
+                self.plots[id as usize - 1] = plot;
+                id
+            }
+            None => {
+                self.plots.push(plot);
+                self.plots.len() as u32
+            }
+        }
+    }
+
+    /// Marks plot `id` as demolished; its id will be reused.
+    pub fn release_plot(&mut self, id: u32) {
+        self.plots[id as usize - 1].land_use = LandUse::Empty;
+        self.free_plots.push(Reverse(id));
+    }
+
+    /// Number of plot ids waiting to be reused.
+    pub fn free_plot_count(&self) -> usize {
+        self.free_plots.len()
+    }
+
+    /// Rebuilds the list of reusable plot ids from the plots (after loading).
+    pub fn rebuild_free_plots(&mut self) {
+        self.free_plots = self
+            .plots
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.land_use == LandUse::Empty)
+            .map(|(k, _)| Reverse(k as u32 + 1))
+            .collect();
+    }
+
+    /// Recomputes every layer that is derived from others: the distance to
+    /// water (from the water layer), the road-distance stamps and road
+    /// counts (from [`PatchGrid::road_patches`]) and the developed-distance
+    /// stamps (from `developed`, every patch ever stamped as developed: the
+    /// city seeds and every patch ever built, demolished or not).
+    ///
+    /// Stamps keep the smallest distance whatever the order, so the result
+    /// equals the layers the running city built up one stamp at a time.
+    pub fn rebuild_derived(
+        &mut self,
+        stamp_radius: i32,
+        density_radius: i32,
+        developed: impl IntoIterator<Item = IVec2>,
+    ) {
+        let (w, h) = (self.width, self.height);
+        self.water_distance = water_distance(self);
+        self.road_distance = vec![UNSTAMPED; self.len()];
+        self.road_count = vec![0; self.len()];
+        self.developed_distance = vec![UNSTAMPED; self.len()];
+        for k in 0..self.road_patches.len() {
+            let p = self.position(self.road_patches[k] as usize);
+            Self::stamp_distance(&mut self.road_distance, w, h, p, stamp_radius);
+            self.count_road_around(p, density_radius);
+        }
+        for p in developed {
+            Self::stamp_distance(&mut self.developed_distance, w, h, p, stamp_radius);
+        }
+        self.rebuild_free_plots();
+    }
+
+    /// Adds one to the road count of every patch in the window of half-size
+    /// `radius` around the new road patch `p`.
+    pub fn count_road_around(&mut self, p: IVec2, radius: i32) {
+        let w = self.width as usize;
+        let lo = self.clamp(p - IVec2::splat(radius));
+        let hi = self.clamp(p + IVec2::splat(radius));
+        for y in lo.y..=hi.y {
+            let row = y as usize * w;
+            for x in lo.x..=hi.x {
+                self.road_count[row + x as usize] += 1;
+            }
+        }
+    }
+
+    /// The patches ever stamped as developed (stamp centres: distance 0).
+    pub fn developed_centres(&self) -> impl Iterator<Item = usize> + '_ {
+        self.developed_distance
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| **d == 0)
+            .map(|(i, _)| i)
+    }
+
     /// The plot covering patch `i`, if any.
     pub fn plot_at(&self, i: usize) -> Option<&Plot> {
         match self.plot_id[i] {
@@ -433,6 +532,32 @@ impl PatchGrid {
         }
         h.finish()
     }
+}
+
+/// Distance (4-connected steps) from every patch to the nearest water
+/// patch, capped at [`UNSTAMPED`].
+pub fn water_distance(grid: &PatchGrid) -> Vec<u16> {
+    let mut dist = vec![UNSTAMPED; grid.len()];
+    let mut queue = VecDeque::new();
+    for (i, &wet) in grid.water.iter().enumerate() {
+        if wet {
+            dist[i] = 0;
+            queue.push_back(i);
+        }
+    }
+    while let Some(i) = queue.pop_front() {
+        let p = grid.position(i);
+        let next = dist[i].saturating_add(1);
+        for d in ORTHOGONAL {
+            if let Some(j) = grid.try_index(p + d)
+                && dist[j] > next
+            {
+                dist[j] = next;
+                queue.push_back(j);
+            }
+        }
+    }
+    dist
 }
 
 /// The four orthogonal neighbour offsets, in a fixed order.

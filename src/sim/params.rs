@@ -223,46 +223,191 @@ impl Default for SimParams {
     }
 }
 
-/// Most agents of one kind a level may ask for.
-pub const MAX_AGENTS_PER_KIND: u32 = 100_000;
-/// Largest radius parameter accepted, in patches.
-pub const MAX_RADIUS: u32 = 256;
+/// Highest density any building may ever have, whatever `max_density` says:
+/// the hard cap world files are checked against (a player may lower
+/// `max_density` below what already stands, never raise it above this).
+pub const MAX_DENSITY_CAP: u16 = 100;
+
+/// Most city seeds a level may give.
+pub const MAX_CITY_SEEDS: usize = 64;
+
+/// The group a parameter is shown in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParamGroup {
+    /// Agent populations.
+    Agents,
+    /// Road agents and their constraint tests.
+    Roads,
+    /// Building developers.
+    Developers,
+    /// Weights of the value functions.
+    Value,
+}
+
+/// Where a parameter's value lives, by type.
+pub enum ParamSlot<'a> {
+    /// A whole number.
+    U32(&'a mut u32),
+    /// A small whole number.
+    U16(&'a mut u16),
+    /// A real number.
+    F32(&'a mut f32),
+}
+
+/// One parameter with its documented range: the single source of what is in
+/// range, read by validation, by clamping and by the Parameters panel.
+pub struct ParamField<'a> {
+    /// Field path as written in a level, e.g. `value.water`.
+    pub name: &'static str,
+    /// Label in the Parameters panel.
+    pub label: &'static str,
+    /// Panel group.
+    pub group: ParamGroup,
+    /// Smallest value in range.
+    pub min: f32,
+    /// Largest value in range.
+    pub max: f32,
+    /// Whether a change takes effect in a running city (false: fixed when founded).
+    pub live: bool,
+    /// The value.
+    pub slot: ParamSlot<'a>,
+}
+
+impl ParamField<'_> {
+    /// The value as a real number.
+    pub fn get(&self) -> f32 {
+        match &self.slot {
+            ParamSlot::U32(v) => **v as f32,
+            ParamSlot::U16(v) => **v as f32,
+            ParamSlot::F32(v) => **v,
+        }
+    }
+
+    /// The value as written in a level.
+    pub fn value_text(&self) -> String {
+        match &self.slot {
+            ParamSlot::U32(v) => v.to_string(),
+            ParamSlot::U16(v) => v.to_string(),
+            ParamSlot::F32(v) => v.to_string(),
+        }
+    }
+
+    /// Whether the value is finite and within `min..=max`.
+    pub fn in_range(&self) -> bool {
+        let v = self.get();
+        v.is_finite() && v >= self.min && v <= self.max
+    }
+
+    /// The range as written in messages and the README, e.g. `1 to 20`.
+    pub fn range_text(&self) -> String {
+        match self.slot {
+            ParamSlot::F32(_) => format!("{} to {}", self.min, self.max),
+            _ => format!("{} to {}", self.min as u64, self.max as u64),
+        }
+    }
+
+    /// Moves the value into range (NaN becomes the minimum); true if it changed.
+    pub fn clamp(&mut self) -> bool {
+        if self.in_range() {
+            return false;
+        }
+        let (lo, hi) = (self.min, self.max);
+        match &mut self.slot {
+            ParamSlot::U32(v) => **v = (**v as f32).clamp(lo, hi) as u32,
+            ParamSlot::U16(v) => **v = (**v as f32).clamp(lo, hi) as u16,
+            ParamSlot::F32(v) => **v = if v.is_nan() { lo } else { v.clamp(lo, hi) },
+        }
+        true
+    }
+}
+
+macro_rules! field {
+    ($group:ident, $name:literal, $label:literal, $kind:ident, $value:expr, $min:expr, $max:expr) => {
+        field!($group, $name, $label, $kind, $value, $min, $max, true)
+    };
+    ($group:ident, $name:literal, $label:literal, $kind:ident, $value:expr, $min:expr, $max:expr, $live:expr) => {
+        ParamField {
+            name: $name,
+            label: $label,
+            group: ParamGroup::$group,
+            min: $min as f32,
+            max: $max as f32,
+            live: $live,
+            slot: ParamSlot::$kind($value),
+        }
+    };
+}
 
 impl SimParams {
-    /// Checks every value is usable; the error names the offending field.
+    /// Every numeric parameter with its documented range, in panel order.
+    ///
+    /// The ranges also bound the work of one tick: with every count and
+    /// radius at its maximum at once, a tick of a grown 256x256 city stays
+    /// within 0.1 s in the dev profile (`sprawl bench --worst-case`).
+    #[rustfmt::skip]
+    pub fn fields_mut(&mut self) -> Vec<ParamField<'_>> {
+        let d = MAX_DENSITY_CAP;
+        let v = &mut self.value;
+        vec![
+            field!(Agents, "extenders", "extenders", U32, &mut self.extenders, 0, 200),
+            field!(Agents, "connectors", "connectors", U32, &mut self.connectors, 0, 200),
+            field!(Agents, "residential_developers", "residential developers", U32, &mut self.residential_developers, 0, 2000),
+            field!(Agents, "commercial_developers", "commercial developers", U32, &mut self.commercial_developers, 0, 2000),
+            field!(Roads, "road_style.grid_spacing", "grid spacing", U32, &mut self.road_style.grid_spacing, 1, 64),
+            field!(Roads, "road_style.grid_deviation", "grid deviation (0 = on the grid)", F32, &mut self.road_style.grid_deviation, 0, 64),
+            field!(Roads, "connector_k", "connector k (low = more loops)", F32, &mut self.connector_k, 1, 8),
+            field!(Roads, "connector_radius", "connector radius", U32, &mut self.connector_radius, 1, 40),
+            field!(Roads, "connector_steps", "connector steps per tick", U32, &mut self.connector_steps, 1, 20),
+            field!(Roads, "service_distance", "service distance", U32, &mut self.service_distance, 1, 12),
+            field!(Roads, "extender_roam_distance", "extender roam distance", U32, &mut self.extender_roam_distance, 0, 30),
+            field!(Roads, "extender_steps", "extender steps per tick", U32, &mut self.extender_steps, 1, 20),
+            field!(Roads, "max_segment_length", "max segment length", U32, &mut self.max_segment_length, 1, 64),
+            field!(Roads, "max_detour", "max detour", F32, &mut self.max_detour, 1, 5),
+            field!(Roads, "max_road_density", "max road density", F32, &mut self.max_road_density, 0, 1),
+            field!(Roads, "min_intersection_spacing", "intersection spacing", U32, &mut self.min_intersection_spacing, 0, 8),
+            field!(Roads, "max_road_slope", "max road slope (m)", F32, &mut self.max_road_slope, 0, 20),
+            field!(Roads, "slope_cost", "slope cost", F32, &mut self.slope_cost, 0, 10),
+            field!(Roads, "max_demolish_density", "roads may demolish up to density", U16, &mut self.max_demolish_density, 0, d),
+            field!(Roads, "max_bridge_length", "longest bridge (0: none)", U32, &mut self.max_bridge_length, 0, 20),
+            field!(Roads, "seed_road_length", "seed road arm length (new seeds)", U32, &mut self.seed_road_length, 0, 20),
+            field!(Roads, "road_stamp_radius", "road stamp radius", U32, &mut self.road_stamp_radius, 2, 32, false),
+            field!(Roads, "road_density_radius", "road density radius", U32, &mut self.road_density_radius, 1, 16, false),
+            field!(Developers, "developer_roam_distance", "roam distance from roads", U32, &mut self.developer_roam_distance, 0, 12),
+            field!(Developers, "developer_hop", "hop", U32, &mut self.developer_hop, 1, 16),
+            field!(Developers, "max_plot_side", "max plot side", U32, &mut self.max_plot_side, 1, 6),
+            field!(Developers, "max_density", "max density", U16, &mut self.max_density, 1, d),
+            field!(Developers, "neighbourhood_radius", "neighbourhood radius", U32, &mut self.neighbourhood_radius, 1, 6),
+            field!(Value, "value.water", "water", F32, &mut v.water, -10, 10),
+            field!(Value, "value.water_falloff", "water: distance it halves over", F32, &mut v.water_falloff, 0.5, 100),
+            field!(Value, "value.elevation", "elevation", F32, &mut v.elevation, -10, 10),
+            field!(Value, "value.elevation_preference", "preferred height above mean", F32, &mut v.elevation_preference, -1, 1),
+            field!(Value, "value.elevation_tolerance", "elevation tolerance", F32, &mut v.elevation_tolerance, 0.01, 1),
+            field!(Value, "value.cluster", "same-use neighbours", F32, &mut v.cluster, -10, 10),
+            field!(Value, "value.mixing", "other-use neighbours (penalty)", F32, &mut v.mixing, -10, 10),
+            field!(Value, "value.disparity", "density disparity (penalty)", F32, &mut v.disparity, -10, 10),
+            field!(Value, "value.commercial_road_density", "commercial: road density", F32, &mut v.commercial_road_density, -10, 10),
+            field!(Value, "value.commercial_road_pivot", "commercial: break-even road density", F32, &mut v.commercial_road_pivot, 0.01, 1),
+            field!(Value, "value.commercial_road_proximity", "commercial: frontage", F32, &mut v.commercial_road_proximity, -10, 10),
+            field!(Value, "value.residential_road_density", "residential: road density (penalty)", F32, &mut v.residential_road_density, -10, 10),
+            field!(Value, "value.residential_road_pivot", "residential: tolerated road density", F32, &mut v.residential_road_pivot, 0.01, 1),
+            field!(Value, "value.residential_road_proximity", "residential: set back from road", F32, &mut v.residential_road_proximity, -10, 10),
+            field!(Value, "value.density_demand", "density demand", F32, &mut v.density_demand, -10, 10),
+            field!(Value, "value.zone", "painted zone bonus", F32, &mut v.zone, -10, 10),
+            field!(Value, "value.honey", "honey pull", F32, &mut v.honey, -10, 10),
+        ]
+    }
+
+    /// Checks every value is in its documented range; the error names the
+    /// field and the range.
     pub fn validate(&self) -> Result<(), String> {
-        let counts = [
-            ("extenders", self.extenders),
-            ("connectors", self.connectors),
-            ("residential_developers", self.residential_developers),
-            ("commercial_developers", self.commercial_developers),
-        ];
-        for (name, n) in counts {
-            if n > MAX_AGENTS_PER_KIND {
+        let mut copy = self.clone();
+        for f in copy.fields_mut() {
+            if !f.in_range() {
                 return Err(format!(
-                    "params.{name} = {n} is above the maximum of {MAX_AGENTS_PER_KIND}"
-                ));
-            }
-        }
-        let radii = [
-            ("road_stamp_radius", self.road_stamp_radius, 1),
-            ("service_distance", self.service_distance, 1),
-            ("extender_roam_distance", self.extender_roam_distance, 0),
-            ("max_segment_length", self.max_segment_length, 1),
-            ("road_density_radius", self.road_density_radius, 1),
-            ("min_intersection_spacing", self.min_intersection_spacing, 0),
-            ("connector_radius", self.connector_radius, 1),
-            ("developer_roam_distance", self.developer_roam_distance, 0),
-            ("developer_hop", self.developer_hop, 1),
-            ("max_plot_side", self.max_plot_side, 1),
-            ("neighbourhood_radius", self.neighbourhood_radius, 1),
-            ("road_style.grid_spacing", self.road_style.grid_spacing, 1),
-            ("max_bridge_length", self.max_bridge_length, 0),
-        ];
-        for (name, v, min) in radii {
-            if v < min || v > MAX_RADIUS {
-                return Err(format!(
-                    "params.{name} = {v} is out of range (expected {min} to {MAX_RADIUS})"
+                    "params.{} = {} is out of range (expected {})",
+                    f.name,
+                    f.value_text(),
+                    f.range_text()
                 ));
             }
         }
@@ -272,82 +417,63 @@ impl SimParams {
                 self.service_distance, self.road_stamp_radius
             ));
         }
-        if self.max_density == 0 {
-            return Err("params.max_density must be at least 1".into());
+        if let Some((x, y)) = self.grid_origin
+            && (x.unsigned_abs() > MAX_COORDINATE as u32
+                || y.unsigned_abs() > MAX_COORDINATE as u32)
+        {
+            return Err(format!(
+                "params.grid_origin = ({x}, {y}) is too far off the map (expected -{MAX_COORDINATE} to {MAX_COORDINATE} either way)"
+            ));
         }
-        let positive = [
-            ("max_detour", self.max_detour, 1.0),
-            ("connector_k", self.connector_k, 1.0),
-        ];
-        for (name, v, min) in positive {
-            if !v.is_finite() || v < min {
-                return Err(format!(
-                    "params.{name} = {v} is out of range (expected a number of at least {min})"
+        Ok(())
+    }
+
+    /// Moves every value into its range (and `service_distance` below the
+    /// stamp radius); returns one line per field it changed.
+    pub fn clamp_to_ranges(&mut self) -> Vec<String> {
+        let mut changed = Vec::new();
+        for mut f in self.fields_mut() {
+            let before = f.value_text();
+            if f.clamp() {
+                changed.push(format!(
+                    "{} {before} is out of range ({}); set to {}",
+                    f.name,
+                    f.range_text(),
+                    f.value_text()
                 ));
             }
         }
-        let non_negative = [
-            ("max_road_density", self.max_road_density),
-            ("max_road_slope", self.max_road_slope),
-            ("slope_cost", self.slope_cost),
-            ("road_style.grid_deviation", self.road_style.grid_deviation),
-        ];
-        for (name, v) in non_negative {
-            check_non_negative(name, v)?;
+        if self.service_distance >= self.road_stamp_radius {
+            self.service_distance = self.road_stamp_radius - 1;
+            changed.push(format!(
+                "service_distance must stay below road_stamp_radius; set to {}",
+                self.service_distance
+            ));
         }
-        self.value.validate()
+        changed
     }
 }
 
-impl ValueWeights {
-    /// Checks every weight is a finite number, and the scales are positive.
-    pub fn validate(&self) -> Result<(), String> {
-        let all = [
-            ("water", self.water),
-            ("water_falloff", self.water_falloff),
-            ("elevation", self.elevation),
-            ("elevation_preference", self.elevation_preference),
-            ("elevation_tolerance", self.elevation_tolerance),
-            ("cluster", self.cluster),
-            ("mixing", self.mixing),
-            ("disparity", self.disparity),
-            ("commercial_road_density", self.commercial_road_density),
-            ("commercial_road_pivot", self.commercial_road_pivot),
-            ("commercial_road_proximity", self.commercial_road_proximity),
-            ("residential_road_density", self.residential_road_density),
-            ("residential_road_pivot", self.residential_road_pivot),
-            (
-                "residential_road_proximity",
-                self.residential_road_proximity,
-            ),
-            ("density_demand", self.density_demand),
-            ("zone", self.zone),
-            ("honey", self.honey),
-        ];
-        for (name, v) in all {
-            if !v.is_finite() {
-                return Err(format!("params.value.{name} = {v} is not a finite number"));
-            }
-        }
-        for (name, v) in [
-            ("water_falloff", self.water_falloff),
-            ("elevation_tolerance", self.elevation_tolerance),
-        ] {
-            if v <= 0.0 {
+/// Farthest coordinate (patches, either sign) an area or grid origin may name.
+pub const MAX_COORDINATE: i32 = 4 * crate::sim::grid::MAX_GRID_SIDE as i32;
+
+impl RoadStyle {
+    /// Checks a road region's style against the ranges of `road_style`.
+    pub fn validate(&self, name: &str) -> Result<(), String> {
+        let mut p = SimParams {
+            road_style: *self,
+            ..SimParams::default()
+        };
+        for f in p.fields_mut() {
+            if f.name.starts_with("road_style.") && !f.in_range() {
+                let field = f.name.trim_start_matches("road_style.");
                 return Err(format!(
-                    "params.value.{name} = {v} is out of range (expected a number above 0)"
+                    "{name}.{field} = {} is out of range (expected {})",
+                    f.value_text(),
+                    f.range_text()
                 ));
             }
         }
         Ok(())
     }
-}
-
-fn check_non_negative(name: &str, v: f32) -> Result<(), String> {
-    if !v.is_finite() || v < 0.0 {
-        return Err(format!(
-            "params.{name} = {v} is out of range (expected a number of at least 0)"
-        ));
-    }
-    Ok(())
 }

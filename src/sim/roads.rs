@@ -92,9 +92,9 @@ pub fn demolish_plot(grid: &mut PatchGrid, stats: &mut CityStats, i: usize) {
     }
     stats.buildings[kind] = stats.buildings[kind].saturating_sub(1);
     stats.built_patches[kind] = stats.built_patches[kind].saturating_sub(plot.area() as u32);
-    stats.demolished += 1;
-    // The plot stays in the list so ids stay stable; an empty use marks it as gone.
-    grid.plots[id as usize - 1].land_use = LandUse::Empty;
+    stats.demolished = stats.demolished.saturating_add(1);
+    // An empty use marks the plot as gone; its id is reused by the next plot.
+    grid.release_plot(id);
 }
 
 /// Lays a road on `p` and updates the distance stamps and road counts around it.
@@ -108,15 +108,7 @@ pub fn lay_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2, class: Road
     grid.value[i] = 0.0;
     let (w, h) = (grid.width(), grid.height());
     PatchGrid::stamp_distance(&mut grid.road_distance, w, h, p, layout.stamp_radius);
-    let r = layout.density_radius;
-    let lo = grid.clamp(p - IVec2::splat(r));
-    let hi = grid.clamp(p + IVec2::splat(r));
-    for y in lo.y..=hi.y {
-        let row = y as usize * w as usize;
-        for x in lo.x..=hi.x {
-            grid.road_count[row + x as usize] += 1;
-        }
-    }
+    grid.count_road_around(p, layout.density_radius);
     grid.road_patches.push(i as u32);
     grid.mark_dirty(p);
 }
@@ -237,7 +229,7 @@ pub fn run_extenders(
         match propose_extension(&grid, &layout, &params, &mut scratch, pos.0) {
             Ok(path) => {
                 commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
-                stats.extender_segments += 1;
+                stats.extender_segments = stats.extender_segments.saturating_add(1);
             }
             Err(why) => stats.reject(why),
         }
@@ -357,15 +349,16 @@ pub fn run_connectors(
             continue;
         };
         match propose_connection(&grid, &layout, &params, &mut scratch, pos.0, target) {
-            Ok(None) => connector.misses += 1,
+            Ok(None) => connector.misses = connector.misses.saturating_add(1),
             Ok(Some(path)) => {
                 commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
-                stats.connector_segments += 1;
+                stats.connector_segments = stats.connector_segments.saturating_add(1);
                 connector.misses = 0;
             }
             Err(why) => {
-                stats.connector_rejections[why as usize] += 1;
-                connector.misses += 1;
+                stats.connector_rejections[why as usize] =
+                    stats.connector_rejections[why as usize].saturating_add(1);
+                connector.misses = connector.misses.saturating_add(1);
             }
         }
     }

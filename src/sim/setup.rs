@@ -30,7 +30,8 @@ pub struct CityLayout {
     pub grid_origin: IVec2,
     /// Road styles of the level's road regions (patch style n > 0 is entry n - 1).
     pub region_styles: Vec<crate::sim::params::RoadStyle>,
-    /// City seed points.
+    /// City seed points, the level's and those placed since: new agents are
+    /// born at them, and idle extenders return to them.
     pub spawn_points: Vec<IVec2>,
     /// Radius of the road and development distance stamps.
     pub stamp_radius: i32,
@@ -116,14 +117,10 @@ pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
     world.insert_resource(AgentRegistry {
         seed: level.seed,
         next_id: 0,
-        spawn_points: seeds,
     });
     world.insert_resource(AgentCounts::default());
     world.insert_resource(stats);
-    world.insert_resource(StatsHistory {
-        every,
-        rows: Vec::new(),
-    });
+    world.insert_resource(StatsHistory::new(every));
     world.insert_resource(SimClock::default());
     world.insert_resource(params.clone());
     world.insert_resource(layout);

@@ -91,7 +91,7 @@ impl CityStats {
 
     /// Counts a rejected segment.
     pub fn reject(&mut self, why: Rejection) {
-        self.rejections[why as usize] += 1;
+        self.rejections[why as usize] = self.rejections[why as usize].saturating_add(1);
     }
 }
 
@@ -139,20 +139,75 @@ impl StatsRow {
     }
 }
 
-/// Sampled statistics over time.
+/// Most rows [`StatsHistory`] keeps: past this, every second row is
+/// dropped and rows are kept half as often, so a run of any length holds at
+/// most this many (the CLI streams every row to `stats.csv` as it is made).
+pub const HISTORY_CAP: usize = 2048;
+
+/// Sampled statistics over time, thinned to at most [`HISTORY_CAP`] rows.
 #[derive(Resource, Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StatsHistory {
-    /// A row is taken every this many ticks (and at tick 1).
+    /// A row is sampled every this many ticks (and at tick 1).
     pub every: u32,
-    /// Rows, oldest first.
+    /// Of the sampled rows, every `stride`-th is kept (1, 2, 4, ...: it
+    /// doubles each time the history is thinned).
+    #[serde(default = "one")]
+    pub stride: u32,
+    /// Rows sampled so far, kept or not.
+    #[serde(default)]
+    pub samples: u64,
+    /// Kept rows, oldest first.
     pub rows: Vec<StatsRow>,
+    /// The row sampled most recently (kept or not), for streaming to a file.
+    #[serde(skip)]
+    pub latest: Option<StatsRow>,
+}
+
+fn one() -> u32 {
+    1
 }
 
 impl Default for StatsHistory {
     fn default() -> Self {
         Self {
             every: 10,
+            stride: 1,
+            samples: 0,
             rows: Vec::new(),
+            latest: None,
+        }
+    }
+}
+
+impl StatsHistory {
+    /// A fresh history sampling every `every` ticks.
+    pub fn new(every: u32) -> Self {
+        Self {
+            every,
+            ..Default::default()
+        }
+    }
+
+    /// Records a sampled row, keeping every `stride`-th and thinning when full.
+    pub fn push(&mut self, row: StatsRow) {
+        if self.samples.is_multiple_of(self.stride.max(1) as u64) {
+            self.rows.push(row.clone());
+        }
+        self.samples += 1;
+        self.latest = Some(row);
+        self.thin();
+    }
+
+    /// Halves the rows (keeping the first and every second one) until at
+    /// most [`HISTORY_CAP`] remain.
+    pub fn thin(&mut self) {
+        while self.rows.len() > HISTORY_CAP {
+            let mut k = 0;
+            self.rows.retain(|_| {
+                k += 1;
+                k % 2 == 1
+            });
+            self.stride = self.stride.saturating_mul(2);
         }
     }
 }
@@ -182,7 +237,6 @@ pub fn record_history(
 ) {
     let every = history.every.max(1);
     if clock.tick == 1 || clock.tick.is_multiple_of(every) {
-        let row = current_row(clock.tick, &stats, &agents);
-        history.rows.push(row);
+        history.push(current_row(clock.tick, &stats, &agents));
     }
 }

@@ -3,14 +3,13 @@
 //! Runs once when a city is founded; it is the only code allowed to touch
 //! every patch, because it creates them.
 
-use std::collections::VecDeque;
 use std::path::Path;
 
 use bevy::math::IVec2;
 use noise::{Fbm, MultiFractal, NoiseFn, Perlin};
 
 use crate::io::level::{Edge, GeneratedTerrain, HeightmapTerrain, River, TerrainSource};
-use crate::sim::grid::{ORTHOGONAL, PatchGrid, UNSTAMPED};
+use crate::sim::grid::PatchGrid;
 
 /// Terrain heights normalised to 0..1, row-major, plus what 1.0 means in metres.
 pub struct Heightfield {
@@ -36,7 +35,7 @@ pub fn apply(grid: &mut PatchGrid, field: &Heightfield) {
         grid.elevation[i] = h * field.relief;
         grid.water[i] = h < field.water_level;
     }
-    grid.water_distance = water_distance(grid);
+    grid.water_distance = crate::sim::grid::water_distance(grid);
 }
 
 fn generated(g: &GeneratedTerrain, width: u32, height: u32) -> Heightfield {
@@ -158,31 +157,6 @@ fn load_gray16(path: &Path) -> Result<image::ImageBuffer<image::Luma<u16>, Vec<u
         return Err(format!("heightmap {name}: image has no pixels"));
     }
     Ok(image.to_luma16())
-}
-
-/// Distance (4-connected steps) from every patch to the nearest water patch.
-fn water_distance(grid: &PatchGrid) -> Vec<u16> {
-    let mut dist = vec![UNSTAMPED; grid.len()];
-    let mut queue = VecDeque::new();
-    for (i, &wet) in grid.water.iter().enumerate() {
-        if wet {
-            dist[i] = 0;
-            queue.push_back(i);
-        }
-    }
-    while let Some(i) = queue.pop_front() {
-        let p = grid.position(i);
-        let next = dist[i].saturating_add(1);
-        for d in ORTHOGONAL {
-            if let Some(j) = grid.try_index(p + d)
-                && dist[j] > next
-            {
-                dist[j] = next;
-                queue.push_back(j);
-            }
-        }
-    }
-    dist
 }
 
 /// Mean elevation of the land patches within `radius` of `centre` (used as the city's first mean).

@@ -246,7 +246,16 @@ pub enum SeedError {
     /// On water or a no-build zone.
     #[error("({0}, {1}) is on water or in a no-build zone")]
     NotBuildable(i32, i32),
+    /// The world has no city yet.
+    #[error("there is no city")]
+    NoCity,
+    /// The map already has as many seeds as a world may hold.
+    #[error("the city already has {0} seeds, the most a world may hold")]
+    TooMany(usize),
 }
+
+/// Most city seeds (the level's and placed ones) a world holds.
+pub const MAX_SPAWN_POINTS: usize = 1024;
 
 /// Places an extra city seed at `p`: a road cross, development around it,
 /// and a spawn point for new agents.
@@ -261,6 +270,9 @@ pub fn add_city_seed(
     let i = grid.try_index(p).ok_or(SeedError::OffMap(p.x, p.y))?;
     if !grid.is_buildable_land(i) {
         return Err(SeedError::NotBuildable(p.x, p.y));
+    }
+    if layout.spawn_points.len() >= MAX_SPAWN_POINTS {
+        return Err(SeedError::TooMany(layout.spawn_points.len()));
     }
     let style = style_at(grid, layout, params, i);
     let arm = params.seed_road_length as i32;
@@ -288,6 +300,30 @@ pub fn add_city_seed(
     layout.spawn_points.push(p);
     stats.road_patches = grid.road_patches.len() as u32;
     Ok(())
+}
+
+/// Places an extra city seed at `p` in the world's city (see
+/// [`add_city_seed`]) and gives it its share of every agent population
+/// ([`crate::sim::agents::settle_new_seed`]); returns how many agents were
+/// born there.
+pub fn plant_city_seed(world: &mut World, p: IVec2) -> Result<u32, SeedError> {
+    let tick = world
+        .get_resource::<crate::sim::SimClock>()
+        .map_or(0, |c| c.tick);
+    let (Some(params), Some(mut layout), Some(mut stats)) = (
+        world.get_resource::<SimParams>().cloned(),
+        world.get_resource::<CityLayout>().cloned(),
+        world.get_resource::<CityStats>().cloned(),
+    ) else {
+        return Err(SeedError::NoCity);
+    };
+    let mut grid = world
+        .get_resource_mut::<PatchGrid>()
+        .ok_or(SeedError::NoCity)?;
+    add_city_seed(&mut grid, &mut layout, &params, &mut stats, p, tick)?;
+    world.insert_resource(layout);
+    world.insert_resource(stats);
+    Ok(crate::sim::agents::settle_new_seed(world, p))
 }
 
 /// What the inspector shows about one patch.

@@ -36,7 +36,10 @@ pub const SHORTCUTS: [(&str, &str); 19] = [
 
 pub(super) fn plugin(app: &mut App) {
     app.add_systems(Update, toggle_help);
-    app.add_systems(EguiPrimaryContextPass, draw_help);
+    app.add_systems(
+        EguiPrimaryContextPass,
+        draw_help.in_set(crate::ui::OverseerUiSystems::Draw),
+    );
 }
 
 fn toggle_help(keys: Res<ButtonInput<KeyCode>>, mut ui: ResMut<UiState>) {

@@ -21,8 +21,27 @@ use crate::sim::zoning::PaintHistory;
 /// Adds every overseer panel and tool.
 pub struct OverseerUiPlugin;
 
+/// The overseer's egui pass: every panel draws, then keyboard focus is
+/// handed back to the game.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum OverseerUiSystems {
+    /// Panels, help and status draw.
+    Draw,
+    /// Focus that egui moved to a button or slider (Tab, a click) is
+    /// released, so game keys keep working; a focused text field keeps it.
+    ReleaseFocus,
+}
+
 impl Plugin for OverseerUiPlugin {
     fn build(&self, app: &mut App) {
+        app.configure_sets(
+            bevy_egui::EguiPrimaryContextPass,
+            (OverseerUiSystems::Draw, OverseerUiSystems::ReleaseFocus).chain(),
+        );
+        app.add_systems(
+            bevy_egui::EguiPrimaryContextPass,
+            release_focus.in_set(OverseerUiSystems::ReleaseFocus),
+        );
         app.init_resource::<UiState>();
         app.init_resource::<PaintHistory>();
         app.init_resource::<LevelBaseline>();
@@ -213,4 +232,19 @@ fn remember_baseline(
         baseline.params = params.clone();
         history.clear();
     }
+}
+
+/// Gives keyboard focus back to the game unless the player is typing: egui
+/// moves focus to widgets on Tab and on clicks, and while a widget holds it
+/// egui would swallow every game key (Tab, Space, the speed keys).
+fn release_focus(mut contexts: bevy_egui::EguiContexts) -> Result {
+    let ctx = contexts.ctx_mut()?;
+    if !ctx.text_edit_focused() {
+        ctx.memory_mut(|m| {
+            if let Some(id) = m.focused() {
+                m.surrender_focus(id);
+            }
+        });
+    }
+    Ok(())
 }

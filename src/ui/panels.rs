@@ -4,22 +4,25 @@
 
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, EguiPrimaryContextPass, egui};
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Legend, Line, Plot, PlotPoint, PlotPoints};
 
 use crate::game::time::{MeasuredRate, SPEEDS, SimSpeed};
 use crate::io::level::{GeneratedTerrain, Level, TerrainSource};
 use crate::render::city::ViewSettings;
 use crate::render::geometry::Overlay;
 use crate::sim::grid::{LandUse, PatchGrid};
-use crate::sim::params::SimParams;
+use crate::sim::params::{ParamGroup, ParamSlot, SimParams};
 use crate::sim::setup::CityLayout;
-use crate::sim::stats::{CityStats, StatsHistory};
+use crate::sim::stats::{CityStats, StatsHistory, StatsRow};
 use crate::sim::zoning::{PaintHistory, inspect};
 use crate::ui::requests::{WorldRequest, WorldRequests};
 use crate::ui::{LevelBaseline, ToolKind, UiState};
 
 pub(super) fn plugin(app: &mut App) {
-    app.add_systems(EguiPrimaryContextPass, draw_panel);
+    app.add_systems(
+        EguiPrimaryContextPass,
+        draw_panel.in_set(crate::ui::OverseerUiSystems::Draw),
+    );
 }
 
 fn draw_panel(
@@ -36,6 +39,7 @@ fn draw_panel(
     layout: Option<Res<CityLayout>>,
     stats: Option<Res<CityStats>>,
     stats_history: Option<Res<StatsHistory>>,
+    mut plot_cache: Local<PlotCache>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
     egui::Window::new("Overseer")
@@ -72,14 +76,14 @@ fn draw_panel(
                 });
                 if let Some(params) = params.as_deref_mut() {
                     egui::CollapsingHeader::new("Parameters").show(ui, |ui| {
-                        params_section(ui, params, &baseline.params);
+                        params_section(ui, params, &baseline.params, &mut ui_state);
                     });
                 }
                 if let Some(history) = &stats_history {
                     egui::CollapsingHeader::new("Statistics")
                         .default_open(true)
                         .show(ui, |ui| {
-                            stats_section(ui, history);
+                            stats_section(ui, history, &mut plot_cache);
                         });
                 }
                 if let (Some(grid), Some(layout), Some(stats), Some(params)) = (
@@ -271,189 +275,118 @@ fn overlay_section(ui: &mut egui::Ui, view: &mut ViewSettings) {
     }
 }
 
-fn slider_u32(ui: &mut egui::Ui, v: &mut u32, range: std::ops::RangeInclusive<u32>, text: &str) {
-    ui.add(egui::Slider::new(v, range).text(text));
-}
-
-fn slider_f32(ui: &mut egui::Ui, v: &mut f32, range: std::ops::RangeInclusive<f32>, text: &str) {
-    ui.add(egui::Slider::new(v, range).text(text));
-}
-
-fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams) {
+fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams, state: &mut UiState) {
     if ui.button("Reset to the level's values").clicked() {
         *p = baseline.clone();
     }
-    ui.strong("Agents");
-    slider_u32(ui, &mut p.extenders, 0..=200, "extenders");
-    slider_u32(ui, &mut p.connectors, 0..=200, "connectors");
-    slider_u32(
-        ui,
-        &mut p.residential_developers,
-        0..=2000,
-        "residential developers",
-    );
-    slider_u32(
-        ui,
-        &mut p.commercial_developers,
-        0..=2000,
-        "commercial developers",
-    );
-    ui.strong("Roads");
-    slider_u32(ui, &mut p.road_style.grid_spacing, 2..=32, "grid spacing");
-    slider_f32(
-        ui,
-        &mut p.road_style.grid_deviation,
-        0.0..=16.0,
-        "grid deviation (0 = on the grid)",
-    );
-    slider_f32(
-        ui,
-        &mut p.connector_k,
-        1.0..=8.0,
-        "connector k (low = more loops)",
-    );
-    slider_u32(ui, &mut p.connector_radius, 2..=40, "connector radius");
-    slider_u32(ui, &mut p.service_distance, 1..=12, "service distance");
-    slider_u32(
-        ui,
-        &mut p.extender_roam_distance,
-        0..=30,
-        "extender roam distance",
-    );
-    slider_u32(ui, &mut p.max_segment_length, 2..=64, "max segment length");
-    slider_f32(ui, &mut p.max_detour, 1.0..=5.0, "max detour");
-    slider_f32(ui, &mut p.max_road_density, 0.05..=1.0, "max road density");
-    slider_u32(
-        ui,
-        &mut p.min_intersection_spacing,
-        0..=8,
-        "intersection spacing",
-    );
-    slider_f32(ui, &mut p.max_road_slope, 0.1..=20.0, "max road slope (m)");
-    slider_f32(ui, &mut p.slope_cost, 0.0..=10.0, "slope cost");
-    ui.add(
-        egui::Slider::new(&mut p.max_demolish_density, 0..=24)
-            .text("roads may demolish up to density"),
-    );
-    slider_u32(
-        ui,
-        &mut p.max_bridge_length,
-        0..=20,
-        "longest bridge (0: none)",
-    );
-    slider_u32(ui, &mut p.extender_steps, 1..=20, "extender steps per tick");
-    slider_u32(
-        ui,
-        &mut p.connector_steps,
-        1..=20,
-        "connector steps per tick",
-    );
-    slider_u32(
-        ui,
-        &mut p.seed_road_length,
-        1..=20,
-        "seed road arm length (new seeds)",
-    );
-    ui.small(format!(
-        "Fixed when the city was founded: road stamp radius {}, road density radius {}, grid origin {:?}",
-        p.road_stamp_radius, p.road_density_radius, p.grid_origin
-    ));
-    ui.strong("Developers");
-    slider_u32(
-        ui,
-        &mut p.developer_roam_distance,
-        0..=12,
-        "roam distance from roads",
-    );
-    slider_u32(ui, &mut p.developer_hop, 1..=16, "hop");
-    slider_u32(ui, &mut p.max_plot_side, 1..=6, "max plot side");
-    ui.add(egui::Slider::new(&mut p.max_density, 1..=60).text("max density"));
-    slider_u32(
-        ui,
-        &mut p.neighbourhood_radius,
-        1..=6,
-        "neighbourhood radius",
-    );
-    ui.strong("Value weights");
-    let w = &mut p.value;
-    for (v, range, text) in [
-        (&mut w.water, 0.0..=3.0, "water"),
-        (
-            &mut w.water_falloff,
-            1.0..=60.0,
-            "water: distance it halves over",
-        ),
-        (
-            &mut w.elevation_tolerance,
-            0.01..=1.0,
-            "elevation tolerance",
-        ),
-        (&mut w.elevation, 0.0..=3.0, "elevation"),
-        (
-            &mut w.elevation_preference,
-            -0.5..=0.5,
-            "preferred height above mean",
-        ),
-        (&mut w.cluster, 0.0..=3.0, "same-use neighbours"),
-        (&mut w.mixing, 0.0..=3.0, "other-use neighbours (penalty)"),
-        (&mut w.disparity, 0.0..=6.0, "density disparity (penalty)"),
-        (
-            &mut w.commercial_road_density,
-            0.0..=6.0,
-            "commercial: road density",
-        ),
-        (
-            &mut w.commercial_road_pivot,
-            0.01..=0.6,
-            "commercial: break-even road density",
-        ),
-        (
-            &mut w.commercial_road_proximity,
-            0.0..=3.0,
-            "commercial: frontage",
-        ),
-        (
-            &mut w.residential_road_density,
-            0.0..=6.0,
-            "residential: road density (penalty)",
-        ),
-        (
-            &mut w.residential_road_pivot,
-            0.01..=0.6,
-            "residential: tolerated road density",
-        ),
-        (
-            &mut w.residential_road_proximity,
-            0.0..=3.0,
-            "residential: set back from road",
-        ),
-        (&mut w.density_demand, 0.0..=3.0, "density demand"),
-        (&mut w.zone, 0.0..=3.0, "painted zone bonus"),
-        (&mut w.honey, 0.0..=5.0, "honey pull"),
+    let origin = p.grid_origin;
+    let mut fields = p.fields_mut();
+    for (group, title) in [
+        (ParamGroup::Agents, "Agents"),
+        (ParamGroup::Roads, "Roads"),
+        (ParamGroup::Developers, "Developers"),
+        (ParamGroup::Value, "Value weights"),
     ] {
-        ui.add(egui::Slider::new(v, range).text(text));
+        ui.strong(title);
+        for f in fields.iter_mut().filter(|f| f.group == group) {
+            if !f.live {
+                ui.small(format!(
+                    "{}: {} (fixed when the city was founded)",
+                    f.label,
+                    f.get()
+                ));
+                continue;
+            }
+            let (lo, hi, label) = (f.min, f.max, f.label);
+            // Typed values are not clamped by egui: out-of-range ones are
+            // clamped below, with a message saying so.
+            let never = egui::SliderClamping::Never;
+            match &mut f.slot {
+                ParamSlot::U32(v) => ui.add(
+                    egui::Slider::new(*v, lo as u32..=hi as u32)
+                        .text(label)
+                        .clamping(never),
+                ),
+                ParamSlot::U16(v) => ui.add(
+                    egui::Slider::new(*v, lo as u16..=hi as u16)
+                        .text(label)
+                        .clamping(never),
+                ),
+                ParamSlot::F32(v) => {
+                    ui.add(egui::Slider::new(*v, lo..=hi).text(label).clamping(never))
+                }
+            };
+        }
+    }
+    drop(fields);
+    ui.small(format!(
+        "Grid origin {origin:?} (fixed when the city was founded)"
+    ));
+    let clamped = p.clamp_to_ranges();
+    if !clamped.is_empty() {
+        state.warn(format!("clamped {}", clamped.join("; ")));
     }
     if let Err(e) = p.validate() {
         ui.colored_label(egui::Color32::from_rgb(230, 90, 80), e);
     }
 }
 
-fn stats_section(ui: &mut egui::Ui, history: &StatsHistory) {
-    let series = |f: &dyn Fn(&crate::sim::stats::StatsRow) -> f64| -> PlotPoints<'static> {
-        history.rows.iter().map(|r| [r.tick as f64, f(r)]).collect()
-    };
+/// The statistics plots' points, rebuilt only when the history changes.
+#[derive(Default)]
+struct PlotCache {
+    /// (samples, kept rows) of the history the points were built from.
+    built_from: Option<(u64, usize)>,
+    /// One series per plotted figure, in [`SERIES`] order.
+    series: Vec<Vec<PlotPoint>>,
+}
+
+/// The figures plotted, read from a history row.
+const SERIES: [fn(&StatsRow) -> f64; 6] = [
+    |r| r.residential_population as f64,
+    |r| r.commercial_population as f64,
+    |r| r.residential_buildings as f64,
+    |r| r.commercial_buildings as f64,
+    |r| r.road_patches as f64,
+    |r| r.mean_value as f64,
+];
+
+impl PlotCache {
+    fn refresh(&mut self, history: &StatsHistory) {
+        let key = (history.samples, history.rows.len());
+        if self.built_from == Some(key) {
+            return;
+        }
+        self.built_from = Some(key);
+        self.series = SERIES
+            .iter()
+            .map(|f| {
+                history
+                    .rows
+                    .iter()
+                    .map(|r| PlotPoint::new(r.tick as f64, f(r)))
+                    .collect()
+            })
+            .collect();
+    }
+
+    fn points(&self, k: usize) -> PlotPoints<'_> {
+        PlotPoints::Borrowed(&self.series[k])
+    }
+}
+
+fn stats_section(ui: &mut egui::Ui, history: &StatsHistory, cache: &mut PlotCache) {
+    cache.refresh(history);
+    let series = |k: usize| cache.points(k);
     ui.label("Population");
     Plot::new("population")
         .height(110.0)
         .legend(Legend::default())
         .show(ui, |plot| {
             plot.line(
-                Line::new("residential", series(&|r| r.residential_population as f64))
-                    .color(egui::Color32::from_rgb(200, 60, 60)),
+                Line::new("residential", series(0)).color(egui::Color32::from_rgb(200, 60, 60)),
             );
             plot.line(
-                Line::new("commercial", series(&|r| r.commercial_population as f64))
-                    .color(egui::Color32::from_rgb(70, 110, 230)),
+                Line::new("commercial", series(1)).color(egui::Color32::from_rgb(70, 110, 230)),
             );
         });
     ui.label("Buildings and road length (km)");
@@ -462,24 +395,16 @@ fn stats_section(ui: &mut egui::Ui, history: &StatsHistory) {
         .legend(Legend::default())
         .show(ui, |plot| {
             plot.line(
-                Line::new("residential", series(&|r| r.residential_buildings as f64))
-                    .color(egui::Color32::from_rgb(200, 60, 60)),
+                Line::new("residential", series(2)).color(egui::Color32::from_rgb(200, 60, 60)),
             );
             plot.line(
-                Line::new("commercial", series(&|r| r.commercial_buildings as f64))
-                    .color(egui::Color32::from_rgb(70, 110, 230)),
+                Line::new("commercial", series(3)).color(egui::Color32::from_rgb(70, 110, 230)),
             );
-            plot.line(
-                Line::new("roads, km x 100", series(&|r| r.road_patches as f64))
-                    .color(egui::Color32::GRAY),
-            );
+            plot.line(Line::new("roads, km x 100", series(4)).color(egui::Color32::GRAY));
         });
     ui.label("Mean land value of built patches");
     Plot::new("value").height(90.0).show(ui, |plot| {
-        plot.line(
-            Line::new("value", series(&|r| r.mean_value as f64))
-                .color(egui::Color32::from_rgb(220, 200, 60)),
-        );
+        plot.line(Line::new("value", series(5)).color(egui::Color32::from_rgb(220, 200, 60)));
     });
 }
 

@@ -8,12 +8,8 @@ use bevy::prelude::*;
 
 use crate::io::level::Level;
 use crate::io::save::{LevelSource, load_world, save_world};
-use crate::sim::SimClock;
-use crate::sim::grid::PatchGrid;
-use crate::sim::params::SimParams;
-use crate::sim::setup::{CityLayout, found_city};
-use crate::sim::stats::CityStats;
-use crate::sim::zoning::add_city_seed;
+use crate::sim::setup::found_city;
+use crate::sim::zoning::plant_city_seed;
 use crate::ui::UiState;
 
 /// A request from the panels.
@@ -65,20 +61,21 @@ fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
             Ok(format!("saved {}", path.display()))
         }
         WorldRequest::Load(path) => {
-            load_world(world, &path).map_err(|e| e.to_string())?;
-            Ok(format!("loaded {}", path.display()))
+            let notes = load_world(world, &path).map_err(|e| e.to_string())?;
+            let mut news = format!("loaded {}", path.display());
+            for note in notes {
+                news.push_str("; ");
+                news.push_str(&note);
+            }
+            Ok(news)
         }
         WorldRequest::Seed(p) => {
-            let tick = world.get_resource::<SimClock>().map_or(0, |c| c.tick);
-            let params = world.get_resource::<SimParams>().ok_or("no city")?.clone();
-            let mut layout = world.get_resource::<CityLayout>().ok_or("no city")?.clone();
-            let mut stats = world.get_resource::<CityStats>().ok_or("no city")?.clone();
-            let mut grid = world.get_resource_mut::<PatchGrid>().ok_or("no city")?;
-            add_city_seed(&mut grid, &mut layout, &params, &mut stats, p, tick)
-                .map_err(|e| format!("cannot place a seed: {e}"))?;
-            world.insert_resource(layout);
-            world.insert_resource(stats);
-            Ok(format!("new city seed at ({}, {})", p.x, p.y))
+            let born =
+                plant_city_seed(world, p).map_err(|e| format!("cannot place a seed: {e}"))?;
+            Ok(format!(
+                "new city seed at ({}, {}): {born} agents moved in",
+                p.x, p.y
+            ))
         }
     }
 }

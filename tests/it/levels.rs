@@ -206,3 +206,76 @@ fn coordinates_far_off_the_map_are_refused() {
     let m = message("(zones: [(area: Rect(min: (-2147483648, 0), max: (5, 5)), zone: NoBuild)])");
     assert!(m.contains("too far off the map"), "{m}");
 }
+
+#[test]
+fn the_readme_lists_every_parameter_with_its_default_and_range() {
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    let mut defaults = sprawl::sim::params::SimParams::default();
+    let mut missing = Vec::new();
+    for f in defaults.fields_mut() {
+        let row = format!("| `{}` | {} | {} |", f.name, f.value_text(), f.range_text());
+        if !readme.contains(&row) {
+            missing.push(row);
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "README rows missing or stale:\n{}",
+        missing.join("\n")
+    );
+}
+
+#[test]
+fn every_parameter_out_of_range_is_refused_naming_it_and_its_range() {
+    use sprawl::sim::params::{ParamSlot, SimParams};
+    let mut probe = SimParams::default();
+    let names: Vec<(&str, f32, f32, bool)> = probe
+        .fields_mut()
+        .iter()
+        .map(|f| (f.name, f.min, f.max, matches!(f.slot, ParamSlot::F32(_))))
+        .collect();
+    let mut checked = 0;
+    for (name, min, max, real) in names {
+        for bad in [max + 1.0, min - 1.0] {
+            if !real && bad < 0.0 {
+                continue;
+            }
+            let mut p = SimParams::default();
+            for mut f in p.fields_mut() {
+                if f.name == name {
+                    match &mut f.slot {
+                        ParamSlot::U32(v) => **v = bad as u32,
+                        ParamSlot::U16(v) => **v = bad as u16,
+                        ParamSlot::F32(v) => **v = bad,
+                    }
+                }
+            }
+            let m = p.validate().unwrap_err();
+            assert!(m.contains(&format!("params.{name} = ")), "{m}");
+            assert!(m.contains("expected"), "{m}");
+            let mut clamped = p.clone();
+            let said = clamped.clamp_to_ranges();
+            assert!(
+                !said.is_empty() && clamped.validate().is_ok(),
+                "{name}: {said:?}"
+            );
+            checked += 1;
+        }
+    }
+    println!("{checked} out-of-range values refused and clamped");
+    assert!(checked > 60);
+}
+
+#[test]
+fn a_level_asking_for_a_billion_steps_is_refused() {
+    let m = Level::parse(
+        "(params: (extender_steps: 1000000000))",
+        std::path::Path::new("steps.ron"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert_eq!(
+        m,
+        "steps.ron: invalid level: params.extender_steps = 1000000000 is out of range (expected 1 to 20)"
+    );
+}

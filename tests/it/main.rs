@@ -8,6 +8,8 @@ mod determinism;
 mod developers;
 mod fuzz;
 mod geometry;
+#[cfg(feature = "gui")]
+mod input;
 mod levels;
 #[cfg(feature = "gui")]
 mod render;

@@ -21,7 +21,11 @@ fn loading_and_continuing_equals_running_on() {
     let text = saved_text(300);
     let save = parse_save(&text, Path::new("world.ron")).unwrap();
     let mut resumed = headless_app(Some(3));
-    load_into(resumed.world_mut(), save, Path::new("world.ron")).unwrap();
+    let notes = load_into(resumed.world_mut(), save, Path::new("world.ron")).unwrap();
+    assert!(
+        notes.is_empty(),
+        "a current file loads without notes: {notes:?}"
+    );
     assert_eq!(resumed.world().resource::<SimClock>().tick, 300);
     step(&mut resumed, 300);
     assert_eq!(grid(&straight).digest(), grid(&resumed).digest());
@@ -60,7 +64,7 @@ fn refused(text: &str) -> String {
 
 #[test]
 fn another_format_version_is_refused() {
-    let text = saved_text(20).replacen("version: 1,", "version: 7,", 1);
+    let text = saved_text(20).replacen("version: 2,", "version: 7,", 1);
     assert!(refused(&text).contains("version 7"));
 }
 
@@ -90,7 +94,7 @@ fn a_corrupt_layer_is_refused() {
         huge_stamp != text,
         "the layout's stamp radius is in the file"
     );
-    assert!(refused(&huge_stamp).contains("stamp radius"));
+    assert!(refused(&huge_stamp).contains("layout.stamp_radius"));
     let not_a_world = "(format: \"something-else\", version: 1, width: 10, height: 10)";
     assert!(refused(not_a_world).contains("not a Sprawl world file"));
 }
@@ -160,4 +164,269 @@ fn autosaves_rotate_and_keep_the_last_few() {
         let save = sprawl::io::save::read_save(&dir.join(format!("autosave-{n}.ron"))).unwrap();
         assert_eq!(save.tick, tick, "autosave-{n} holds tick {tick}");
     }
+}
+
+/// The save text with the number right after the first `key` set to `value`.
+fn set_number(text: &str, key: &str, value: &str) -> String {
+    let a = text
+        .find(key)
+        .unwrap_or_else(|| panic!("the file holds `{key}`"))
+        + key.len();
+    let len = text[a..]
+        .find(|c: char| !(c.is_ascii_digit() || c == '-' || c == '.'))
+        .unwrap();
+    format!("{}{value}{}", &text[..a], &text[a + len..])
+}
+
+/// The save text with one field's value replaced (the first occurrence of `from`).
+fn edited(text: &str, from: &str, to: &str) -> String {
+    assert!(text.contains(from), "the file holds `{from}`");
+    text.replacen(from, to, 1)
+}
+
+#[test]
+fn well_formed_files_with_wrong_values_are_refused_naming_the_field() {
+    let text = saved_text(120);
+    let save = parse_save(&text, Path::new("w.ron")).unwrap();
+    let seed = save.layout.spawn_points[0];
+    let seeds = format!(
+        "spawn_points: [\n            ({}, {}),\n        ]",
+        seed.x, seed.y
+    );
+    let seeds = if text.contains(&seeds) {
+        seeds
+    } else {
+        format!("spawn_points: [({}, {})]", seed.x, seed.y)
+    };
+    let terrain = grow(&small_level(), 1);
+    let g = grid(&terrain);
+    let wet = g.position((0..g.len()).find(|&i| g.water[i]).unwrap());
+    let cases = [
+        (
+            edited(&text, &seeds, "spawn_points: []"),
+            "layout.spawn_points is empty",
+        ),
+        (
+            edited(&text, &seeds, "spawn_points: [(500, 3)]"),
+            "layout.spawn_points[0]",
+        ),
+        (
+            edited(
+                &text,
+                &seeds,
+                &format!("spawn_points: [({}, {})]", wet.x, wet.y),
+            ),
+            "is on water",
+        ),
+        (
+            set_number(&text, "grid_origin: (", "900000"),
+            "layout.grid_origin",
+        ),
+        (
+            set_number(&text, "next_id: ", "9999999999999999"),
+            "registry.next_id",
+        ),
+        (set_number(&text, "tick: ", "4000000000"), "tick 4000000000"),
+        (
+            edited(&text, "extender_steps: 3,", "extender_steps: 1000000000,"),
+            "params.extender_steps",
+        ),
+        (
+            edited(&text, "max_density: 24,", "max_density: 0,"),
+            "params.max_density",
+        ),
+    ];
+    for (bad, field) in cases {
+        println!("expecting a refusal naming {field}");
+        let m = refused(&bad);
+        assert!(m.contains(field), "names {field}: {m}");
+    }
+}
+
+#[test]
+fn agents_off_the_map_or_sharing_an_id_are_refused() {
+    let text = saved_text(120);
+    let save = parse_save(&text, Path::new("w.ron")).unwrap();
+    let mut off = save.clone();
+    off.agents[3].position = (-4, 10);
+    assert!(refused(&to_ron(&off)).contains("agents[3].position (-4, 10) is off the 128x128 map"));
+    let mut twice = save.clone();
+    let copy = twice.agents[0].clone();
+    twice.agents.push(copy);
+    let m = refused(&to_ron(&twice));
+    assert!(m.contains("used twice"), "{m}");
+    let mut unborn = save.clone();
+    unborn.registry.next_id = 2;
+    assert!(refused(&to_ron(&unborn)).contains("registry.next_id"));
+}
+
+#[test]
+fn layer_values_out_of_range_are_refused() {
+    let text = saved_text(300);
+    let save = parse_save(&text, Path::new("w.ron")).unwrap();
+    let n = 128 * 128;
+    // A building far above the hard density cap.
+    let grid_text = |name: &str| {
+        let key = format!("{name}: \"");
+        let a = text.find(&key).unwrap() + key.len();
+        let b = a + text[a..].find('"').unwrap();
+        (a, b)
+    };
+    use base64::Engine;
+    let b64 = base64::engine::general_purpose::STANDARD;
+    let change = |name: &str, width: usize, f: &dyn Fn(&mut Vec<u8>)| {
+        let (a, b) = grid_text(name);
+        let mut bytes = b64.decode(&text[a..b]).unwrap();
+        assert_eq!(bytes.len(), n * width);
+        f(&mut bytes);
+        format!("{}{}{}", &text[..a], b64.encode(bytes), &text[b..])
+    };
+    let built = (0..n)
+        .find(|&i| {
+            let (a, b) = grid_text("density");
+            let d = b64.decode(&text[a..b]).unwrap();
+            d[2 * i] > 0
+        })
+        .unwrap();
+    let too_dense = change("density", 2, &|d| {
+        d[2 * built] = 0xff;
+        d[2 * built + 1] = 0x00;
+    });
+    assert!(refused(&too_dense).contains("layer density"));
+    let far_plot = change("plot_id", 4, &|d| {
+        d[4 * built..4 * built + 4].copy_from_slice(&900_000u32.to_le_bytes());
+    });
+    let m = refused(&far_plot);
+    assert!(m.contains("layers.plot_id") && m.contains("900000"), "{m}");
+    let unbuilt = change("land_use", 1, &|d| d[built] = 0);
+    assert!(refused(&unbuilt).contains("layers.land_use"));
+    let future = change("tick_built", 4, &|d| {
+        d[4 * built..4 * built + 4].copy_from_slice(&5_000u32.to_le_bytes());
+    });
+    assert!(refused(&future).contains("layer tick_built"));
+    assert!(save.stats.total_built_patches() > 0);
+}
+
+#[test]
+fn derived_layers_are_recomputed_not_stored() {
+    let app = grow(&small_level(), 300);
+    let text = to_ron(&capture(app.world()).unwrap());
+    for derived in [
+        "road_distance",
+        "road_count",
+        "water_distance",
+        "developed_distance",
+    ] {
+        assert!(
+            !text.contains(&format!("{derived}:")),
+            "{derived} is not stored"
+        );
+    }
+    let mut loaded = headless_app(Some(1));
+    load_into(
+        loaded.world_mut(),
+        parse_save(&text, Path::new("w.ron")).unwrap(),
+        Path::new("w.ron"),
+    )
+    .unwrap();
+    let (a, b) = (grid(&app), grid(&loaded));
+    assert_eq!(a.road_distance, b.road_distance);
+    assert_eq!(a.road_count, b.road_count);
+    assert_eq!(a.water_distance, b.water_distance);
+    assert_eq!(a.developed_distance, b.developed_distance);
+    assert_eq!(a.digest(), b.digest());
+}
+
+/// A version 1 file as that version wrote it: every derived layer stored,
+/// no `developed` record, and the seeds also in the agent registry.
+fn as_version_1(app: &bevy::prelude::App) -> String {
+    use base64::Engine;
+    let b64 = base64::engine::general_purpose::STANDARD;
+    let g = grid(app);
+    let text = to_ron(&capture(app.world()).unwrap()).replacen("version: 2,", "version: 1,", 1);
+    let a = text.find("developed: \"").unwrap();
+    let b = a + text[a..].find('\n').unwrap() + 1;
+    let line_start = text[..a].rfind('\n').unwrap() + 1;
+    let indent = &text[line_start..a];
+    let u16s = |v: &[u16]| b64.encode(v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>());
+    let mut derived = String::new();
+    for (name, layer) in [
+        ("water_distance", &g.water_distance),
+        ("road_distance", &g.road_distance),
+        ("road_count", &g.road_count),
+        ("developed_distance", &g.developed_distance),
+    ] {
+        derived.push_str(&format!("{name}: \"{}\",\n{indent}", u16s(layer)));
+    }
+    let text = format!(
+        "{}{}{}",
+        &text[..a],
+        derived.trim_end_matches(indent),
+        &text[b..]
+    );
+    let seeds: Vec<String> = app
+        .world()
+        .resource::<sprawl::sim::setup::CityLayout>()
+        .spawn_points
+        .iter()
+        .map(|p| format!("({}, {})", p.x, p.y))
+        .collect();
+    let r = text.find("registry: (").unwrap() + "registry: (".len();
+    format!(
+        "{}spawn_points: [{}], {}",
+        &text[..r],
+        seeds.join(", "),
+        &text[r..]
+    )
+}
+
+#[test]
+fn a_version_1_file_loads_says_so_and_continues_exactly() {
+    let straight = grow(&small_level(), 600);
+    let half = grow(&small_level(), 300);
+    let v1 = as_version_1(&half);
+    assert!(
+        v1.contains("version: 1,")
+            && v1.contains("road_distance: \"")
+            && !v1.contains("developed: \"")
+    );
+    let save = parse_save(&v1, Path::new("old.ron")).unwrap();
+    let mut resumed = headless_app(Some(1));
+    let notes = load_into(resumed.world_mut(), save, Path::new("old.ron")).unwrap();
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(notes[0].contains("version 1"), "{notes:?}");
+    step(&mut resumed, 300);
+    assert_eq!(grid(&straight).digest(), grid(&resumed).digest());
+    // Saved again, it is a version 2 file.
+    let again = to_ron(&capture(resumed.world()).unwrap());
+    assert!(again.contains("version: 2,"));
+}
+
+#[test]
+fn the_history_stays_bounded_and_thins_evenly() {
+    use sprawl::sim::stats::{HISTORY_CAP, StatsHistory};
+    let mut level = small_level();
+    level.params.residential_developers = 4;
+    level.params.commercial_developers = 2;
+    let mut app = headless_app(Some(1));
+    sprawl::sim::setup::found_city(app.world_mut(), &level).unwrap();
+    app.world_mut().resource_mut::<StatsHistory>().every = 1;
+    step(&mut app, 3 * HISTORY_CAP as u32);
+    let h = app.world().resource::<StatsHistory>();
+    assert!(h.rows.len() <= HISTORY_CAP, "{} rows", h.rows.len());
+    assert!(h.rows.len() >= HISTORY_CAP / 2, "{} rows", h.rows.len());
+    assert_eq!(h.rows[0].tick, 1, "the first row is kept");
+    assert_eq!(h.samples, 3 * HISTORY_CAP as u64);
+    let gaps: Vec<u32> = h.rows.windows(2).map(|w| w[1].tick - w[0].tick).collect();
+    assert!(
+        gaps.iter().all(|g| *g <= h.stride),
+        "no gap wider than the stride {}",
+        h.stride
+    );
+    println!(
+        "{} samples kept as {} rows, stride {}",
+        h.samples,
+        h.rows.len(),
+        h.stride
+    );
 }

@@ -3,11 +3,10 @@
 
 use bevy::math::IVec2;
 use sprawl::sim::grid::{LandUse, PatchGrid, Zone};
-use sprawl::sim::metrics::network_shape;
 use sprawl::sim::params::{RoadStyle, SimParams};
 use sprawl::sim::setup::{CityLayout, found_city};
 use sprawl::sim::stats::CityStats;
-use sprawl::sim::zoning::{PaintHistory, PaintTool, Stroke, add_city_seed, inspect};
+use sprawl::sim::zoning::{PaintHistory, PaintTool, Stroke, inspect, plant_city_seed};
 use sprawl::sim::{headless_app, step};
 
 use crate::common::small_level;
@@ -195,47 +194,77 @@ fn a_painted_grid_region_lays_grid_roads() {
 }
 
 #[test]
-fn an_extra_seed_starts_a_second_town() {
-    let mut app = founded();
-    let world = app.world_mut();
-    let params = world.resource::<SimParams>().clone();
-    let mut layout = world.resource::<CityLayout>().clone();
-    let mut stats = world.resource::<CityStats>().clone();
-    let mut grid = world.resource_mut::<PatchGrid>();
-    assert!(
-        add_city_seed(
-            &mut grid,
-            &mut layout,
-            &params,
-            &mut stats,
-            IVec2::new(-3, 4),
-            0
-        )
-        .is_err()
-    );
-    add_city_seed(
-        &mut grid,
-        &mut layout,
-        &params,
-        &mut stats,
-        IVec2::new(24, 100),
-        0,
-    )
-    .unwrap();
-    world.insert_resource(layout);
-    world.insert_resource(stats);
-    let before = network_shape(app.world().resource::<PatchGrid>()).components;
-    assert_eq!(before, 2);
-    step(&mut app, 400);
-    let g = app.world().resource::<PatchGrid>();
-    let near_new = g
-        .window(IVec2::new(24, 100), 12)
-        .filter(|p| g.land_use[g.index(*p)] != LandUse::Empty)
-        .count();
-    assert!(
-        near_new > 20,
-        "the second town grew: {near_new} built patches"
-    );
+fn a_seed_placed_in_a_grown_city_gets_agents_and_grows_a_town() {
+    // Over several agent seeds: grow a town, then place a seed on empty land
+    // far from it, as the Place-city-seed tool does.
+    for seed in [5, 6, 7] {
+        let mut level = small_level();
+        level.seed = seed;
+        level.city_seeds = vec![(90, 40)];
+        let mut app = headless_app(Some(1));
+        found_city(app.world_mut(), &level).unwrap();
+        step(&mut app, 300);
+        let site = IVec2::new(28, 100);
+        {
+            let g = app.world().resource::<PatchGrid>();
+            let i = g.index(site);
+            assert!(!g.water[i] && g.land_use[i] == LandUse::Empty && !g.is_road(i));
+            let far = g
+                .window(site, 20)
+                .all(|p| g.land_use[g.index(p)] == LandUse::Empty && !g.is_road_at(p));
+            assert!(far, "the site is far from the first town");
+        }
+        let before_id = app
+            .world()
+            .resource::<sprawl::sim::agents::AgentRegistry>()
+            .next_id;
+        assert!(plant_city_seed(app.world_mut(), IVec2::new(-3, 4)).is_err());
+        let born = plant_city_seed(app.world_mut(), site).unwrap();
+        let mut q = app.world_mut().query::<(
+            &sprawl::sim::agents::AgentId,
+            &sprawl::sim::agents::Position,
+        )>();
+        let newcomers: Vec<IVec2> = q
+            .iter(app.world())
+            .filter(|(id, _)| id.0 >= before_id)
+            .map(|(_, p)| p.0)
+            .collect();
+        assert_eq!(newcomers.len() as u32, born);
+        assert!(born >= 4, "every kind sends agents: {born}");
+        assert!(
+            newcomers
+                .iter()
+                .all(|p| (*p - site).abs().max_element() <= 1),
+            "they are born at the new seed"
+        );
+        let wanted = app.world().resource::<SimParams>().clone();
+        step(&mut app, 600);
+        let counts = app.world().resource::<sprawl::sim::agents::AgentCounts>().0;
+        assert_eq!(
+            counts,
+            [
+                wanted.extenders,
+                wanted.connectors,
+                wanted.residential_developers,
+                wanted.commercial_developers
+            ],
+            "the populations keep their sizes"
+        );
+        let g = app.world().resource::<PatchGrid>();
+        let cross = 1 + 4 * wanted.seed_road_length as usize;
+        let (roads, built) = g.window(site, 15).fold((0, 0), |(r, b), p| {
+            let i = g.index(p);
+            (
+                r + g.is_road(i) as usize,
+                b + (g.land_use[i] != LandUse::Empty) as usize,
+            )
+        });
+        println!(
+            "seed {seed}: {born} agents born; near the new seed {roads} road patches (cross {cross}), {built} built patches"
+        );
+        assert!(roads > 2 * cross, "roads grow at the new seed: {roads}");
+        assert!(built > 60, "buildings grow at the new seed: {built}");
+    }
 }
 
 #[test]
