@@ -29,7 +29,7 @@ pub struct BenchArgs {
     /// Agents per kind are the defaults times this factor (with the generated map).
     #[arg(long, default_value_t = 8.0)]
     pub agent_scale: f32,
-    /// Worker threads.
+    /// Size of the task pool; the simulation runs on one thread today whatever it is.
     #[arg(long)]
     pub threads: Option<usize>,
     /// Instead: grow a 256x256 city, then put every count and radius at the

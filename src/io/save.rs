@@ -896,6 +896,8 @@ pub fn load_into(
             ),
         );
     }
+    // Version 1 histories kept no sample count: every row was kept.
+    save.history.samples = save.history.samples.max(save.history.rows.len() as u64);
     save.history.thin();
     let old: Vec<Entity> = world
         .query_filtered::<Entity, With<AgentId>>()

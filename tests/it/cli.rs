@@ -185,3 +185,48 @@ fn help_documents_every_command_and_flag() {
         assert!(run.contains(flag), "run --help documents {flag}: {run}");
     }
 }
+
+#[test]
+fn stats_csv_keeps_every_row_while_the_saved_history_is_thinned() {
+    let out = out_dir("long-stats");
+    let level = out.with_extension("ron");
+    std::fs::write(
+        &level,
+        "(size: (64, 64), seed: 4, city_seeds: [(32, 32)], terrain: Generated((water_level: 0.1)), params: (residential_developers: 6, commercial_developers: 3))",
+    )
+    .unwrap();
+    let result = sprawl()
+        .args(["run", "--quiet", "--level"])
+        .arg(&level)
+        .args(["--ticks", "2600", "--stats-every", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let csv = std::fs::read_to_string(out.join("stats.csv")).unwrap();
+    let ticks: Vec<u32> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(
+        ticks,
+        (1..=2600).collect::<Vec<u32>>(),
+        "a row for every tick"
+    );
+    let save = sprawl::io::save::read_save(&out.join("world.ron")).unwrap();
+    let kept = save.history.rows.len();
+    println!(
+        "stats.csv: {} rows; world.ron history: {kept} rows (stride {})",
+        ticks.len(),
+        save.history.stride
+    );
+    assert!(
+        (1000..=sprawl::sim::stats::HISTORY_CAP).contains(&kept),
+        "{kept}"
+    );
+}
