@@ -38,6 +38,9 @@ pub struct BenchArgs {
     pub worst_case: bool,
 }
 
+/// Longest a worst-case tick may take (the dev profile's target, milliseconds).
+const WORST_CASE_LIMIT_MS: f64 = 100.0;
+
 /// Ticks the worst case is timed over, after the grown city switches to maxima.
 const WORST_CASE_TICKS: u32 = 200;
 
@@ -74,7 +77,10 @@ fn worst_case(args: &BenchArgs) -> Result<(), CliError> {
     }
     let agents: u32 = app.world().resource::<AgentCounts>().0.iter().sum();
     let stats = app.world().resource::<CityStats>();
-    let slowest = times.iter().copied().fold(0.0, f64::max);
+    let slowest = times.iter().copied().fold(first_ms, f64::max);
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    let p99 = sorted[(sorted.len() * 99 / 100).min(sorted.len() - 1)];
     let mean = times.iter().sum::<f64>() / times.len() as f64;
     let profile = if cfg!(debug_assertions) {
         "dev"
@@ -93,8 +99,14 @@ fn worst_case(args: &BenchArgs) -> Result<(), CliError> {
     );
     println!("first tick         {first_ms:.1} ms (with the births)");
     println!(
-        "slowest tick       {slowest:.1} ms of {WORST_CASE_TICKS} (mean {mean:.1} ms); limit 100 ms"
+        "slowest tick       {slowest:.1} ms of {} (99th percentile {p99:.1} ms, mean {mean:.1} ms); limit {WORST_CASE_LIMIT_MS} ms",
+        WORST_CASE_TICKS + 1
     );
+    if slowest > WORST_CASE_LIMIT_MS {
+        return Err(CliError::Unsupported(format!(
+            "the worst case took {slowest:.1} ms a tick, over the limit of {WORST_CASE_LIMIT_MS} ms"
+        )));
+    }
     Ok(())
 }
 
@@ -104,6 +116,7 @@ fn set_to_max(f: &mut crate::sim::params::ParamField<'_>) {
         ParamSlot::U32(v) => **v = f.max as u32,
         ParamSlot::U16(v) => **v = f.max as u16,
         ParamSlot::F32(v) => **v = f.max,
+        ParamSlot::Bool(v) => **v = true,
     }
 }
 

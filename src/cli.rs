@@ -11,11 +11,10 @@ use thiserror::Error;
 use crate::io::atomic::{AtomicWriter, WriteError};
 use crate::io::level::{Level, LevelError};
 use crate::io::map::write_map;
-use crate::sim::agents::AgentCounts;
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
 use crate::sim::setup::{CityLayout, found_city};
-use crate::sim::stats::{CityStats, StatsHistory, StatsRow, current_row};
+use crate::sim::stats::{CityStats, StatsHistory, StatsRow, row_now};
 use crate::sim::{SimClock, headless_app, step};
 
 /// Sprawl: grow whole cities from agents.
@@ -321,12 +320,9 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     }
     let world = app.world();
     let tick = world.resource::<SimClock>().tick;
-    if last_row != Some(tick) {
-        let row = current_row(
-            tick,
-            world.resource::<CityStats>(),
-            world.resource::<AgentCounts>(),
-        );
+    if last_row != Some(tick)
+        && let Some(row) = row_now(world)
+    {
         csv.write(&format!("{}\n", row.csv()))?;
     }
     write_map_of(&app, &args.out.join("map.png"), args.scale)?;

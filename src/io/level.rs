@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::sim::grid::{MAX_GRID_SIDE, Zone};
-use crate::sim::params::{MAX_CITY_SEEDS, MAX_COORDINATE, RoadStyle, SimParams};
+use crate::sim::params::{MAX_CITY_SEEDS, MAX_COORDINATE, RoadStyle, SimParams, check_coordinate};
 
 /// A whole level as written in a `.ron` file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -164,6 +164,22 @@ pub enum Area {
 }
 
 impl Area {
+    /// Patches of the area's bounding box that lie on a `w` x `h` map.
+    pub fn box_on_map(&self, w: u32, h: u32) -> u64 {
+        let (lo, hi) = match self {
+            Area::Rect { min, max } => (*min, *max),
+            Area::Circle { centre, radius } => {
+                let r = radius.ceil() as i32;
+                ((centre.0 - r, centre.1 - r), (centre.0 + r, centre.1 + r))
+            }
+        };
+        let span = |a: i32, b: i32, side: u32| {
+            let (a, b) = (a.max(0) as i64, b.min(side as i32 - 1) as i64);
+            (b - a + 1).max(0) as u64
+        };
+        span(lo.0, hi.0, w) * span(lo.1, hi.1, h)
+    }
+
     /// Whether patch (x, y) lies in the area.
     pub fn contains(&self, x: i32, y: i32) -> bool {
         match self {
@@ -309,13 +325,19 @@ impl Level {
                 }
                 check_water_level(g.water_level)?;
                 check_relief(g.relief)?;
-                if let Some(r) = &g.river
-                    && (!r.width.is_finite() || r.width <= 0.0 || !r.meander.is_finite())
-                {
-                    return Err(format!(
-                        "terrain.river.width = {} must be a number above 0 (and meander finite)",
-                        r.width
-                    ));
+                if let Some(r) = &g.river {
+                    if !r.width.is_finite() || r.width <= 0.0 || r.width > 256.0 {
+                        return Err(format!(
+                            "terrain.river.width = {} is out of range (expected above 0, at most 256 patches)",
+                            r.width
+                        ));
+                    }
+                    if !r.meander.is_finite() || r.meander.abs() > 1.0 {
+                        return Err(format!(
+                            "terrain.river.meander = {} is out of range (expected -1 to 1)",
+                            r.meander
+                        ));
+                    }
                 }
             }
             TerrainSource::Heightmap(hm) => {
@@ -335,6 +357,21 @@ impl Level {
         }
         if self.zones.len() > MAX_ZONES {
             return Err(format!("at most {MAX_ZONES} zones are supported"));
+        }
+        // Painting the regions at founding visits each one's box on the map:
+        // bound the sum, so no level takes long to found.
+        let painted: u64 = self
+            .road_regions
+            .iter()
+            .map(|r| &r.area)
+            .chain(self.zones.iter().map(|z| &z.area))
+            .map(|a| a.box_on_map(w, h))
+            .sum();
+        let limit = MAX_PAINTED_MAPS * w as u64 * h as u64;
+        if painted > limit {
+            return Err(format!(
+                "road_regions and zones cover {painted} patches in all (expected at most {MAX_PAINTED_MAPS} times the map, {limit})"
+            ));
         }
         self.params.validate()
     }
@@ -361,14 +398,8 @@ fn check_relief(relief: f32) -> Result<(), String> {
 /// Most zone regions a level may give.
 pub const MAX_ZONES: usize = 1000;
 
-fn check_coordinate(name: &str, (x, y): (i32, i32)) -> Result<(), String> {
-    if x.unsigned_abs() > MAX_COORDINATE as u32 || y.unsigned_abs() > MAX_COORDINATE as u32 {
-        return Err(format!(
-            "{name} = ({x}, {y}) is too far off the map (at most {MAX_COORDINATE} either way)"
-        ));
-    }
-    Ok(())
-}
+/// Road regions and zones together may cover at most this many times the map.
+pub const MAX_PAINTED_MAPS: u64 = 16;
 
 fn check_area(area: &Area, name: &str) -> Result<(), String> {
     match area {

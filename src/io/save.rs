@@ -30,7 +30,7 @@ use crate::sim::agents::{
     MAX_AGENT_ID, Position, kind_of,
 };
 use crate::sim::grid::{LandUse, MAX_GRID_SIDE, PatchGrid, Plot, RoadClass, Zone};
-use crate::sim::params::{MAX_COORDINATE, MAX_DENSITY_CAP, SimParams};
+use crate::sim::params::{MAX_DENSITY_CAP, SimParams, check_coordinate};
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::{CityEpoch, CityLayout};
 use crate::sim::stats::HISTORY_CAP;
@@ -158,7 +158,6 @@ pub struct Layers {
     land_use: String,
     density: String,
     plot_id: String,
-    value: String,
     zone: String,
     road_style: String,
     tick_built: String,
@@ -175,6 +174,15 @@ pub struct Layers {
         deserialize_with = "some"
     )]
     developed: Option<String>,
+    /// Version 1 only: the value each patch had when last built (values are
+    /// now computed when shown, never stored); read and dropped.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "plain",
+        deserialize_with = "some"
+    )]
+    value: Option<String>,
     /// Version 1 only: derived layers, read and recomputed.
     #[serde(
         default,
@@ -249,7 +257,6 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
         land_use: encode(&grid.land_use, |v| vec![v as u8]),
         density: encode(&grid.density, |v| v.to_le_bytes().to_vec()),
         plot_id: encode(&grid.plot_id, |v| v.to_le_bytes().to_vec()),
-        value: encode(&grid.value, |v| v.to_le_bytes().to_vec()),
         zone: encode(&grid.zone, |v| vec![v as u8]),
         road_style: encode(&grid.road_style, |v| vec![v]),
         tick_built: encode(&grid.tick_built, |v| v.to_le_bytes().to_vec()),
@@ -265,6 +272,7 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
         }),
         road_patches: encode(&grid.road_patches, |v| v.to_le_bytes().to_vec()),
         developed: Some(BASE64.encode(pack_bits(grid.len(), grid.developed_centres()))),
+        value: None,
         water_distance: None,
         road_distance: None,
         road_count: None,
@@ -344,7 +352,8 @@ pub fn save_world(world: &World, path: &Path) -> Result<(), SaveError> {
     Ok(())
 }
 
-/// Reads and fully checks a save file, without touching any world.
+/// Reads a save file and checks everything but its layers, without touching
+/// any world ([`load_into`] checks the layers and totals before it loads).
 pub fn read_save(path: &Path) -> Result<WorldSave, SaveError> {
     let text = std::fs::read_to_string(path).map_err(|source| SaveError::Read {
         path: path.to_path_buf(),
@@ -473,9 +482,9 @@ fn grid_from(save: &WorldSave) -> Result<(PatchGrid, Vec<String>), String> {
         le_u16(c).filter(|d| *d <= MAX_DENSITY_CAP)
     })?;
     grid.plot_id = decode("plot_id", &l.plot_id, n, 4, le_u32)?;
-    grid.value = decode("value", &l.value, n, 4, |c| {
-        le_f32(c).filter(|v| v.abs() <= MAX_VALUE)
-    })?;
+    if let Some(values) = &l.value {
+        decode("value", values, n, 4, le_f32)?;
+    }
     grid.zone = decode("zone", &l.zone, n, 1, |c| Zone::from_byte(c[0]))?;
     let styles = save.layout.region_styles.len();
     grid.road_style = decode("road_style", &l.road_style, n, 1, |c| {
@@ -554,7 +563,10 @@ fn grid_from(save: &WorldSave) -> Result<(PatchGrid, Vec<String>), String> {
             ),
         ];
         for (name, text, derived) in stored {
-            let text = text.as_deref().ok_or(format!("layers.{name} is missing"))?;
+            let Some(text) = text.as_deref() else {
+                notes.push(format!("layers.{name} was missing; recomputed"));
+                continue;
+            };
             if decode(name, text, n, 2, le_u16)? != *derived {
                 notes.push(format!(
                     "layers.{name} did not match the map it is derived from; recomputed"
@@ -567,49 +579,12 @@ fn grid_from(save: &WorldSave) -> Result<(PatchGrid, Vec<String>), String> {
 
 /// Largest elevation (metres, either sign) a world file may hold.
 const MAX_ELEVATION: f32 = 1.0e6;
-/// Largest land value (either sign) a world file may hold.
-const MAX_VALUE: f32 = 1.0e6;
 /// Largest plot side a world file may hold (the `max_plot_side` range is far below).
 const MAX_PLOT_SIDE: i32 = 64;
 
 fn check_grid(grid: &PatchGrid) -> Result<(), String> {
     let n = grid.len();
     let plots = grid.plots.len();
-    for i in 0..n {
-        let at = || {
-            let p = grid.position(i);
-            format!("({}, {})", p.x, p.y)
-        };
-        let (id, usage, density) = (grid.plot_id[i], grid.land_use[i], grid.density[i]);
-        if id as usize > plots {
-            return Err(format!(
-                "layers.plot_id at {} is {id}, but there are only {plots} plots",
-                at()
-            ));
-        }
-        let plot_use = grid.plot_at(i).map_or(LandUse::Empty, |p| p.land_use);
-        if usage != plot_use || (id != 0 && usage == LandUse::Empty) {
-            return Err(format!(
-                "layers.land_use at {} is {} but its plot is {}",
-                at(),
-                usage.name(),
-                plot_use.name()
-            ));
-        }
-        if (usage == LandUse::Empty) != (density == 0) {
-            return Err(format!(
-                "layers.density at {} is {density} on {} land",
-                at(),
-                usage.name()
-            ));
-        }
-        if usage != LandUse::Empty && (grid.is_road(i) || grid.water[i]) {
-            return Err(format!(
-                "layers.land_use at {}: a building stands on a road or on water",
-                at()
-            ));
-        }
-    }
     for (k, plot) in grid.plots.iter().enumerate() {
         let sides = 1..=MAX_PLOT_SIDE;
         if !sides.contains(&plot.size.x)
@@ -622,6 +597,48 @@ fn check_grid(grid: &PatchGrid) -> Result<(), String> {
                 plot.min.x, plot.min.y, plot.size.x, plot.size.y
             ));
         }
+    }
+    for i in 0..n {
+        let p = grid.position(i);
+        let at = format!("({}, {})", p.x, p.y);
+        let (id, usage, density) = (grid.plot_id[i], grid.land_use[i], grid.density[i]);
+        if id as usize > plots {
+            return Err(format!(
+                "layers.plot_id at {at} is {id}, but there are only {plots} plots"
+            ));
+        }
+        let plot = grid.plot_at(i);
+        let plot_use = plot.map_or(LandUse::Empty, |p| p.land_use);
+        if usage != plot_use || (id != 0 && usage == LandUse::Empty) {
+            return Err(format!(
+                "layers.land_use at {at} is {} but its plot is {}",
+                usage.name(),
+                plot_use.name()
+            ));
+        }
+        if (usage == LandUse::Empty) != (density == 0) {
+            return Err(format!(
+                "layers.density at {at} is {density} on {} land",
+                usage.name()
+            ));
+        }
+        if let Some(plot) = plot {
+            let inside = plot.patches().any(|q| q == p);
+            // A building is raised as a whole: one density on every patch.
+            let first = grid.density[grid.index(plot.min)];
+            if !inside || density != first {
+                return Err(format!(
+                    "layers.plot_id at {at} names plot {id}, which does not cover it at one density"
+                ));
+            }
+        }
+        if usage != LandUse::Empty && (grid.is_road(i) || grid.water[i]) {
+            return Err(format!(
+                "layers.land_use at {at}: a building stands on a road or on water"
+            ));
+        }
+    }
+    for (k, plot) in grid.plots.iter().enumerate() {
         if plot.land_use != LandUse::Empty
             && let Some(q) = plot
                 .patches()
@@ -658,14 +675,13 @@ fn check_grid(grid: &PatchGrid) -> Result<(), String> {
 fn check_totals(grid: &PatchGrid, stats: &CityStats) -> Result<(), String> {
     let mut patches = [0u32; 3];
     let mut population = [0u64; 3];
-    let (mut elevation, mut value) = (0f64, 0f64);
+    let mut elevation = 0f64;
     for i in 0..grid.len() {
         let k = grid.land_use[i] as usize;
         if grid.land_use[i] != LandUse::Empty {
             patches[k] += 1;
             population[k] += grid.density[i] as u64;
             elevation += grid.elevation[i] as f64;
-            value += grid.value[i] as f64;
         }
     }
     let mut buildings = [0u32; 3];
@@ -684,11 +700,7 @@ fn check_totals(grid: &PatchGrid, stats: &CityStats) -> Result<(), String> {
         ),
         (
             "stats.built_elevation_sum",
-            !close(stats.built_elevation_sum, elevation),
-        ),
-        (
-            "stats.built_value_sum",
-            !close(stats.built_value_sum, value),
+            !close(stats.built_elevation_sum, elevation, grid.len()),
         ),
     ];
     for (name, wrong) in checks {
@@ -699,9 +711,10 @@ fn check_totals(grid: &PatchGrid, stats: &CityStats) -> Result<(), String> {
     Ok(())
 }
 
-/// Whether a running sum (kept in another order) matches its recount.
-fn close(running: f64, recount: f64) -> bool {
-    running.is_finite() && (running - recount).abs() <= 1e-6 * (1.0 + recount.abs())
+/// Whether a running sum of up to `terms` values (kept in another order)
+/// matches its recount, allowing for rounding in each addition.
+fn close(running: f64, recount: f64, terms: usize) -> bool {
+    running.is_finite() && (running - recount).abs() <= 1e-9 * terms as f64 * (1.0 + recount.abs())
 }
 
 /// Latest tick a world file may be at (the clock counts on far past any run).
@@ -781,13 +794,10 @@ fn check_save(save: &WorldSave) -> Result<(), String> {
             ));
         }
     }
-    let o = layout.grid_origin;
-    if o.x.unsigned_abs() > MAX_COORDINATE as u32 || o.y.unsigned_abs() > MAX_COORDINATE as u32 {
-        return Err(format!(
-            "layout.grid_origin = ({}, {}) is too far off the map (expected -{MAX_COORDINATE} to {MAX_COORDINATE} either way)",
-            o.x, o.y
-        ));
-    }
+    check_coordinate(
+        "layout.grid_origin",
+        (layout.grid_origin.x, layout.grid_origin.y),
+    )?;
     if layout.region_styles.len() > 255 {
         return Err(format!(
             "layout.region_styles lists {} styles (expected at most 255)",
@@ -797,23 +807,28 @@ fn check_save(save: &WorldSave) -> Result<(), String> {
     for (k, style) in layout.region_styles.iter().enumerate() {
         style.validate(&format!("layout.region_styles[{k}]"))?;
     }
-    let mut radii = SimParams {
-        road_stamp_radius: layout.stamp_radius.max(0) as u32,
-        road_density_radius: layout.density_radius.max(0) as u32,
-        ..SimParams::default()
-    };
-    for f in radii.fields_mut() {
-        let (name, v) = match f.name {
-            "road_stamp_radius" => ("layout.stamp_radius", layout.stamp_radius),
-            "road_density_radius" => ("layout.density_radius", layout.density_radius),
-            _ => continue,
-        };
-        if v < 0 || !f.in_range() {
-            return Err(format!(
-                "{name} = {v} is out of range (expected {})",
-                f.range_text()
-            ));
+    for (name, param, v) in [
+        (
+            "layout.stamp_radius",
+            "road_stamp_radius",
+            layout.stamp_radius,
+        ),
+        (
+            "layout.density_radius",
+            "road_density_radius",
+            layout.density_radius,
+        ),
+    ] {
+        let (lo, hi, range) = SimParams::range_of(param).expect("radii have ranges");
+        if (v as f32) < lo || (v as f32) > hi {
+            return Err(format!("{name} = {v} is out of range (expected {range})"));
         }
+    }
+    if save.params.service_distance as i32 >= layout.stamp_radius {
+        return Err(format!(
+            "params.service_distance ({}) must be smaller than layout.stamp_radius ({})",
+            save.params.service_distance, layout.stamp_radius
+        ));
     }
     for (name, v) in [
         ("layout.relief", layout.relief),
@@ -840,6 +855,12 @@ fn check_save(save: &WorldSave) -> Result<(), String> {
             4 * HISTORY_CAP
         ));
     }
+    if history.samples > MAX_TICK as u64 {
+        return Err(format!(
+            "history.samples = {} is out of range (0 to {MAX_TICK})",
+            history.samples
+        ));
+    }
     if !history.stride.is_power_of_two() {
         return Err(format!(
             "history.stride = {} is not a power of two",
@@ -860,11 +881,7 @@ fn check_save(save: &WorldSave) -> Result<(), String> {
 
 /// Most agents of one kind a world holds: the top of its parameter's range.
 fn kind_limit(kind: AgentKind) -> u32 {
-    let mut p = SimParams::default();
-    p.fields_mut()
-        .iter()
-        .find(|f| f.name == kind.name())
-        .map_or(0, |f| f.max as u32)
+    SimParams::range_of(kind.name()).map_or(0, |(_, max, _)| max as u32)
 }
 
 /// Replaces the world's city with a checked save (nothing is touched if the save is bad).
@@ -890,7 +907,7 @@ pub fn load_into(
         notes.insert(
             0,
             format!(
-                "{} is a version {} world file; it was read and will be saved as version {FORMAT_VERSION}",
+                "{} is a version {} world file: it was read exactly and will be saved as version {FORMAT_VERSION}; the model has changed since (roads keep the slope limit on their first and last step), so it does not continue exactly as it would have",
                 path.display(),
                 save.version
             ),

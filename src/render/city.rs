@@ -16,6 +16,8 @@ use crate::render::geometry::{self, MeshData, Overlay, world_height};
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
 use crate::sim::setup::{CityEpoch, CityLayout};
+use crate::sim::stats::CityStats;
+use crate::sim::value::ValueContext;
 
 /// Time a frame may spend rebuilding dirty chunks before the rest wait for
 /// the next frame (the first build of a city is done in one go).
@@ -67,10 +69,12 @@ fn recolour_terrain(
     grid: Option<Res<PatchGrid>>,
     layout: Option<Res<CityLayout>>,
     params: Option<Res<SimParams>>,
+    stats: Option<Res<CityStats>>,
     mut scene: ResMut<CityScene>,
     mut meshes: ResMut<Assets<Mesh>>,
 ) {
-    let (Some(grid), Some(layout), Some(params)) = (grid, layout, params) else {
+    let (Some(grid), Some(layout), Some(params), Some(stats)) = (grid, layout, params, stats)
+    else {
         return;
     };
     let Some(handle) = scene.terrain.clone() else {
@@ -85,14 +89,13 @@ fn recolour_terrain(
     }
     scene.shown_overlay = Some(settings.overlay);
     scene.overlay_time = now;
-    let colours = geometry::terrain_colours(
-        &grid,
-        settings.overlay,
-        layout.relief,
-        layout.water_level,
-        params.max_density,
-        scene.terrain_step,
-    );
+    let ctx = ValueContext {
+        grid: &grid,
+        params: &params,
+        layout: &layout,
+        city_elevation: stats.mean_built_elevation(layout.seed_elevation),
+    };
+    let colours = geometry::terrain_colours(&ctx, settings.overlay, scene.terrain_step);
     if let Some(mut mesh) = meshes.get_mut(&handle) {
         mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, colours);
     }

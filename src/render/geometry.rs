@@ -11,6 +11,7 @@ use crate::io::map::{
     LAND_HIGH, LAND_LOW, PRIMARY_ROAD, ROAD, WATER_DEEP, WATER_SHALLOW, building_colour,
 };
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, RoadClass};
+use crate::sim::value::ValueContext;
 
 /// Metres one patch spans on the ground.
 pub const METRES_PER_PATCH: f32 = 10.0;
@@ -333,7 +334,11 @@ impl Overlay {
     pub fn legend(self) -> Vec<([u8; 3], String)> {
         match self {
             Overlay::None => vec![],
-            Overlay::LandValue => ramp_legend(VALUE_RAMP, "low value", "high value"),
+            Overlay::LandValue => ramp_legend(
+                VALUE_RAMP,
+                "low value now (of what stands; on open land, of the best new building)",
+                "high value now",
+            ),
             Overlay::RoadDistance => ramp_legend(DISTANCE_RAMP, "on a road", "16+ patches away"),
             Overlay::Density => ramp_legend(DENSITY_RAMP, "empty", "densest"),
             Overlay::Elevation => ramp_legend(ELEVATION_RAMP, "lowest land", "highest land"),
@@ -378,19 +383,15 @@ fn ramp(colours: [[u8; 3]; 3], t: f32) -> [u8; 3] {
     [0, 1, 2].map(|k| (a[k] as f32 + (b[k] as f32 - a[k] as f32) * u) as u8)
 }
 
-/// Colour of patch `i` under `overlay` (sRGB), or `None` for the natural ground colour.
-pub fn overlay_colour(
-    grid: &PatchGrid,
-    overlay: Overlay,
-    i: usize,
-    relief: f32,
-    max_density: u16,
-) -> Option<[u8; 3]> {
+/// Colour of patch `i` under `overlay` (sRGB), or `None` for the natural
+/// ground colour. Land value is computed now, for this patch.
+pub fn overlay_colour(ctx: &ValueContext, overlay: Overlay, i: usize) -> Option<[u8; 3]> {
+    let (grid, relief, max_density) = (ctx.grid, ctx.layout.relief, ctx.params.max_density);
     let water = [38, 78, 140];
     Some(match overlay {
         Overlay::None => return None,
         _ if grid.water[i] && overlay != Overlay::Zones => water,
-        Overlay::LandValue => ramp(VALUE_RAMP, (grid.value[i] / 2.5).max(0.0)),
+        Overlay::LandValue => ramp(VALUE_RAMP, (ctx.current_value(i) / 2.5).max(0.0)),
         Overlay::RoadDistance => ramp(DISTANCE_RAMP, grid.road_distance[i].min(16) as f32 / 16.0),
         Overlay::Density => ramp(
             DENSITY_RAMP,
@@ -419,14 +420,8 @@ pub fn overlay_colour(
 }
 
 /// Vertex colours of [`terrain_mesh`] (same `step`) under an overlay.
-pub fn terrain_colours(
-    grid: &PatchGrid,
-    overlay: Overlay,
-    relief: f32,
-    water_level: f32,
-    max_density: u16,
-    step: u32,
-) -> Vec<[f32; 4]> {
+pub fn terrain_colours(ctx: &ValueContext, overlay: Overlay, step: u32) -> Vec<[f32; 4]> {
+    let (grid, relief, water_level) = (ctx.grid, ctx.layout.relief, ctx.layout.water_level);
     let step = step.max(1) as i32;
     let (w, h) = (grid.width() as i32, grid.height() as i32);
     let cols = w / step + 1 + (w % step != 0) as i32;
@@ -436,16 +431,14 @@ pub fn terrain_colours(
         for c in 0..cols {
             let (x, y) = ((c * step).min(w), (r * step).min(h));
             let i = grid.index(IVec2::new(x.min(w - 1), y.min(h - 1)));
-            out.push(
-                match overlay_colour(grid, overlay, i, relief, max_density) {
-                    Some(rgb) => linear(rgb),
-                    None => {
-                        let metres =
-                            corner_height(grid, x, y) / VERTICAL_EXAGGERATION * METRES_PER_PATCH;
-                        ground_colour(metres, relief, water_level)
-                    }
-                },
-            );
+            out.push(match overlay_colour(ctx, overlay, i) {
+                Some(rgb) => linear(rgb),
+                None => {
+                    let metres =
+                        corner_height(grid, x, y) / VERTICAL_EXAGGERATION * METRES_PER_PATCH;
+                    ground_colour(metres, relief, water_level)
+                }
+            });
         }
     }
     out

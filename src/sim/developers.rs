@@ -9,15 +9,13 @@ use rand::Rng;
 
 use crate::sim::agents::{AgentId, AgentRng, Developer, Position};
 use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, Plot, Zone};
+use crate::sim::journal::{BuildingRecord, CommitJournal, farthest_road};
 use crate::sim::params::SimParams;
 use crate::sim::roads::style_at;
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::CityLayout;
 use crate::sim::stats::CityStats;
 use crate::sim::value::ValueContext;
-
-/// Ticks a developer tolerates with nothing to do before it moves to another part of the city.
-const RESTLESS_AFTER: u32 = 25;
 
 /// Every developer hops, then tries to build or densify where it lands.
 pub fn run_developers(
@@ -26,14 +24,16 @@ pub fn run_developers(
     layout: Res<CityLayout>,
     clock: Res<SimClock>,
     mut stats: ResMut<CityStats>,
+    mut journal: ResMut<CommitJournal>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng, &mut Developer)>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
     order.sort_unstable_by_key(|(id, ..)| **id);
     for (_, mut pos, mut rng, mut dev) in order {
         let rng = &mut rng.0;
-        if dev.idle_ticks >= RESTLESS_AFTER && !grid.road_patches.is_empty() {
-            pos.0 = relocate(&grid, dev.kind, rng);
+        let restless = params.developer_restless_ticks;
+        if restless > 0 && dev.idle_ticks >= restless && !grid.road_patches.is_empty() {
+            pos.0 = relocate(&grid, &params, dev.kind, rng);
             dev.idle_ticks = 0;
         }
         pos.0 = hop(&grid, &params, dev.kind, pos.0, rng);
@@ -42,6 +42,7 @@ pub fn run_developers(
             params: &params,
             layout: &layout,
             stats: &mut stats,
+            journal: &mut journal,
             tick: clock.tick,
         };
         if site.develop(pos.0, dev.kind, rng) {
@@ -65,7 +66,7 @@ fn hop(
     let r = params.developer_hop as i32;
     let honey = Zone::honey_index(kind).map(|h| &grid.honey[h]);
     let mut best: Option<(u8, IVec2)> = None;
-    for _ in 0..HOP_CANDIDATES {
+    for _ in 0..params.developer_hop_candidates {
         let next = pos + IVec2::new(rng.random_range(-r..=r), rng.random_range(-r..=r));
         let Some(i) = grid.try_index(next) else {
             continue;
@@ -83,10 +84,10 @@ fn hop(
 
 /// A road patch somewhere in the city for a restless developer: the
 /// sweetest of a few random ones, so honey draws developers from afar.
-fn relocate(grid: &PatchGrid, kind: LandUse, rng: &mut impl Rng) -> IVec2 {
+fn relocate(grid: &PatchGrid, params: &SimParams, kind: LandUse, rng: &mut impl Rng) -> IVec2 {
     let honey = Zone::honey_index(kind).map(|h| &grid.honey[h]);
     let mut best = (0u8, grid.road_patches[0]);
-    for n in 0..RELOCATE_CANDIDATES {
+    for n in 0..params.developer_relocate_candidates {
         let i = grid.road_patches[rng.random_range(0..grid.road_patches.len())];
         let sweet = grid
             .window(grid.position(i as usize), 3)
@@ -99,12 +100,6 @@ fn relocate(grid: &PatchGrid, kind: LandUse, rng: &mut impl Rng) -> IVec2 {
     }
     grid.position(best.1 as usize)
 }
-
-/// Road patches a restless developer weighs before moving.
-const RELOCATE_CANDIDATES: usize = 4;
-
-/// Candidate hops a developer weighs each tick.
-const HOP_CANDIDATES: usize = 3;
 
 /// Whether `p` lies within `reach` patches straight ahead of a dead-end road:
 /// that corridor is kept free so the road can always be extended.
@@ -132,6 +127,7 @@ struct Site<'a> {
     params: &'a SimParams,
     layout: &'a CityLayout,
     stats: &'a mut CityStats,
+    journal: &'a mut CommitJournal,
     tick: u32,
 }
 
@@ -168,7 +164,11 @@ impl Site<'_> {
             && self.grid.is_buildable_land(i)
             && self.grid.zone[i].allows(kind)
             && self.grid.road_distance[i] as u32 <= self.params.developer_roam_distance
-            && !continues_dead_end(self.grid, p, self.params.service_distance as i32 + 1)
+            && !continues_dead_end(
+                self.grid,
+                p,
+                (self.params.service_distance + self.params.dead_end_corridor) as i32,
+            )
             && !reserved_for_grid(self.grid, self.layout, self.params, p)
     }
 
@@ -197,13 +197,10 @@ impl Site<'_> {
     fn build(self, plot: Plot) -> bool {
         let ctx = self.context();
         let (mut before, mut after) = (0.0, 0.0);
-        let mut values = Vec::with_capacity(plot.area() as usize);
         for q in plot.patches() {
             let i = ctx.grid.index(q);
             before += ctx.land_terms(i).total();
-            let v = ctx.terms(q, plot.land_use, 1, 0).total();
-            after += v;
-            values.push(v);
+            after += ctx.terms(q, plot.land_use, 1, 0).total();
         }
         if after <= before {
             return false;
@@ -212,12 +209,11 @@ impl Site<'_> {
         let id = grid.add_plot(plot);
         let kind = plot.land_use as usize;
         let (w, h) = (grid.width(), grid.height());
-        for (q, v) in plot.patches().zip(values) {
+        for q in plot.patches() {
             let i = grid.index(q);
             grid.land_use[i] = plot.land_use;
             grid.density[i] = 1;
             grid.plot_id[i] = id;
-            grid.value[i] = v;
             grid.tick_built[i] = self.tick;
             grid.mark_dirty(q);
             PatchGrid::stamp_distance(
@@ -228,11 +224,24 @@ impl Site<'_> {
                 self.layout.stamp_radius,
             );
             self.stats.built_elevation_sum += grid.elevation[i] as f64;
-            self.stats.built_value_sum += v as f64;
         }
         self.stats.buildings[kind] = self.stats.buildings[kind].saturating_add(1);
         self.stats.built_patches[kind] += plot.area() as u32;
         self.stats.population[kind] += plot.area() as u64;
+        if self.journal.enabled {
+            record_building(
+                self.journal,
+                grid,
+                self.params,
+                self.layout,
+                self.stats,
+                self.tick,
+                &plot,
+                id,
+                1,
+                (before, after),
+            );
+        }
         true
     }
 
@@ -248,26 +257,67 @@ impl Site<'_> {
         let id = self.grid.plot_id[i];
         let ctx = self.context();
         let (mut before, mut after) = (0.0, 0.0);
-        let mut values = Vec::with_capacity(plot.area() as usize);
         for q in plot.patches() {
             before += ctx.terms(q, kind, density, id).total();
-            let v = ctx.terms(q, kind, density + 1, id).total();
-            after += v;
-            values.push(v);
+            after += ctx.terms(q, kind, density + 1, id).total();
         }
         if after <= before {
             return false;
         }
         let grid = self.grid;
-        for (q, v) in plot.patches().zip(values) {
+        for q in plot.patches() {
             let j = grid.index(q);
             grid.density[j] += 1;
-            self.stats.built_value_sum += (v - grid.value[j]) as f64;
-            grid.value[j] = v;
             grid.tick_built[j] = self.tick;
             grid.mark_dirty(q);
         }
         self.stats.population[kind as usize] += plot.area() as u64;
+        if self.journal.enabled {
+            record_building(
+                self.journal,
+                grid,
+                self.params,
+                self.layout,
+                self.stats,
+                self.tick,
+                &plot,
+                id,
+                density + 1,
+                (before, after),
+            );
+        }
         true
     }
+}
+
+/// Writes a committed building (or densification) into the journal.
+fn record_building(
+    journal: &mut CommitJournal,
+    grid: &PatchGrid,
+    params: &SimParams,
+    layout: &CityLayout,
+    stats: &CityStats,
+    tick: u32,
+    plot: &Plot,
+    id: u32,
+    density: u16,
+    (before, after): (f32, f32),
+) {
+    let ctx = ValueContext {
+        grid,
+        params,
+        layout,
+        city_elevation: stats.mean_built_elevation(layout.seed_elevation),
+    };
+    journal.buildings.push(BuildingRecord {
+        tick,
+        plot: id,
+        land_use: plot.land_use,
+        density,
+        area: plot.area() as u32,
+        farthest_road: farthest_road(grid, plot.patches()),
+        value_before: before,
+        value_after: after,
+        terms: ctx.terms(plot.min, plot.land_use, density, id),
+    });
 }

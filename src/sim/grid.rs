@@ -182,8 +182,6 @@ pub struct PatchGrid {
     pub density: Vec<u16>,
     /// Plot id of each patch: 0 for none, otherwise an index + 1 into [`PatchGrid::plots`].
     pub plot_id: Vec<u32>,
-    /// Land value last evaluated for each patch.
-    pub value: Vec<f32>,
     /// Painted zone of each patch.
     pub zone: Vec<Zone>,
     /// Road style region of each patch: an index into the level's road styles (0 = the global style).
@@ -225,7 +223,6 @@ impl PatchGrid {
             land_use: vec![LandUse::Empty; n],
             density: vec![0; n],
             plot_id: vec![0; n],
-            value: vec![0.0; n],
             zone: vec![Zone::Unzoned; n],
             road_style: vec![0; n],
             tick_built: vec![0; n],
@@ -382,9 +379,14 @@ impl PatchGrid {
         }
     }
 
-    /// Marks plot `id` as demolished; its id will be reused.
+    /// Marks plot `id` as demolished; its id will be reused. Releasing a
+    /// plot that is already gone does nothing.
     pub fn release_plot(&mut self, id: u32) {
-        self.plots[id as usize - 1].land_use = LandUse::Empty;
+        let plot = &mut self.plots[id as usize - 1];
+        if plot.land_use == LandUse::Empty {
+            return;
+        }
+        plot.land_use = LandUse::Empty;
         self.free_plots.push(Reverse(id));
     }
 
@@ -506,8 +508,7 @@ impl PatchGrid {
         for v in &self.elevation {
             h.write_u32(v.to_bits());
         }
-        for (i, v) in self.value.iter().enumerate() {
-            h.write_u32(v.to_bits());
+        for i in 0..self.len() {
             h.write_u8(self.water[i] as u8);
             h.write_u8(self.road[i] as u8);
             h.write_u8(self.land_use[i] as u8);

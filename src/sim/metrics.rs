@@ -20,8 +20,14 @@ pub struct NetworkShape {
     pub links: u32,
     /// Connected pieces of the network.
     pub components: u32,
-    /// Independent loops: links - patches + components.
+    /// Loops: the areas of non-road land (8-connected, water included) that
+    /// roads enclose, away from the map's edge. On a raster this equals the
+    /// cycle rank less the 2x2 squares of pavement.
     pub loops: u32,
+    /// Cycle rank of the patch graph: links - patches + components.
+    pub cycle_rank: u32,
+    /// 2x2 squares made entirely of road patches (each closes a cycle but encloses nothing).
+    pub road_squares: u32,
     /// Road patches with exactly one road neighbour.
     pub dead_ends: u32,
     /// Road patches with three or four road neighbours.
@@ -33,6 +39,7 @@ pub fn network_shape(grid: &PatchGrid) -> NetworkShape {
     let mut seen = vec![false; grid.len()];
     let (mut patches, mut links, mut components, mut dead_ends, mut intersections) =
         (0, 0, 0, 0, 0);
+    let mut road_squares = 0;
     for i in 0..grid.len() {
         if !grid.is_road(i) {
             continue;
@@ -45,6 +52,12 @@ pub fn network_shape(grid: &PatchGrid) -> NetworkShape {
             .iter()
             .filter(|d| grid.is_road_at(p + **d))
             .count() as u32;
+        if [IVec2::X, IVec2::Y, IVec2::ONE]
+            .iter()
+            .all(|d| grid.is_road_at(p + *d))
+        {
+            road_squares += 1;
+        }
         match n {
             1 => dead_ends += 1,
             3 | 4 => intersections += 1,
@@ -59,10 +72,51 @@ pub fn network_shape(grid: &PatchGrid) -> NetworkShape {
         patches,
         links,
         components,
-        loops: (links + components).saturating_sub(patches),
+        loops: enclosed_areas(grid),
+        cycle_rank: (links + components).saturating_sub(patches),
+        road_squares,
         dead_ends,
         intersections,
     }
+}
+
+/// Areas of non-road land that roads enclose: 8-connected components of
+/// non-road patches that do not reach the map's edge (off the map counts as
+/// open land, so an area closed by roads and the edge is not enclosed).
+pub fn enclosed_areas(grid: &PatchGrid) -> u32 {
+    let (w, h) = (grid.width() as i32, grid.height() as i32);
+    let mut seen = vec![false; grid.len()];
+    let fill = |start: usize, seen: &mut [bool]| {
+        let mut queue = VecDeque::from([start]);
+        seen[start] = true;
+        while let Some(i) = queue.pop_front() {
+            let p = grid.position(i);
+            for d in crate::sim::grid::NEIGHBOURS_8 {
+                if let Some(j) = grid.try_index(p + d)
+                    && !grid.is_road(j)
+                    && !seen[j]
+                {
+                    seen[j] = true;
+                    queue.push_back(j);
+                }
+            }
+        }
+    };
+    for i in 0..grid.len() {
+        let p = grid.position(i);
+        let edge = p.x == 0 || p.y == 0 || p.x == w - 1 || p.y == h - 1;
+        if edge && !grid.is_road(i) && !seen[i] {
+            fill(i, &mut seen);
+        }
+    }
+    let mut enclosed = 0;
+    for i in 0..grid.len() {
+        if !grid.is_road(i) && !seen[i] {
+            enclosed += 1;
+            fill(i, &mut seen);
+        }
+    }
+    enclosed
 }
 
 fn flood(grid: &PatchGrid, start: usize, seen: &mut [bool]) {

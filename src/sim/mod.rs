@@ -4,6 +4,7 @@
 pub mod agents;
 pub mod developers;
 pub mod grid;
+pub mod journal;
 pub mod metrics;
 pub mod params;
 pub mod pathfind;
@@ -28,6 +29,7 @@ pub struct SimPlugin;
 impl Plugin for SimPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<SimPaused>();
+        app.init_resource::<journal::CommitJournal>();
         app.configure_sets(
             FixedUpdate,
             (

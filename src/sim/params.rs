@@ -185,6 +185,34 @@ pub struct SimParams {
     pub neighbourhood_radius: u32,
     /// Weights of the value functions.
     pub value: ValueWeights,
+
+    // Rules the paper does not state (see the README's table of departures).
+    /// Ticks without building after which a developer moves to a road patch
+    /// elsewhere in the city (the sweetest of a few); 0 never. Default 25.
+    pub developer_restless_ticks: u32,
+    /// Random hops a developer weighs each tick, taking the one with the most honey. Default 3.
+    pub developer_hop_candidates: u32,
+    /// Road patches a restless developer weighs before moving. Default 4.
+    pub developer_relocate_candidates: u32,
+    /// Proposals in a row without a new segment after which a connector moves
+    /// to one of the newest roads; 0 never. Default 12.
+    pub connector_restless_misses: u32,
+    /// Share of the road patches, newest first, a restless connector moves to. Default 0.2.
+    pub connector_newest_share: f32,
+    /// Whether a wandering connector stops at a dead end it passes. Default true.
+    pub connectors_stop_at_dead_ends: bool,
+    /// Farthest (patches) a connector searches the network for a way round. Default 96.
+    pub connector_search_cap: u32,
+    /// Patches beyond `service_distance` kept free of buildings straight
+    /// ahead of a dead end, so its road can always be extended. Default 1.
+    pub dead_end_corridor: u32,
+    /// Share of a segment's inner patches that may touch an existing road
+    /// (plus one) before it counts as hugging the road and is refused. Default 0.25.
+    pub max_hugging_share: f32,
+    /// Extra path cost (patch steps) per patch of bridge. Default 5.
+    pub bridge_cost: u32,
+    /// Extra path cost (patch steps) of demolishing a building, per density unit plus one. Default 2.
+    pub demolish_cost: u32,
 }
 
 impl Default for SimParams {
@@ -219,6 +247,17 @@ impl Default for SimParams {
             max_density: 24,
             neighbourhood_radius: 2,
             value: ValueWeights::default(),
+            developer_restless_ticks: 25,
+            developer_hop_candidates: 3,
+            developer_relocate_candidates: 4,
+            connector_restless_misses: 12,
+            connector_newest_share: 0.2,
+            connectors_stop_at_dead_ends: true,
+            connector_search_cap: 96,
+            dead_end_corridor: 1,
+            max_hugging_share: 0.25,
+            bridge_cost: 5,
+            demolish_cost: 2,
         }
     }
 }
@@ -242,6 +281,8 @@ pub enum ParamGroup {
     Developers,
     /// Weights of the value functions.
     Value,
+    /// Rules the paper does not state.
+    Departures,
 }
 
 /// Where a parameter's value lives, by type.
@@ -252,6 +293,8 @@ pub enum ParamSlot<'a> {
     U16(&'a mut u16),
     /// A real number.
     F32(&'a mut f32),
+    /// A rule switched on or off.
+    Bool(&'a mut bool),
 }
 
 /// One parameter with its documented range: the single source of what is in
@@ -280,6 +323,7 @@ impl ParamField<'_> {
             ParamSlot::U32(v) => **v as f32,
             ParamSlot::U16(v) => **v as f32,
             ParamSlot::F32(v) => **v,
+            ParamSlot::Bool(v) => **v as u8 as f32,
         }
     }
 
@@ -289,6 +333,7 @@ impl ParamField<'_> {
             ParamSlot::U32(v) => v.to_string(),
             ParamSlot::U16(v) => v.to_string(),
             ParamSlot::F32(v) => v.to_string(),
+            ParamSlot::Bool(v) => v.to_string(),
         }
     }
 
@@ -302,6 +347,7 @@ impl ParamField<'_> {
     pub fn range_text(&self) -> String {
         match self.slot {
             ParamSlot::F32(_) => format!("{} to {}", self.min, self.max),
+            ParamSlot::Bool(_) => "false or true".into(),
             _ => format!("{} to {}", self.min as u64, self.max as u64),
         }
     }
@@ -316,6 +362,7 @@ impl ParamField<'_> {
             ParamSlot::U32(v) => **v = (**v as f32).clamp(lo, hi) as u32,
             ParamSlot::U16(v) => **v = (**v as f32).clamp(lo, hi) as u16,
             ParamSlot::F32(v) => **v = if v.is_nan() { lo } else { v.clamp(lo, hi) },
+            ParamSlot::Bool(_) => {}
         }
         true
     }
@@ -349,10 +396,10 @@ impl SimParams {
         let d = MAX_DENSITY_CAP;
         let v = &mut self.value;
         vec![
-            field!(Agents, "extenders", "extenders", U32, &mut self.extenders, 0, 1000),
-            field!(Agents, "connectors", "connectors", U32, &mut self.connectors, 0, 1000),
-            field!(Agents, "residential_developers", "residential developers", U32, &mut self.residential_developers, 0, 6000),
-            field!(Agents, "commercial_developers", "commercial developers", U32, &mut self.commercial_developers, 0, 6000),
+            field!(Agents, "extenders", "extenders", U32, &mut self.extenders, 0, 500),
+            field!(Agents, "connectors", "connectors", U32, &mut self.connectors, 0, 500),
+            field!(Agents, "residential_developers", "residential developers", U32, &mut self.residential_developers, 0, 3000),
+            field!(Agents, "commercial_developers", "commercial developers", U32, &mut self.commercial_developers, 0, 3000),
             field!(Roads, "road_style.grid_spacing", "grid spacing", U32, &mut self.road_style.grid_spacing, 1, 64),
             field!(Roads, "road_style.grid_deviation", "grid deviation (0 = on the grid)", F32, &mut self.road_style.grid_deviation, 0, 64),
             field!(Roads, "connector_k", "connector k (low = more loops)", F32, &mut self.connector_k, 1, 8),
@@ -394,7 +441,28 @@ impl SimParams {
             field!(Value, "value.density_demand", "density demand", F32, &mut v.density_demand, -10, 10),
             field!(Value, "value.zone", "painted zone bonus", F32, &mut v.zone, -10, 10),
             field!(Value, "value.honey", "honey pull", F32, &mut v.honey, -10, 10),
+            field!(Departures, "developer_restless_ticks", "developers move after idle ticks (0 never)", U32, &mut self.developer_restless_ticks, 0, 1000),
+            field!(Departures, "developer_hop_candidates", "developer hop candidates", U32, &mut self.developer_hop_candidates, 1, 8),
+            field!(Departures, "developer_relocate_candidates", "developer relocation candidates", U32, &mut self.developer_relocate_candidates, 1, 8),
+            field!(Departures, "connector_restless_misses", "connectors move after misses (0 never)", U32, &mut self.connector_restless_misses, 0, 1000),
+            field!(Departures, "connector_newest_share", "connectors move to the newest share of roads", F32, &mut self.connector_newest_share, 0.01, 1),
+            field!(Departures, "connectors_stop_at_dead_ends", "connectors stop at dead ends", Bool, &mut self.connectors_stop_at_dead_ends, 0, 1),
+            field!(Departures, "connector_search_cap", "connector network search cap", U32, &mut self.connector_search_cap, 8, 96),
+            field!(Departures, "dead_end_corridor", "free corridor beyond a dead end", U32, &mut self.dead_end_corridor, 0, 8),
+            field!(Departures, "max_hugging_share", "share of a segment that may hug a road", F32, &mut self.max_hugging_share, 0, 1),
+            field!(Departures, "bridge_cost", "bridge cost per patch", U32, &mut self.bridge_cost, 0, 50),
+            field!(Departures, "demolish_cost", "demolition cost per density", U32, &mut self.demolish_cost, 0, 50),
         ]
+    }
+
+    /// The documented range `(min, max)` of the parameter named `name` (as in
+    /// [`SimParams::fields_mut`]), with its text for messages.
+    pub fn range_of(name: &str) -> Option<(f32, f32, String)> {
+        let mut p = SimParams::default();
+        p.fields_mut()
+            .into_iter()
+            .find(|f| f.name == name)
+            .map(|f| (f.min, f.max, f.range_text()))
     }
 
     /// Checks every value is in its documented range; the error names the
@@ -417,13 +485,8 @@ impl SimParams {
                 self.service_distance, self.road_stamp_radius
             ));
         }
-        if let Some((x, y)) = self.grid_origin
-            && (x.unsigned_abs() > MAX_COORDINATE as u32
-                || y.unsigned_abs() > MAX_COORDINATE as u32)
-        {
-            return Err(format!(
-                "params.grid_origin = ({x}, {y}) is too far off the map (expected -{MAX_COORDINATE} to {MAX_COORDINATE} either way)"
-            ));
+        if let Some(origin) = self.grid_origin {
+            check_coordinate("params.grid_origin", origin)?;
         }
         Ok(())
     }
@@ -457,20 +520,28 @@ impl SimParams {
 /// Farthest coordinate (patches, either sign) an area or grid origin may name.
 pub const MAX_COORDINATE: i32 = 4 * crate::sim::grid::MAX_GRID_SIDE as i32;
 
+/// Checks that the coordinate `name` = (x, y) lies within [`MAX_COORDINATE`] either way.
+pub fn check_coordinate(name: &str, (x, y): (i32, i32)) -> Result<(), String> {
+    if x.unsigned_abs() > MAX_COORDINATE as u32 || y.unsigned_abs() > MAX_COORDINATE as u32 {
+        return Err(format!(
+            "{name} = ({x}, {y}) is too far off the map (expected -{MAX_COORDINATE} to {MAX_COORDINATE} either way)"
+        ));
+    }
+    Ok(())
+}
+
 impl RoadStyle {
     /// Checks a road region's style against the ranges of `road_style`.
     pub fn validate(&self, name: &str) -> Result<(), String> {
-        let mut p = SimParams {
-            road_style: *self,
-            ..SimParams::default()
-        };
-        for f in p.fields_mut() {
-            if f.name.starts_with("road_style.") && !f.in_range() {
-                let field = f.name.trim_start_matches("road_style.");
+        for (field, v) in [
+            ("grid_spacing", self.grid_spacing as f32),
+            ("grid_deviation", self.grid_deviation),
+        ] {
+            let (lo, hi, range) = SimParams::range_of(&format!("road_style.{field}"))
+                .expect("road styles have ranges");
+            if !v.is_finite() || v < lo || v > hi {
                 return Err(format!(
-                    "{name}.{field} = {} is out of range (expected {})",
-                    f.value_text(),
-                    f.range_text()
+                    "{name}.{field} = {v} is out of range (expected {range})"
                 ));
             }
         }

@@ -11,6 +11,7 @@ use std::collections::{BinaryHeap, VecDeque};
 use bevy::math::IVec2;
 
 use crate::sim::grid::{ORTHOGONAL, PatchGrid, UNSTAMPED};
+use crate::sim::stats::Rejection;
 
 /// Reusable buffers for searches in a window around a centre patch.
 #[derive(Default)]
@@ -128,14 +129,18 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
     /// Best-first search from `starts` to a patch next to the goal.
     ///
     /// Returns the new road patches in order from the start, and the existing
-    /// road patch the last one joins. Every returned patch is passable.
+    /// road patch the last one joins. Every returned patch is passable. When
+    /// there is none, the reason is [`Rejection::TooLong`] if the search was
+    /// cut off at `max_len` patches (a longer path might exist), else
+    /// [`Rejection::NoPath`].
     pub fn find(
         &self,
         scratch: &mut SearchScratch,
         starts: &[IVec2],
         goal: RoadGoal,
-    ) -> Option<(Vec<IVec2>, IVec2)> {
-        let centre = *starts.first()?;
+    ) -> Result<(Vec<IVec2>, IVec2), Rejection> {
+        let centre = *starts.first().ok_or(Rejection::NoPath)?;
+        let mut cut_off = false;
         scratch.reset(centre, self.max_len as i32 + 1);
         let mut order = 0u32;
         for &s in starts {
@@ -153,10 +158,11 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
         while let Some(Reverse((_, _, l))) = scratch.heap.pop() {
             let p = scratch.global(l);
             if let Some(join) = self.joins(p, goal) {
-                return Some((scratch.trace(l), join));
+                return Ok((scratch.trace(l), join));
             }
             let g = scratch.cost[l as usize];
             if scratch.steps[l as usize] >= self.max_len {
+                cut_off = true;
                 continue;
             }
             let here = self.grid.index(p);
@@ -188,7 +194,11 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 order += 1;
             }
         }
-        None
+        Err(if cut_off {
+            Rejection::TooLong
+        } else {
+            Rejection::NoPath
+        })
     }
 
     fn heuristic(&self, p: IVec2, goal: RoadGoal) -> u32 {
@@ -208,18 +218,18 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
         }
     }
 
-    /// The road patch next to `p` that the goal accepts, if any (fixed neighbour order).
+    /// The road patch next to `p` that the goal accepts, if any (fixed
+    /// neighbour order). The step onto it keeps the slope limit too.
     fn joins(&self, p: IVec2, goal: RoadGoal) -> Option<IVec2> {
-        match goal {
-            RoadGoal::AnyRoad { accept } => ORTHOGONAL
-                .iter()
-                .map(|d| p + *d)
-                .find(|q| self.grid.is_road_at(*q) && accept(*q)),
-            RoadGoal::Toward { accept, .. } => ORTHOGONAL
-                .iter()
-                .map(|d| p + *d)
-                .find(|q| self.grid.is_road_at(*q) && accept(*q)),
-        }
+        let accept = match goal {
+            RoadGoal::AnyRoad { accept } | RoadGoal::Toward { accept, .. } => accept,
+        };
+        let surface = |q: IVec2| self.grid.elevation[self.grid.index(q)].max(self.surface_floor);
+        ORTHOGONAL.iter().map(|d| p + *d).find(|q| {
+            self.grid.is_road_at(*q)
+                && (surface(*q) - surface(p)).abs() <= self.max_slope
+                && accept(*q)
+        })
     }
 }
 

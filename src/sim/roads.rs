@@ -7,8 +7,9 @@ use bevy::math::IVec2;
 use bevy::prelude::*;
 use rand::Rng;
 
-use crate::sim::agents::{AgentId, AgentRng, Connector, Extender, Position};
+use crate::sim::agents::{AgentId, AgentKind, AgentRng, Connector, Extender, Position};
 use crate::sim::grid::{LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone};
+use crate::sim::journal::{CommitJournal, SegmentDraft, measure_segment};
 use crate::sim::params::{RoadStyle, SimParams};
 use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, network_distances};
 use crate::sim::schedule::SimClock;
@@ -53,17 +54,16 @@ pub fn pave_cost(
         return None;
     }
     if grid.water[i] {
-        return bridgeable(grid, p, params.max_bridge_length).then_some(BRIDGE_COST);
+        return bridgeable(grid, p, params.max_bridge_length).then_some(params.bridge_cost);
     }
     match grid.land_use[i] {
         LandUse::Empty => Some(0),
-        _ if grid.density[i] <= params.max_demolish_density => Some(2 + 2 * grid.density[i] as u32),
+        _ if grid.density[i] <= params.max_demolish_density => {
+            Some(params.demolish_cost * (1 + grid.density[i] as u32))
+        }
         _ => None,
     }
 }
-
-/// Extra cost per patch of bridge, so roads cross water only where it pays.
-const BRIDGE_COST: u32 = 5;
 
 /// Whether water patch `p` lies on a straight crossing, along x or y, of at
 /// most `max_len` water patches between two banks: a narrow river or inlet.
@@ -75,7 +75,11 @@ pub fn bridgeable(grid: &PatchGrid, p: IVec2, max_len: u32) -> bool {
 
 /// Removes the plot covering patch `i` (a road is cutting through it).
 pub fn demolish_plot(grid: &mut PatchGrid, stats: &mut CityStats, i: usize) {
-    let Some(plot) = grid.plot_at(i).copied() else {
+    let Some(plot) = grid
+        .plot_at(i)
+        .copied()
+        .filter(|p| p.land_use != LandUse::Empty)
+    else {
         return;
     };
     let kind = plot.land_use as usize;
@@ -84,7 +88,6 @@ pub fn demolish_plot(grid: &mut PatchGrid, stats: &mut CityStats, i: usize) {
         let j = grid.index(q);
         stats.population[kind] = stats.population[kind].saturating_sub(grid.density[j] as u64);
         stats.built_elevation_sum -= grid.elevation[j] as f64;
-        stats.built_value_sum -= grid.value[j] as f64;
         grid.land_use[j] = LandUse::Empty;
         grid.density[j] = 0;
         grid.plot_id[j] = 0;
@@ -105,7 +108,6 @@ pub fn lay_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2, class: Road
     }
     grid.road[i] = class;
     grid.tick_built[i] = tick;
-    grid.value[i] = 0.0;
     let (w, h) = (grid.width(), grid.height());
     PatchGrid::stamp_distance(&mut grid.road_distance, w, h, p, layout.stamp_radius);
     grid.count_road_around(p, layout.density_radius);
@@ -144,9 +146,6 @@ pub fn check_segment(
     if path.is_empty() {
         return Err(Rejection::NoPath);
     }
-    if path.len() as u32 > params.max_segment_length {
-        return Err(Rejection::TooLong);
-    }
     let span = (last - from).abs();
     let span = (span.x + span.y).max(1) as f32;
     if (path.len() + 1) as f32 > params.max_detour * span + 1.0 {
@@ -161,7 +160,8 @@ pub fn check_segment(
         .iter()
         .filter(|p| grid.road_neighbours(**p) > 0)
         .count();
-    if hugging > 1 + path.len() / 4 {
+    let tolerated = 1 + (path.len() as f64 * params.max_hugging_share as f64) as usize;
+    if hugging > tolerated {
         return Err(Rejection::RoadDensity);
     }
     let spacing = params.min_intersection_spacing as i32;
@@ -214,6 +214,7 @@ pub fn run_extenders(
     layout: Res<CityLayout>,
     clock: Res<SimClock>,
     mut stats: ResMut<CityStats>,
+    mut journal: ResMut<CommitJournal>,
     mut scratch: Local<SearchScratch>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng), With<Extender>>,
 ) {
@@ -227,7 +228,22 @@ pub fn run_extenders(
             continue;
         }
         match propose_extension(&grid, &layout, &params, &mut scratch, pos.0) {
-            Ok(path) => {
+            Ok((path, join)) => {
+                if journal.enabled {
+                    let record = measure_segment(
+                        &grid,
+                        &SegmentDraft {
+                            tick: clock.tick,
+                            builder: AgentKind::Extender,
+                            agent_at: pos.0,
+                            patches: &path,
+                            joins: &[join],
+                            density_radius: layout.density_radius,
+                            water_level: layout.water_level,
+                        },
+                    );
+                    journal.segments.push(record);
+                }
                 commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
                 stats.extender_segments = stats.extender_segments.saturating_add(1);
             }
@@ -279,22 +295,20 @@ fn propose_extension(
     params: &SimParams,
     scratch: &mut SearchScratch,
     start: IVec2,
-) -> Result<Vec<IVec2>, Rejection> {
+) -> Result<(Vec<IVec2>, IVec2), Rejection> {
     let start = snap_to_grid(grid, layout, params, start).ok_or(Rejection::NoPath)?;
     let search = road_search(grid, layout, params);
     let spacing = params.min_intersection_spacing as i32;
     let well_spaced = |q: IVec2| spacing == 0 || !intersection_near(grid, q, spacing);
-    let (path, join) = search
-        .find(
-            scratch,
-            &[start],
-            RoadGoal::AnyRoad {
-                accept: &well_spaced,
-            },
-        )
-        .ok_or(Rejection::NoPath)?;
+    let (path, join) = search.find(
+        scratch,
+        &[start],
+        RoadGoal::AnyRoad {
+            accept: &well_spaced,
+        },
+    )?;
     check_segment(grid, layout, params, &path, path[0], &[join])?;
-    Ok(path)
+    Ok((path, join))
 }
 
 /// The nearest patch to `p` that a road may use under the local style (ties broken in scan order).
@@ -324,14 +338,16 @@ pub fn run_connectors(
     layout: Res<CityLayout>,
     clock: Res<SimClock>,
     mut stats: ResMut<CityStats>,
+    mut journal: ResMut<CommitJournal>,
     mut scratch: Local<[SearchScratch; 2]>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng, &mut Connector)>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
     order.sort_unstable_by_key(|(id, ..)| **id);
     for (_, mut pos, mut rng, mut connector) in order {
-        if connector.misses >= RESTLESS_CONNECTOR && !grid.road_patches.is_empty() {
-            pos.0 = newest_road(&grid, &mut rng.0);
+        let restless = params.connector_restless_misses;
+        if restless > 0 && connector.misses >= restless && !grid.road_patches.is_empty() {
+            pos.0 = newest_road(&grid, params.connector_newest_share, &mut rng.0);
             connector.misses = 0;
         }
         if !grid.is_road_at(pos.0) {
@@ -341,7 +357,7 @@ pub fn run_connectors(
         for _ in 0..params.connector_steps {
             pos.0 = wander_road(&grid, pos.0, &mut rng.0);
             // Dead ends are where the network most needs another way out.
-            if grid.road_neighbours(pos.0) == 1 {
+            if params.connectors_stop_at_dead_ends && grid.road_neighbours(pos.0) == 1 {
                 break;
             }
         }
@@ -350,7 +366,22 @@ pub fn run_connectors(
         };
         match propose_connection(&grid, &layout, &params, &mut scratch, pos.0, target) {
             Ok(None) => connector.misses = connector.misses.saturating_add(1),
-            Ok(Some(path)) => {
+            Ok(Some((path, joins))) => {
+                if journal.enabled {
+                    let record = measure_segment(
+                        &grid,
+                        &SegmentDraft {
+                            tick: clock.tick,
+                            builder: AgentKind::Connector,
+                            agent_at: pos.0,
+                            patches: &path,
+                            joins: &joins,
+                            density_radius: layout.density_radius,
+                            water_level: layout.water_level,
+                        },
+                    );
+                    journal.segments.push(record);
+                }
                 commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
                 stats.connector_segments = stats.connector_segments.saturating_add(1);
                 connector.misses = 0;
@@ -364,14 +395,11 @@ pub fn run_connectors(
     }
 }
 
-/// Proposals in a row without a new segment before a connector moves on.
-const RESTLESS_CONNECTOR: u32 = 12;
-
 /// A random road patch among the most recently laid: the growing edge of
 /// the city, where open land still leaves room for new links.
-fn newest_road(grid: &PatchGrid, rng: &mut impl Rng) -> IVec2 {
+fn newest_road(grid: &PatchGrid, share: f32, rng: &mut impl Rng) -> IVec2 {
     let n = grid.road_patches.len();
-    let recent = (n / 5).max(1);
+    let recent = ((n as f64 * share as f64) as usize).clamp(1, n);
     let i = grid.road_patches[n - 1 - rng.random_range(0..recent)];
     grid.position(i as usize)
 }
@@ -411,9 +439,6 @@ fn sample_road(
     None
 }
 
-/// Farthest (patches) a connector searches the network for a way round.
-const MAX_NETWORK_SEARCH: u32 = 96;
-
 /// Tests whether `from` reaches `to` well over the network; if not, proposes a segment.
 ///
 /// The segment heads for `to` but may join the first road it meets, as long
@@ -427,7 +452,7 @@ fn propose_connection(
     scratch: &mut [SearchScratch; 2],
     from: IVec2,
     to: IVec2,
-) -> Result<Option<Vec<IVec2>>, Rejection> {
+) -> Result<Option<(Vec<IVec2>, [IVec2; 2])>, Rejection> {
     let k = params.connector_k;
     let radius = params.connector_radius as i32;
     let [network, search_scratch] = scratch;
@@ -436,7 +461,7 @@ fn propose_connection(
     // way" exactly; the cap bounds the work for very large k.
     let reach = (k * 2.0 * radius as f32)
         .ceil()
-        .min(MAX_NETWORK_SEARCH as f32) as u32;
+        .min(params.connector_search_cap as f32) as u32;
     network_distances(grid, network, from, reach as i32, reach);
     let spacing = params.min_intersection_spacing as i32;
     let poorly_connected = |q: IVec2| {
@@ -449,10 +474,16 @@ fn propose_connection(
     if !poorly_connected(to) {
         return Ok(None);
     }
+    // The first step, off the connector's own road patch, keeps the slope
+    // limit like every other step of the segment.
+    let surface = |p: IVec2| grid.elevation[grid.index(p)].max(layout.water_level);
     let starts: Vec<IVec2> = ORTHOGONAL
         .iter()
         .map(|d| from + *d)
-        .filter(|q| pave_cost(grid, layout, params, *q).is_some())
+        .filter(|q| {
+            pave_cost(grid, layout, params, *q).is_some()
+                && (surface(*q) - surface(from)).abs() <= params.max_road_slope
+        })
         .collect();
     if starts.is_empty() {
         return Err(Rejection::NoPath);
@@ -462,9 +493,7 @@ fn propose_connection(
         target: to,
         accept: &poorly_connected,
     };
-    let (path, join) = search
-        .find(search_scratch, &starts, goal)
-        .ok_or(Rejection::NoPath)?;
+    let (path, join) = search.find(search_scratch, &starts, goal)?;
     check_segment(grid, layout, params, &path, from, &[from, join])?;
-    Ok(Some(path))
+    Ok(Some((path, [from, join])))
 }

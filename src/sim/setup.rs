@@ -14,7 +14,6 @@ use crate::sim::roads::{lay_road, style_at};
 use crate::sim::schedule::SimClock;
 use crate::sim::stats::{CityStats, StatsHistory};
 use crate::sim::terrain::{self, mean_land_elevation};
-use crate::sim::value::ValueContext;
 
 /// Counts the cities founded (or loaded) in this world, so views know when
 /// to throw their geometry away and start again.
@@ -89,23 +88,6 @@ pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
         lay_seed_roads(&mut grid, &layout, params, s);
         PatchGrid::stamp_distance(&mut grid.developed_distance, w, h, s, layout.stamp_radius);
     }
-    let ctx = ValueContext {
-        grid: &grid,
-        params,
-        layout: &layout,
-        city_elevation: seed_elevation,
-    };
-    let land: Vec<f32> = (0..grid.len())
-        .map(|i| {
-            if grid.is_road(i) {
-                0.0
-            } else {
-                ctx.land_terms(i).total()
-            }
-        })
-        .collect();
-    grid.value = land;
-
     let stats = CityStats {
         road_patches: grid.road_patches.len() as u32,
         ..Default::default()

@@ -5,16 +5,23 @@
 use bevy::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::sim::agents::AgentCounts;
-use crate::sim::grid::LandUse;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::sim::agents::{AgentCounts, AgentRegistry};
+use crate::sim::grid::{LandUse, PatchGrid};
+use crate::sim::params::SimParams;
 use crate::sim::schedule::SimClock;
+use crate::sim::setup::CityLayout;
+use crate::sim::value::ValueContext;
 
 /// Why a proposed road segment was turned down by the constraint tests.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Rejection {
     /// No path could be found (water, slope, grid, buildings in the way).
     NoPath,
-    /// Longer than `max_segment_length`.
+    /// The path search was cut off at `max_segment_length` patches before it
+    /// reached a road it may join.
     TooLong,
     /// Wanders too far from the straight line between its ends (`max_detour`).
     Detour,
@@ -58,8 +65,6 @@ pub struct CityStats {
     pub connector_rejections: [u32; 5],
     /// Plots demolished because a road was cut through them.
     pub demolished: u32,
-    /// Sum of the value of every built patch when it was last built or raised.
-    pub built_value_sum: f64,
 }
 
 impl CityStats {
@@ -78,14 +83,6 @@ impl CityStats {
         match self.total_built_patches() {
             0 => fallback,
             n => (self.built_elevation_sum / n as f64) as f32,
-        }
-    }
-
-    /// Mean land value of built patches (0 before anything is built).
-    pub fn mean_built_value(&self) -> f32 {
-        match self.total_built_patches() {
-            0 => 0.0,
-            n => (self.built_value_sum / n as f64) as f32,
         }
     }
 
@@ -110,7 +107,8 @@ pub struct StatsRow {
     pub residential_population: u64,
     /// Commercial population.
     pub commercial_population: u64,
-    /// Mean value of built land.
+    /// Mean current value of built land, over a seeded sample of plots
+    /// ([`sampled_mean_value`]).
     pub mean_value: f32,
     /// Agents per kind: extenders, connectors, residential, commercial developers.
     pub agents: [u32; 4],
@@ -193,7 +191,7 @@ impl StatsHistory {
         if self.samples.is_multiple_of(self.stride.max(1) as u64) {
             self.rows.push(row.clone());
         }
-        self.samples += 1;
+        self.samples = self.samples.saturating_add(1);
         self.latest = Some(row);
         self.thin();
     }
@@ -212,8 +210,53 @@ impl StatsHistory {
     }
 }
 
-/// Builds the row for the current state.
-pub fn current_row(tick: u32, stats: &CityStats, agents: &AgentCounts) -> StatsRow {
+/// Built patches the mean value is estimated from (about; all of them in a smaller city).
+pub const VALUE_SAMPLE: u32 = 2048;
+
+/// Random stream of the statistics sample (agent streams are their ids, far below).
+const VALUE_SAMPLE_STREAM: u64 = 1 << 62;
+
+/// Mean current value of built land, estimated at `tick` from a seeded
+/// systematic sample of the plot list (every n-th plot from a random start,
+/// n chosen so the sample holds about [`VALUE_SAMPLE`] patches), weighted
+/// by area: never a whole-map pass. A city of fewer patches is measured
+/// whole. The sample depends only on the world seed, the tick and the
+/// plots, so it is the same in every run.
+///
+/// `built` is the number of built patches (the running total).
+pub fn sampled_mean_value(ctx: &ValueContext, built: u32, seed: u64, tick: u32) -> f32 {
+    let plots = &ctx.grid.plots;
+    if plots.is_empty() || built == 0 {
+        return 0.0;
+    }
+    let stride = (built / VALUE_SAMPLE).max(1) as usize;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(VALUE_SAMPLE_STREAM + tick as u64);
+    let start = rng.random_range(0..stride);
+    let (mut sum, mut patches) = (0f64, 0u64);
+    for plot in plots.iter().skip(start).step_by(stride) {
+        if plot.land_use == LandUse::Empty {
+            continue;
+        }
+        for q in plot.patches() {
+            sum += ctx.current_value(ctx.grid.index(q)) as f64;
+            patches += 1;
+        }
+    }
+    if patches == 0 {
+        0.0
+    } else {
+        (sum / patches as f64) as f32
+    }
+}
+
+/// Builds the row for the current state, with its estimated mean value.
+pub fn current_row(
+    tick: u32,
+    stats: &CityStats,
+    agents: &AgentCounts,
+    mean_value: f32,
+) -> StatsRow {
     let r = LandUse::Residential as usize;
     let c = LandUse::Commercial as usize;
     StatsRow {
@@ -223,9 +266,26 @@ pub fn current_row(tick: u32, stats: &CityStats, agents: &AgentCounts) -> StatsR
         commercial_buildings: stats.buildings[c],
         residential_population: stats.population[r],
         commercial_population: stats.population[c],
-        mean_value: stats.mean_built_value(),
+        mean_value,
         agents: agents.0,
     }
+}
+
+/// The row for the world's current state (mean value sampled now).
+pub fn row_now(world: &World) -> Option<StatsRow> {
+    let clock = world.get_resource::<SimClock>()?;
+    let stats = world.get_resource::<CityStats>()?;
+    let ctx = ValueContext {
+        grid: world.get_resource::<PatchGrid>()?,
+        params: world.get_resource::<SimParams>()?,
+        layout: world.get_resource::<CityLayout>()?,
+        city_elevation: stats
+            .mean_built_elevation(world.get_resource::<CityLayout>()?.seed_elevation),
+    };
+    let seed = world.get_resource::<AgentRegistry>()?.seed;
+    let agents = world.get_resource::<AgentCounts>()?;
+    let mean = sampled_mean_value(&ctx, stats.total_built_patches(), seed, clock.tick);
+    Some(current_row(clock.tick, stats, agents, mean))
 }
 
 /// Samples a history row every `every` ticks.
@@ -233,10 +293,21 @@ pub fn record_history(
     clock: Res<SimClock>,
     stats: Res<CityStats>,
     agents: Res<AgentCounts>,
+    grid: Res<PatchGrid>,
+    params: Res<SimParams>,
+    layout: Res<CityLayout>,
+    registry: Res<AgentRegistry>,
     mut history: ResMut<StatsHistory>,
 ) {
     let every = history.every.max(1);
     if clock.tick == 1 || clock.tick.is_multiple_of(every) {
-        history.push(current_row(clock.tick, &stats, &agents));
+        let ctx = ValueContext {
+            grid: &grid,
+            params: &params,
+            layout: &layout,
+            city_elevation: stats.mean_built_elevation(layout.seed_elevation),
+        };
+        let mean = sampled_mean_value(&ctx, stats.total_built_patches(), registry.seed, clock.tick);
+        history.push(current_row(clock.tick, &stats, &agents, mean));
     }
 }

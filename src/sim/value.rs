@@ -156,6 +156,26 @@ impl ValueContext<'_> {
         t
     }
 
+    /// The value patch `i` has now: for a building, that of its use at its
+    /// density; for open land, the best a new building (density 1) of either
+    /// use would have there; 0 on roads and water. Computed from the grid as
+    /// it stands, never stored.
+    pub fn current_value(&self, i: usize) -> f32 {
+        if self.grid.is_road(i) || self.grid.water[i] {
+            return 0.0;
+        }
+        let p = self.grid.position(i);
+        match self.grid.land_use[i] {
+            LandUse::Empty => LandUse::BUILT
+                .iter()
+                .map(|&kind| self.terms(p, kind, 1, 0).total())
+                .fold(f32::MIN, f32::max),
+            kind => self
+                .terms(p, kind, self.grid.density[i], self.grid.plot_id[i])
+                .total(),
+        }
+    }
+
     fn neighbourhood(&self, p: IVec2, kind: LandUse, own_plot: u32) -> Neighbourhood {
         let r = self.params.neighbourhood_radius as i32;
         let (mut cells, mut same, mut other, mut density_sum) = (0u32, 0u32, 0u32, 0u32);

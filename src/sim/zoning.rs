@@ -341,7 +341,7 @@ pub struct PatchReport {
     pub land_use: LandUse,
     /// Density.
     pub density: u16,
-    /// Value last recorded on the patch.
+    /// The patch's value now ([`ValueContext::current_value`]).
     pub value: f32,
     /// Distance to the nearest road (patches; 65535 if none nearby).
     pub road_distance: u16,
@@ -381,7 +381,7 @@ pub fn inspect(
         road: grid.road[i],
         land_use: grid.land_use[i],
         density: grid.density[i],
-        value: grid.value[i],
+        value: ctx.current_value(i),
         road_distance: grid.road_distance[i],
         zone: grid.zone[i],
         honey: [grid.honey[0][i], grid.honey[1][i]],

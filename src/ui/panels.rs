@@ -12,7 +12,7 @@ use crate::render::city::ViewSettings;
 use crate::render::geometry::Overlay;
 use crate::sim::grid::{LandUse, PatchGrid};
 use crate::sim::params::{ParamGroup, ParamSlot, SimParams};
-use crate::sim::setup::CityLayout;
+use crate::sim::setup::{CityEpoch, CityLayout};
 use crate::sim::stats::{CityStats, StatsHistory, StatsRow};
 use crate::sim::zoning::{PaintHistory, inspect};
 use crate::ui::requests::{WorldRequest, WorldRequests};
@@ -40,7 +40,9 @@ fn draw_panel(
     stats: Option<Res<CityStats>>,
     stats_history: Option<Res<StatsHistory>>,
     mut plot_cache: Local<PlotCache>,
+    city_epoch: Option<Res<CityEpoch>>,
 ) -> Result {
+    let epoch = city_epoch.map_or(0, |e| e.0);
     let ctx = contexts.ctx_mut()?;
     egui::Window::new("Overseer")
         .anchor(egui::Align2::RIGHT_TOP, [-8.0, 8.0])
@@ -83,7 +85,7 @@ fn draw_panel(
                     egui::CollapsingHeader::new("Statistics")
                         .default_open(true)
                         .show(ui, |ui| {
-                            stats_section(ui, history, &mut plot_cache);
+                            stats_section(ui, history, &mut plot_cache, epoch);
                         });
                 }
                 if let (Some(grid), Some(layout), Some(stats), Some(params)) = (
@@ -286,6 +288,7 @@ fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams, st
         (ParamGroup::Roads, "Roads"),
         (ParamGroup::Developers, "Developers"),
         (ParamGroup::Value, "Value weights"),
+        (ParamGroup::Departures, "Rules beyond the paper"),
     ] {
         ui.strong(title);
         for f in fields.iter_mut().filter(|f| f.group == group) {
@@ -315,6 +318,7 @@ fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams, st
                 ParamSlot::F32(v) => {
                     ui.add(egui::Slider::new(*v, lo..=hi).text(label).clamping(never))
                 }
+                ParamSlot::Bool(v) => ui.checkbox(v, label),
             };
         }
     }
@@ -334,8 +338,8 @@ fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams, st
 /// The statistics plots' points, rebuilt only when the history changes.
 #[derive(Default)]
 struct PlotCache {
-    /// (samples, kept rows) of the history the points were built from.
-    built_from: Option<(u64, usize)>,
+    /// (city epoch, samples, kept rows) of the history the points were built from.
+    built_from: Option<(u64, u64, usize)>,
     /// One series per plotted figure, in [`SERIES`] order.
     series: Vec<Vec<PlotPoint>>,
 }
@@ -351,8 +355,8 @@ const SERIES: [fn(&StatsRow) -> f64; 6] = [
 ];
 
 impl PlotCache {
-    fn refresh(&mut self, history: &StatsHistory) {
-        let key = (history.samples, history.rows.len());
+    fn refresh(&mut self, history: &StatsHistory, epoch: u64) {
+        let key = (epoch, history.samples, history.rows.len());
         if self.built_from == Some(key) {
             return;
         }
@@ -374,8 +378,8 @@ impl PlotCache {
     }
 }
 
-fn stats_section(ui: &mut egui::Ui, history: &StatsHistory, cache: &mut PlotCache) {
-    cache.refresh(history);
+fn stats_section(ui: &mut egui::Ui, history: &StatsHistory, cache: &mut PlotCache, epoch: u64) {
+    cache.refresh(history, epoch);
     let series = |k: usize| cache.points(k);
     ui.label("Population");
     Plot::new("population")
@@ -445,7 +449,7 @@ fn inspector_section(
         );
         row("land use", format!("{:?}", r.land_use));
         row("density", r.density.to_string());
-        row("value", format!("{:.3}", r.value));
+        row("value now", format!("{:.3}", r.value));
         row(
             "road",
             format!(

@@ -28,29 +28,70 @@ fn nothing_is_built_on_water_or_roads() {
     assert!(built > 1000, "the city grew: {built} built patches");
 }
 
-#[test]
-fn commercial_sits_nearer_roads_and_in_denser_networks_than_residential() {
-    let app = grow(&small_level(), 2000);
+/// Commercial over residential mean road distance and mean road density, on one seed.
+fn figure_3_ratios(seed: u64, road_terms: bool) -> (f32, f32) {
+    let mut level = small_level();
+    level.seed = seed;
+    if !road_terms {
+        let v = &mut level.params.value;
+        v.commercial_road_density = 0.0;
+        v.commercial_road_proximity = 0.0;
+        v.residential_road_density = 0.0;
+        v.residential_road_proximity = 0.0;
+    }
+    let app = grow(&level, 2000);
     let g = grid(&app);
     let r = layout(&app).density_radius;
     let res = siting(g, LandUse::Residential, r);
     let com = siting(g, LandUse::Commercial, r);
-    println!("residential {res:?}\ncommercial {com:?}");
     assert!(
         res.patches > 500 && com.patches > 100,
-        "both uses grew: {res:?} {com:?}"
+        "seed {seed}: both uses grew: {res:?} {com:?}"
+    );
+    (
+        com.mean_road_distance / res.mean_road_distance,
+        com.mean_road_density / res.mean_road_density,
+    )
+}
+
+#[test]
+fn commercial_sits_nearer_roads_and_in_denser_networks_than_residential() {
+    // Figure 3 of the paper, on four agent seeds: on every seed commercial
+    // land is nearer the roads and in denser networks than residential land,
+    // and the road terms of the value functions are what makes it so: with
+    // them zeroed (a broken rule) the two uses sit alike.
+    let (mut with, mut without) = (Vec::new(), Vec::new());
+    for seed in [1, 2, 3, 4] {
+        let (d, n) = figure_3_ratios(seed, true);
+        let (d0, n0) = figure_3_ratios(seed, false);
+        println!(
+            "seed {seed}: commercial/residential road distance {d:.3} (road terms off {d0:.3}), road density {n:.3} (off {n0:.3})"
+        );
+        with.push((d, n));
+        without.push((d0, n0));
+    }
+    let worst_d = with.iter().map(|r| r.0).fold(f32::MIN, f32::max);
+    let worst_n = with.iter().map(|r| r.1).fold(f32::MAX, f32::min);
+    let off_d = without.iter().map(|r| r.0).fold(f32::MAX, f32::min);
+    let off_n = without.iter().map(|r| r.1).fold(f32::MIN, f32::max);
+    println!(
+        "Figure 3 margins: distance ratio at most {worst_d:.3} (limit 0.93; road terms off: at least {off_d:.3}), density ratio at least {worst_n:.3} (limit 1.05; off: at most {off_n:.3})"
     );
     assert!(
-        com.mean_road_distance < 0.9 * res.mean_road_distance,
-        "commercial {:.2} vs residential {:.2} patches from a road",
-        com.mean_road_distance,
-        res.mean_road_distance
+        worst_d < 0.93,
+        "commercial nearer the roads on every seed: {with:?}"
     );
     assert!(
-        com.mean_road_density > 1.05 * res.mean_road_density,
-        "commercial road density {:.3} vs residential {:.3}",
-        com.mean_road_density,
-        res.mean_road_density
+        worst_n > 1.05,
+        "commercial in denser networks on every seed: {with:?}"
+    );
+    assert!(
+        off_d > worst_d + 0.05,
+        "the road terms make the difference: {without:?}"
+    );
+    assert!(
+        off_n < worst_n - 0.03,
+        "the road terms make the difference: {without:?}"
     );
 }
 
@@ -136,4 +177,103 @@ fn painted_zones_steer_developers() {
     }
     assert!(built > 100, "the zone was built on: {built}");
     assert_eq!(com, built, "only commercial buildings in a commercial zone");
+}
+
+#[test]
+fn values_shown_and_counted_are_current_not_stamped() {
+    use sprawl::sim::agents::AgentRegistry;
+    use sprawl::sim::params::SimParams;
+    use sprawl::sim::stats::{StatsHistory, sampled_mean_value};
+    use sprawl::sim::value::ValueContext;
+    let level = sprawl::io::level::Level::load(std::path::Path::new("levels/default.ron")).unwrap();
+    let mut app = grow(&level, 3000);
+    let world = app.world();
+    let (g, params, lay) = (grid(&app), world.resource::<SimParams>(), layout(&app));
+    let stats = world.resource::<CityStats>();
+    let ctx = ValueContext {
+        grid: g,
+        params,
+        layout: lay,
+        city_elevation: stats.mean_built_elevation(lay.seed_elevation),
+    };
+    // The statistic: a seeded sample of plots against every built patch.
+    let built: Vec<usize> = (0..g.len())
+        .filter(|&i| g.land_use[i] != LandUse::Empty)
+        .collect();
+    let exact = built
+        .iter()
+        .map(|&i| ctx.current_value(i) as f64)
+        .sum::<f64>()
+        / built.len() as f64;
+    let seed = world.resource::<AgentRegistry>().seed;
+    let tick = world.resource::<sprawl::sim::SimClock>().tick;
+    let sampled = sampled_mean_value(&ctx, stats.total_built_patches(), seed, tick) as f64;
+    // Other ticks draw other samples (the same city): all close to the whole.
+    let worst = (1..6)
+        .map(|t| sampled_mean_value(&ctx, stats.total_built_patches(), seed, tick + t) as f64)
+        .map(|m| (m - exact).abs() / exact.abs())
+        .fold(0.0, f64::max);
+    println!(
+        "other samples of the same city: worst {:.2} % off",
+        100.0 * worst
+    );
+    assert!(worst < 0.05, "{worst}");
+    assert!(
+        built.len() > 2 * sprawl::sim::stats::VALUE_SAMPLE as usize,
+        "the city is big enough to be sampled, not counted whole: {}",
+        built.len()
+    );
+    println!(
+        "mean value of {} built patches {exact:.4}, sampled {sampled:.4} ({:+.2} %)",
+        built.len(),
+        100.0 * (sampled - exact) / exact
+    );
+    assert!(
+        (sampled - exact).abs() < 0.05 * exact.abs(),
+        "{sampled} vs {exact}"
+    );
+    assert_eq!(
+        sampled as f32,
+        sampled_mean_value(&ctx, stats.total_built_patches(), seed, tick),
+        "the sample is seeded"
+    );
+    let row = world
+        .resource::<StatsHistory>()
+        .rows
+        .last()
+        .unwrap()
+        .clone();
+    assert_eq!(row.tick, 3000);
+    assert_eq!(
+        row.mean_value, sampled as f32,
+        "the history records the sample"
+    );
+    // Shown values follow the rules as they stand: doubling the water
+    // weight raises a waterside patch by exactly its water term.
+    let i = built
+        .iter()
+        .copied()
+        .min_by_key(|&i| g.water_distance[i])
+        .unwrap();
+    let before = ctx.current_value(i);
+    let water_term = ctx.land_terms(i).water;
+    assert!(water_term > 0.05, "a waterside patch: {water_term}");
+    app.world_mut().resource_mut::<SimParams>().value.water *= 2.0;
+    let world = app.world();
+    let ctx = ValueContext {
+        grid: grid(&app),
+        params: world.resource::<SimParams>(),
+        layout: layout(&app),
+        city_elevation: stats_elevation(&app),
+    };
+    let after = ctx.current_value(i);
+    assert!(
+        (after - before - water_term).abs() < 1e-4,
+        "{before} -> {after}, water {water_term}"
+    );
+}
+
+fn stats_elevation(app: &bevy::prelude::App) -> f32 {
+    let stats = app.world().resource::<CityStats>();
+    stats.mean_built_elevation(layout(app).seed_elevation)
 }

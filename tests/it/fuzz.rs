@@ -119,6 +119,47 @@ fn mutate_number(text: &str, rng: &mut ChaCha8Rng) -> (String, String) {
     (format!("{}{new}{}", &text[..a], &text[b..]), desc)
 }
 
+/// The field name a number at byte `at` of `text` belongs to: the last
+/// `name:` before it.
+fn field_of(text: &str, at: usize) -> &str {
+    let colon = text[..at].rfind(':').unwrap_or(0);
+    let before = &text[..colon];
+    let start = before
+        .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .map_or(0, |k| k + 1);
+    &before[start..]
+}
+
+/// Like [`mutate_number`], but the field is drawn first (each field name
+/// equally likely, then one of its numbers), so that the few numbers of the
+/// registry, layout, history and totals are hit as often as the many of
+/// the agents' random streams.
+fn mutate_field(text: &str, rng: &mut ChaCha8Rng) -> (String, String) {
+    let mut fields: std::collections::BTreeMap<&str, Vec<(usize, usize)>> = Default::default();
+    for (a, b) in numbers(text) {
+        fields.entry(field_of(text, a)).or_default().push((a, b));
+    }
+    let names: Vec<&str> = fields.keys().copied().collect();
+    let name = names[rng.random_range(0..names.len())];
+    let spans = &fields[name];
+    let (a, b) = spans[rng.random_range(0..spans.len())];
+    let old = &text[a..b];
+    let value: f64 = old.parse().unwrap_or(1.0);
+    let new = match rng.random_range(0..9) {
+        0 => "0".to_string(),
+        1 => "-1".to_string(),
+        2 => format!("{old}000"),
+        3 => "4294967295".to_string(),
+        4 => "18446744073709551615".to_string(),
+        5 => "128".to_string(),
+        6 => "1e30".to_string(),
+        7 => format!("{}", (value * 2.0).round()),
+        _ => format!("{}", (value + 1.0).round()),
+    };
+    let desc = format!("field {name}: `{old}` -> `{new}`");
+    (format!("{}{new}{}", &text[..a], &text[b..]), desc)
+}
+
 /// One entry of a list in `text` written twice.
 fn duplicate_entry(text: &str, rng: &mut ChaCha8Rng) -> Option<(String, String)> {
     let b = text.as_bytes();
@@ -163,7 +204,6 @@ fn mutate_layer(text: &str, rng: &mut ChaCha8Rng) -> (String, String) {
         "land_use",
         "density",
         "plot_id",
-        "value",
         "zone",
         "road_style",
         "tick_built",
@@ -173,7 +213,10 @@ fn mutate_layer(text: &str, rng: &mut ChaCha8Rng) -> (String, String) {
     ];
     let name = names[rng.random_range(0..names.len())];
     let key = format!("{name}: \"");
-    let start = text.find(&key).unwrap() + key.len();
+    let start = text
+        .find(&key)
+        .unwrap_or_else(|| panic!("no layer {name} in the save"))
+        + key.len();
     let end = start + text[start..].find('"').unwrap();
     let mut bytes = BASE64.decode(&text[start..end]).unwrap();
     if bytes.is_empty() {
@@ -271,13 +314,27 @@ fn damaged_levels_are_run_or_refused_never_panic_or_hang() {
                 level.size = (level.size.0.min(128), level.size.1.min(128));
                 let (w, h) = (level.size.0 as i32, level.size.1 as i32);
                 level.city_seeds.retain(|&(x, y)| x < w && y < h);
+                let (send, receive) = mpsc::channel();
                 let outcome = run_guarded(move || {
                     let mut app = headless_app(Some(1));
-                    if found_city(app.world_mut(), &level).is_ok() {
+                    let founded = found_city(app.world_mut(), &level);
+                    let _ = send.send(founded.clone().err());
+                    if founded.is_ok() {
                         step(&mut app, TICKS);
                     }
                 });
-                tally.record(&format!("case {case}: {desc}"), outcome);
+                match receive.try_recv() {
+                    Ok(None) => tally.record(&format!("case {case}: {desc}"), outcome),
+                    Ok(Some(m)) => {
+                        // Read, but its city could not be founded (a seed on water).
+                        tally.refused += 1;
+                        assert!(!m.contains('\n'), "one line: {m}");
+                    }
+                    Err(_) => tally.failures.push(format!(
+                        "{} while founding: case {case}: {desc}",
+                        outcome.err().unwrap_or("no answer")
+                    )),
+                }
             }
             Err(e) => {
                 tally.refused += 1;
@@ -288,7 +345,8 @@ fn damaged_levels_are_run_or_refused_never_panic_or_hang() {
         }
     }
     println!(
-        "damaged levels: {} read and run, {} refused; slowest run {:.2} s",
+        "damaged levels: {} read, of which {} ran; {} refused; slowest run {:.2} s",
+        tally.read,
         tally.ran,
         tally.refused,
         tally.slowest.as_secs_f32()
@@ -302,12 +360,12 @@ fn damaged_saves_are_run_or_refused_never_panic_or_hang() {
     let mut rng = ChaCha8Rng::seed_from_u64(12);
     let text = to_ron(&capture(grow(&small_level(), 200).world()).unwrap());
     let mut tally = Tally::default();
-    for case in 0..180 {
+    for case in 0..240 {
         let (bad, desc) = match case % 6 {
             0 => (damage_syntax(&text, &mut rng), "syntax damage".to_string()),
-            1 | 2 => mutate_layer(&text, &mut rng),
-            3 => duplicate_entry(&text, &mut rng).unwrap(),
-            _ => mutate_number(&text, &mut rng),
+            1 => mutate_layer(&text, &mut rng),
+            2 => duplicate_entry(&text, &mut rng).unwrap(),
+            _ => mutate_field(&text, &mut rng),
         };
         let desc = format!("case {case}: {desc}");
         let (send, receive) = mpsc::channel();
@@ -343,7 +401,8 @@ fn damaged_saves_are_run_or_refused_never_panic_or_hang() {
         }
     }
     println!(
-        "damaged saves: {} loaded and run, {} refused; slowest run {:.2} s",
+        "damaged saves: {} loaded, of which {} ran; {} refused; slowest run {:.2} s",
+        tally.read,
         tally.ran,
         tally.refused,
         tally.slowest.as_secs_f32()

@@ -232,6 +232,7 @@ fn every_parameter_out_of_range_is_refused_naming_it_and_its_range() {
     let names: Vec<(&str, f32, f32, bool)> = probe
         .fields_mut()
         .iter()
+        .filter(|f| !matches!(f.slot, ParamSlot::Bool(_)))
         .map(|f| (f.name, f.min, f.max, matches!(f.slot, ParamSlot::F32(_))))
         .collect();
     let mut checked = 0;
@@ -247,6 +248,7 @@ fn every_parameter_out_of_range_is_refused_naming_it_and_its_range() {
                         ParamSlot::U32(v) => **v = bad as u32,
                         ParamSlot::U16(v) => **v = bad as u16,
                         ParamSlot::F32(v) => **v = bad,
+                        ParamSlot::Bool(_) => {}
                     }
                 }
             }

@@ -4,6 +4,7 @@
 
 mod cli;
 mod common;
+mod constraints;
 mod determinism;
 mod developers;
 mod fuzz;

@@ -137,42 +137,52 @@ fn large_grid_deviation_grows_organic_roads() {
 
 #[test]
 fn lower_k_gives_more_loops_and_fewer_dead_ends() {
-    let mut tight = small_level();
-    tight.params.connector_k = 1.0;
-    let mut loose = small_level();
-    loose.params.connector_k = 5.0;
-    let (mut loops, mut dead_ends) = ([0f32; 2], [0f32; 2]);
-    for seed in [1, 2] {
-        for (n, level) in [&tight, &loose].into_iter().enumerate() {
-            let mut level = level.clone();
+    // Section 3's k, on four agent seeds: k = 1 closes more loops (enclosed
+    // areas) and leaves fewer dead ends per road patch than k = 5, on every seed.
+    let (mut loop_ratio, mut dead_ratio) = (Vec::new(), Vec::new());
+    for seed in [1, 2, 3, 4] {
+        let mut per_k = Vec::new();
+        for k in [1.0, 5.0] {
+            let mut level = small_level();
             level.seed = seed;
+            level.params.connector_k = k;
             let app = grow(&level, 1500);
             let shape = network_shape(grid(&app));
-            loops[n] += shape.loops as f32 / shape.patches as f32;
-            dead_ends[n] += shape.dead_ends as f32 / shape.patches as f32;
+            assert_eq!(
+                shape.loops,
+                shape.cycle_rank - shape.road_squares,
+                "enclosed areas = cycle rank - 2x2 squares: {shape:?}"
+            );
+            per_k.push((
+                shape.loops as f32 / shape.patches as f32,
+                shape.dead_ends as f32 / shape.patches as f32,
+            ));
         }
+        let (tight, loose) = (per_k[0], per_k[1]);
+        println!(
+            "seed {seed}: loops per road patch k=1 {:.4}, k=5 {:.4} (x{:.2}); dead ends k=1 {:.4}, k=5 {:.4} (x{:.2})",
+            tight.0,
+            loose.0,
+            tight.0 / loose.0,
+            tight.1,
+            loose.1,
+            tight.1 / loose.1
+        );
+        loop_ratio.push(tight.0 / loose.0);
+        dead_ratio.push(tight.1 / loose.1);
     }
+    let fewest = loop_ratio.iter().copied().fold(f32::MAX, f32::min);
+    let most = dead_ratio.iter().copied().fold(f32::MIN, f32::max);
     println!(
-        "loops per road patch: k=1 {:.4}, k=5 {:.4}",
-        loops[0] / 2.0,
-        loops[1] / 2.0
-    );
-    println!(
-        "dead ends per road patch: k=1 {:.4}, k=5 {:.4}",
-        dead_ends[0] / 2.0,
-        dead_ends[1] / 2.0
+        "k margins: loops ratio at least {fewest:.2} (limit 1.5), dead-end ratio at most {most:.2} (limit 0.8)"
     );
     assert!(
-        loops[0] > 1.3 * loops[1],
-        "k=1 loops {:?} vs k=5 {:?}",
-        loops[0],
-        loops[1]
+        fewest > 1.5,
+        "k=1 closes more loops on every seed: {loop_ratio:?}"
     );
     assert!(
-        dead_ends[0] < dead_ends[1],
-        "k=1 dead ends {:?} vs k=5 {:?}",
-        dead_ends[0],
-        dead_ends[1]
+        most < 0.8,
+        "k=1 leaves fewer dead ends on every seed: {dead_ratio:?}"
     );
 }
 

@@ -431,45 +431,26 @@ fn the_history_stays_bounded_and_thins_evenly() {
     );
 }
 
-/// Every agent's id and position, in id order.
-fn agent_positions(app: &mut bevy::prelude::App) -> Vec<(u64, bevy::math::IVec2)> {
-    let mut q = app.world_mut().query::<(
-        &sprawl::sim::agents::AgentId,
-        &sprawl::sim::agents::Position,
-    )>();
-    let mut v: Vec<_> = q.iter(app.world()).map(|(id, p)| (id.0, p.0)).collect();
-    v.sort_unstable_by_key(|a| a.0);
-    v
-}
-
 #[test]
-fn a_version_1_file_written_by_the_old_build_continues_as_the_old_build_ran_on() {
+fn a_version_1_file_written_by_the_old_build_loads_exactly_and_runs_on() {
     // tests/data/world-v1-*.ron were written by the version 1 build (see
-    // tests/data/v1-level.ron): 300 ticks, and 600 ticks straight.
-    let load = |name: &str| {
+    // tests/data/v1-level.ron), at 300 ticks and at 600.
+    for name in ["world-v1-300.ron", "world-v1-600.ron"] {
         let path = Path::new("tests/data").join(name);
         let mut app = headless_app(Some(1));
         let notes = sprawl::io::save::load_world(app.world_mut(), &path).unwrap();
-        assert!(notes.iter().any(|n| n.contains("version 1")), "{notes:?}");
-        assert_eq!(notes.len(), 1, "the derived layers matched: {notes:?}");
-        app
-    };
-    let mut resumed = load("world-v1-300.ron");
-    step(&mut resumed, 300);
-    let mut old = load("world-v1-600.ron");
-    let (a, b) = (grid(&resumed), grid(&old));
-    // Plot ids differ (this build reuses demolished ones); everything else is the same.
-    assert_eq!(a.road, b.road);
-    assert_eq!(a.land_use, b.land_use);
-    assert_eq!(a.density, b.density);
-    assert_eq!(a.value, b.value);
-    assert_eq!(a.tick_built, b.tick_built);
-    assert_eq!(a.road_distance, b.road_distance);
-    assert_eq!(a.developed_distance, b.developed_distance);
-    assert_eq!(a.road_patches, b.road_patches);
-    assert_eq!(
-        resumed.world().resource::<CityStats>(),
-        old.world().resource::<CityStats>()
-    );
-    assert_eq!(agent_positions(&mut resumed), agent_positions(&mut old));
+        assert_eq!(notes.len(), 1, "only the version note: {notes:?}");
+        assert!(notes[0].contains("version 1"), "{notes:?}");
+        assert!(
+            notes[0].contains("does not continue"),
+            "says the rules changed: {notes:?}"
+        );
+        // The derived layers recomputed on load matched the ones the old
+        // build stored (no note says otherwise), and the totals matched.
+        let before = app.world().resource::<CityStats>().clone();
+        step(&mut app, 100);
+        let after = app.world().resource::<CityStats>();
+        assert!(after.road_patches >= before.road_patches);
+        assert!(after.total_population() >= before.total_population());
+    }
 }

@@ -297,7 +297,11 @@ fn the_inspector_explains_the_value() {
         + t.zone
         + t.honey;
     assert!((sum - t.total()).abs() < 1e-5);
-    assert_eq!(report.value, g.value[i], "the recorded value is shown");
+    assert_eq!(
+        report.value,
+        t.total(),
+        "the value shown is the value of what stands there now"
+    );
     assert!(
         t.road_proximity > 0.0 && t.land() > 0.0,
         "the terms say why: {t:?}"

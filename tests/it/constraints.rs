@@ -1,0 +1,236 @@
+//! Each constraint of the paper's section 3 (and the developers' rule of
+//! section 4) checked on its own, over several seeds, against the commit
+//! journal: every segment and building as it was committed, with the
+//! figures measured at that moment.
+
+use std::sync::OnceLock;
+
+use sprawl::sim::agents::AgentKind;
+use sprawl::sim::grid::UNSTAMPED;
+use sprawl::sim::journal::{BuildingRecord, CommitJournal, SegmentRecord};
+use sprawl::sim::params::SimParams;
+use sprawl::sim::setup::found_city;
+use sprawl::sim::{headless_app, step};
+
+use crate::common::small_level;
+
+/// One journaled city.
+struct Journaled {
+    seed: u64,
+    params: SimParams,
+    segments: Vec<SegmentRecord>,
+    buildings: Vec<BuildingRecord>,
+}
+
+/// Agent seeds of the journaled cities.
+const SEEDS: [u64; 4] = [1, 2, 3, 4];
+
+/// Four cities on steep hills (so the slope limit bites) with short
+/// segments (so the length cap bites), grown once for every test here.
+fn journaled() -> &'static [Journaled] {
+    static RUNS: OnceLock<Vec<Journaled>> = OnceLock::new();
+    RUNS.get_or_init(|| {
+        SEEDS
+            .iter()
+            .map(|&seed| {
+                let mut level = small_level();
+                level.seed = seed;
+                if let sprawl::io::level::TerrainSource::Generated(t) = &mut level.terrain {
+                    t.relief = 110.0;
+                }
+                level.params.max_segment_length = 12;
+                let mut app = headless_app(Some(1));
+                found_city(app.world_mut(), &level).unwrap();
+                app.world_mut().resource_mut::<CommitJournal>().enabled = true;
+                step(&mut app, 1500);
+                let journal = app.world().resource::<CommitJournal>().clone();
+                Journaled {
+                    seed,
+                    params: level.params.clone(),
+                    segments: journal.segments,
+                    buildings: journal.buildings,
+                }
+            })
+            .collect()
+    })
+}
+
+/// Checks `limit` against the largest `figure` of each city, printing the margins.
+fn worst_per_city(
+    name: &str,
+    figure: impl Fn(&Journaled) -> Vec<f32>,
+    limit: impl Fn(&SimParams) -> f32,
+) -> Vec<(f32, f32)> {
+    let mut out = Vec::new();
+    for run in journaled() {
+        let values = figure(run);
+        assert!(
+            values.len() > 20,
+            "seed {}: only {} records for {name}",
+            run.seed,
+            values.len()
+        );
+        let worst = values.iter().copied().fold(f32::MIN, f32::max);
+        let lim = limit(&run.params);
+        println!(
+            "{name}: seed {} worst {worst:.3} of {} records, limit {lim:.3}, margin {:.3}",
+            run.seed,
+            values.len(),
+            lim - worst
+        );
+        out.push((worst, lim));
+    }
+    out
+}
+
+#[test]
+fn no_road_step_is_steeper_than_the_slope_limit() {
+    let worst = worst_per_city(
+        "steepest step (m)",
+        |r| r.segments.iter().map(|s| s.steepest_step).collect(),
+        |p| p.max_road_slope,
+    );
+    for (w, lim) in &worst {
+        assert!(w <= lim, "a step of {w} m under a limit of {lim} m");
+    }
+    // The hills are steep enough for the limit to matter.
+    assert!(worst.iter().any(|(w, lim)| *w > 0.6 * lim), "{worst:?}");
+}
+
+#[test]
+fn no_new_junction_lies_within_the_spacing_of_another() {
+    let mut near = 0;
+    for run in journaled() {
+        let spacing = run.params.min_intersection_spacing as i32;
+        assert!(spacing > 0);
+        let mut closest = i32::MAX;
+        for s in &run.segments {
+            for (j, d) in s.joins.iter().zip(&s.nearest_junction) {
+                if let Some(d) = *d {
+                    assert!(
+                        d > spacing,
+                        "seed {}: a junction at {j} is {d} patches from another (spacing {spacing})",
+                        run.seed
+                    );
+                    closest = closest.min(d);
+                    near += (d <= spacing + 2) as u32;
+                }
+            }
+        }
+        println!(
+            "junction spacing: seed {} closest {closest}, spacing {spacing}",
+            run.seed
+        );
+    }
+    assert!(near > 10, "junctions come close to the limit: {near}");
+}
+
+#[test]
+fn road_density_around_a_new_segment_stays_under_the_maximum() {
+    let worst = worst_per_city(
+        "road density",
+        |r| r.segments.iter().map(|s| s.road_density).collect(),
+        |p| p.max_road_density,
+    );
+    for (w, lim) in &worst {
+        assert!(w <= lim, "density {w} over {lim}");
+    }
+    assert!(worst.iter().any(|(w, lim)| *w > 0.7 * lim), "{worst:?}");
+}
+
+#[test]
+fn no_segment_detours_more_than_the_maximum() {
+    let worst = worst_per_city(
+        "detour",
+        |r| r.segments.iter().map(|s| s.detour).collect(),
+        |p| p.max_detour,
+    );
+    for (w, lim) in &worst {
+        assert!(w <= lim, "detour {w} over {lim}");
+    }
+}
+
+#[test]
+fn no_segment_is_longer_than_the_maximum() {
+    let worst = worst_per_city(
+        "segment length",
+        |r| r.segments.iter().map(|s| s.patches.len() as f32).collect(),
+        |p| p.max_segment_length as f32,
+    );
+    for (w, lim) in &worst {
+        assert!(w <= lim, "a segment of {w} patches, limit {lim}");
+    }
+    assert!(
+        worst.iter().any(|(w, lim)| w == lim),
+        "the cap is reached: {worst:?}"
+    );
+}
+
+#[test]
+fn extenders_start_only_on_unserviced_land_within_their_roam_distance() {
+    for run in journaled() {
+        let ext: Vec<&SegmentRecord> = run
+            .segments
+            .iter()
+            .filter(|s| s.builder == AgentKind::Extender)
+            .collect();
+        assert!(
+            ext.len() > 10,
+            "seed {}: {} extender segments",
+            run.seed,
+            ext.len()
+        );
+        let service = run.params.service_distance as u16;
+        let roam = run.params.extender_roam_distance as u16;
+        let nearest = ext.iter().map(|s| s.start_road_distance).min().unwrap();
+        let farthest = ext
+            .iter()
+            .map(|s| s.start_developed_distance)
+            .max()
+            .unwrap();
+        println!(
+            "extenders: seed {} nearest start {nearest} patches from a road (must exceed {service}), farthest {farthest} from development (at most {roam})",
+            run.seed
+        );
+        for s in &ext {
+            assert!(
+                s.start_road_distance > service && s.start_road_distance != UNSTAMPED,
+                "seed {}: an extender started {} patches from a road at {}",
+                run.seed,
+                s.start_road_distance,
+                s.agent_at
+            );
+            assert!(
+                s.start_developed_distance <= roam,
+                "roamed {} from development",
+                s.start_developed_distance
+            );
+        }
+    }
+}
+
+#[test]
+fn every_building_raises_the_value_of_its_plot_and_stands_near_a_road() {
+    for run in journaled() {
+        assert!(
+            run.buildings.len() > 1000,
+            "seed {}: {} buildings",
+            run.seed,
+            run.buildings.len()
+        );
+        let gain = run
+            .buildings
+            .iter()
+            .map(|b| b.value_after - b.value_before)
+            .fold(f32::MAX, f32::min);
+        let farthest = run.buildings.iter().map(|b| b.farthest_road).max().unwrap();
+        println!(
+            "buildings: seed {} {} commits, smallest value gain {gain:.4}, farthest {farthest} patches from a road (roam {})",
+            run.seed,
+            run.buildings.len(),
+            run.params.developer_roam_distance
+        );
+        assert!(gain > 0.0, "a commit that did not raise value");
+        assert!(farthest as u32 <= run.params.developer_roam_distance);
+    }
+}
