@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use crate::cli::{CliError, city_app_from_level};
 use crate::io::level::{GeneratedTerrain, Level, TerrainSource};
-use crate::render::geometry;
+use crate::scene::geometry;
 use crate::sim::agents::AgentCounts;
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;

@@ -13,7 +13,7 @@ use crate::io::level::{Level, LevelError};
 use crate::io::map::write_map;
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
-use crate::sim::setup::{CityLayout, found_city};
+use crate::sim::setup::CityLayout;
 use crate::sim::stats::{CityStats, StatsHistory, StatsRow, row_now};
 use crate::sim::{SimClock, headless_app, step};
 
@@ -180,9 +180,10 @@ pub enum CliError {
     /// The command needs something this build lacks.
     #[error("{0}")]
     Unsupported(String),
-    /// Rendering failed.
-    #[error("rendering failed: {0}")]
-    Render(String),
+    /// The game or an offscreen shot failed.
+    #[cfg(feature = "gui")]
+    #[error(transparent)]
+    Render(#[from] crate::render::RenderError),
     /// A world file could not be read or written.
     #[error(transparent)]
     Save(#[from] crate::io::save::SaveError),
@@ -208,23 +209,9 @@ pub fn city_app_from_level(
     threads: Option<usize>,
 ) -> Result<App, CliError> {
     let mut app = headless_app(threads);
-    found_level_city(app.world_mut(), level, path)?;
+    crate::io::level::found_level_city(app.world_mut(), level, path)?;
     app.insert_resource(crate::io::save::LevelSource(Some(path.to_path_buf())));
     Ok(app)
-}
-
-/// Founds `level`'s city in `world`; a refusal names the level file `path`.
-pub fn found_level_city(
-    world: &mut bevy::prelude::World,
-    level: &Level,
-    path: &Path,
-) -> Result<(), CliError> {
-    found_city(world, level).map_err(|message| {
-        CliError::Level(LevelError::Invalid {
-            path: path.to_path_buf(),
-            message,
-        })
-    })
 }
 
 /// `sprawl shot`: renders the grown city offscreen (needs the `gui` feature).
@@ -246,15 +233,16 @@ pub fn shot(args: &ShotArgs) -> Result<(), CliError> {
             view,
             seed: args.seed,
             overlay: match args.overlay {
-                OverlayArg::None => crate::render::geometry::Overlay::None,
-                OverlayArg::Value => crate::render::geometry::Overlay::LandValue,
-                OverlayArg::RoadDistance => crate::render::geometry::Overlay::RoadDistance,
-                OverlayArg::Density => crate::render::geometry::Overlay::Density,
-                OverlayArg::Elevation => crate::render::geometry::Overlay::Elevation,
-                OverlayArg::Zones => crate::render::geometry::Overlay::Zones,
+                OverlayArg::None => crate::scene::geometry::Overlay::None,
+                OverlayArg::Value => crate::scene::geometry::Overlay::LandValue,
+                OverlayArg::RoadDistance => crate::scene::geometry::Overlay::RoadDistance,
+                OverlayArg::Density => crate::scene::geometry::Overlay::Density,
+                OverlayArg::Elevation => crate::scene::geometry::Overlay::Elevation,
+                OverlayArg::Zones => crate::scene::geometry::Overlay::Zones,
             },
             show_buildings: !args.hide_buildings,
         })
+        .map_err(CliError::from)
     }
     #[cfg(not(feature = "gui"))]
     {

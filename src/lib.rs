@@ -12,6 +12,7 @@ pub mod cli;
 pub mod game;
 pub mod io;
 pub mod render;
+pub mod scene;
 pub mod sim;
 #[cfg(feature = "gui")]
 pub mod ui;

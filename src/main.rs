@@ -31,5 +31,6 @@ fn open_game(cli: &Cli) -> Result<(), CliError> {
         &cli.level,
         cli.quit_after_secs,
         cli.screenshot_on_quit.clone(),
-    )
+    )?;
+    Ok(())
 }

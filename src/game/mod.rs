@@ -12,12 +12,11 @@ use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy_egui::EguiPlugin;
 
-use crate::cli::CliError;
 use crate::io::atomic::write_atomic;
 use crate::io::level::Level;
 use crate::io::map::encode_png;
-use crate::render::CityViewPlugin;
 use crate::render::camera::{self, OverseerCamera};
+use crate::render::{CityViewPlugin, RenderError};
 use crate::sim::{SimClock, SimPlugin};
 
 /// Everything the game adds on top of the simulation and the city view.
@@ -151,7 +150,7 @@ pub enum GameWindow {
 
 /// The game app on `level`: window, simulation, city view, overseer UI and
 /// game controls, with the city founded. `level_path` names it in errors.
-pub fn game_app(level: &Level, level_path: &Path, window: GameWindow) -> Result<App, CliError> {
+pub fn game_app(level: &Level, level_path: &Path, window: GameWindow) -> Result<App, RenderError> {
     let mut app = App::new();
     let primary = Window {
         title: format!("Sprawl: {}", level.name),
@@ -202,7 +201,7 @@ pub fn game_app(level: &Level, level_path: &Path, window: GameWindow) -> Result<
             screenshot_on_quit,
         },
     ));
-    crate::cli::found_level_city(app.world_mut(), level, level_path)?;
+    crate::io::level::found_level_city(app.world_mut(), level, level_path)?;
     app.insert_resource(crate::io::save::LevelSource(Some(level_path.to_path_buf())));
     Ok(app)
 }
@@ -212,7 +211,7 @@ pub fn run_game(
     level_path: &Path,
     quit_after_secs: Option<f64>,
     screenshot_on_quit: Option<PathBuf>,
-) -> Result<(), CliError> {
+) -> Result<(), RenderError> {
     let level = Level::load(level_path)?;
     let mut app = game_app(
         &level,
@@ -224,7 +223,7 @@ pub fn run_game(
     )?;
     match app.run() {
         AppExit::Success => Ok(()),
-        AppExit::Error(code) => Err(CliError::Render(format!(
+        AppExit::Error(code) => Err(RenderError::Failed(format!(
             "the game exited with code {code}"
         ))),
     }

@@ -7,7 +7,7 @@ use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
 use bevy_egui::input::EguiWantsInput;
 
-use crate::render::geometry::{corner_height, world_height};
+use crate::scene::geometry::{corner_height, world_height};
 use crate::sim::grid::PatchGrid;
 use crate::sim::setup::{CityEpoch, CityLayout};
 

@@ -12,7 +12,7 @@ use bevy::light::CascadeShadowConfigBuilder;
 use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 
-use crate::render::geometry::{self, MeshData, Overlay, world_height};
+use crate::scene::geometry::{self, MeshData, Overlay, world_height};
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
 use crate::sim::setup::{CityEpoch, CityLayout};

@@ -14,13 +14,13 @@ use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy::window::ExitCondition;
 use bevy::winit::WinitPlugin;
 
-use crate::cli::CliError;
 use crate::io::atomic::write_atomic;
 use crate::io::level::Level;
 use crate::io::map::encode_png;
 use crate::render::CityViewPlugin;
+use crate::render::RenderError;
 use crate::render::city::{CityScene, scene_ready};
-use crate::render::geometry::{corner_height, world_height};
+use crate::scene::geometry::{corner_height, world_height};
 use crate::sim::grid::PatchGrid;
 use crate::sim::{SimPaused, SimPlugin, step};
 
@@ -51,7 +51,7 @@ pub struct ShotRequest {
     /// Seed override.
     pub seed: Option<u64>,
     /// What the terrain is coloured by.
-    pub overlay: crate::render::geometry::Overlay,
+    pub overlay: crate::scene::geometry::Overlay,
     /// Whether buildings and roads are drawn.
     pub show_buildings: bool,
 }
@@ -62,13 +62,13 @@ const WARM_UP_FRAMES: u32 = 5;
 const CAPTURE_TIMEOUT_FRAMES: u32 = 240;
 
 /// Grows the city, renders it offscreen and writes the PNG atomically.
-pub fn shot(req: &ShotRequest) -> Result<(), CliError> {
+pub fn shot(req: &ShotRequest) -> Result<(), RenderError> {
     let mut level = Level::load(&req.level)?;
     if let Some(s) = req.seed {
         level.seed = s;
     }
     let mut app = render_app();
-    crate::cli::found_level_city(app.world_mut(), &level, &req.level)?;
+    crate::io::level::found_level_city(app.world_mut(), &level, &req.level)?;
     step(&mut app, req.ticks);
     // From here on frames only render: no tick may sneak in between them.
     app.world_mut().resource_mut::<SimPaused>().0 = true;
@@ -79,7 +79,7 @@ pub fn shot(req: &ShotRequest) -> Result<(), CliError> {
     let image = render_view(&mut app, req.size, req.view)?;
     let rgb = image
         .try_into_dynamic()
-        .map_err(|e| CliError::Render(format!("captured image has an unexpected format: {e}")))?
+        .map_err(|e| RenderError::Failed(format!("captured image has an unexpected format: {e}")))?
         .to_rgb8();
     write_atomic(&req.out, &encode_png(&rgb))?;
     Ok(())
@@ -112,7 +112,7 @@ pub fn render_app() -> App {
 }
 
 /// Renders the app's city from `view` into an image of `size` pixels.
-pub fn render_view(app: &mut App, size: (u32, u32), view: ShotView) -> Result<Image, CliError> {
+pub fn render_view(app: &mut App, size: (u32, u32), view: ShotView) -> Result<Image, RenderError> {
     let mut target = Image::new_target_texture(size.0, size.1, TextureFormat::Rgba8UnormSrgb, None);
     target.asset_usage = RenderAssetUsages::RENDER_WORLD;
     let handle = app.world_mut().resource_mut::<Assets<Image>>().add(target);
@@ -131,7 +131,7 @@ pub fn render_view(app: &mut App, size: (u32, u32), view: ShotView) -> Result<Im
         app.update();
         frames += 1;
         if frames > CAPTURE_TIMEOUT_FRAMES {
-            return Err(CliError::Render(
+            return Err(RenderError::Failed(
                 "the city scene never finished building".into(),
             ));
         }
@@ -149,7 +149,7 @@ pub fn render_view(app: &mut App, size: (u32, u32), view: ShotView) -> Result<Im
             return Ok(image);
         }
     }
-    Err(CliError::Render(
+    Err(RenderError::Failed(
         "the GPU never returned the screenshot".into(),
     ))
 }
@@ -201,9 +201,9 @@ pub fn view_transform(grid: &PatchGrid, view: ShotView, aspect: f32) -> Transfor
 }
 
 /// Checks an output path for `sprawl shot` has a folder that exists.
-pub fn check_out_path(path: &Path) -> Result<(), CliError> {
+pub fn check_out_path(path: &Path) -> Result<(), RenderError> {
     match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => Err(CliError::OutDir {
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => Err(RenderError::OutDir {
             path: dir.to_path_buf(),
             source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder"),
         }),

@@ -5,6 +5,7 @@ pub mod agents;
 pub mod developers;
 pub mod grid;
 pub mod journal;
+pub mod level;
 pub mod metrics;
 pub mod params;
 pub mod pathfind;

@@ -7,9 +7,9 @@ use bevy::math::IVec2;
 use bevy::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::io::level::{Area, Level};
 use crate::sim::agents::{AgentCounts, AgentId, AgentRegistry};
 use crate::sim::grid::{PatchGrid, RoadClass};
+use crate::sim::level::{Area, Level};
 use crate::sim::roads::{lay_road, style_at};
 use crate::sim::schedule::SimClock;
 use crate::sim::stats::{CityStats, StatsHistory};

@@ -3,13 +3,11 @@
 //! Runs once when a city is founded; it is the only code allowed to touch
 //! every patch, because it creates them.
 
-use std::path::Path;
-
 use bevy::math::IVec2;
 use noise::{Fbm, MultiFractal, NoiseFn, Perlin};
 
-use crate::io::level::{Edge, GeneratedTerrain, HeightmapTerrain, River, TerrainSource};
 use crate::sim::grid::PatchGrid;
+use crate::sim::level::{Edge, GeneratedTerrain, HeightmapTerrain, River, TerrainSource};
 
 /// Terrain heights normalised to 0..1, row-major, plus what 1.0 means in metres.
 pub struct Heightfield {
@@ -125,9 +123,21 @@ fn carve_river(h: &mut [f32], width: u32, height: u32, river: &River, water: f32
 }
 
 fn heightmap(hm: &HeightmapTerrain, width: u32, height: u32) -> Result<Heightfield, String> {
-    let image = load_gray16(&hm.path)?;
-    let (iw, ih) = image.dimensions();
-    let sample = |x: u32, y: u32| image.get_pixel(x.min(iw - 1), y.min(ih - 1)).0[0] as f32;
+    let image = hm.samples.as_ref().ok_or_else(|| {
+        format!(
+            "heightmap {} has not been read (levels with heightmaps are loaded by io::level)",
+            hm.path.display()
+        )
+    })?;
+    let (iw, ih) = (image.width, image.height);
+    if iw == 0 || ih == 0 || image.pixels.len() != (iw as usize) * (ih as usize) {
+        return Err(format!(
+            "heightmap {}: image has no pixels",
+            hm.path.display()
+        ));
+    }
+    let sample =
+        |x: u32, y: u32| image.pixels[(y.min(ih - 1) * iw + x.min(iw - 1)) as usize] as f32;
     let mut heights = Vec::with_capacity((width * height) as usize);
     for y in 0..height {
         for x in 0..width {
@@ -146,17 +156,6 @@ fn heightmap(hm: &HeightmapTerrain, width: u32, height: u32) -> Result<Heightfie
         water_level: hm.water_level,
         relief: hm.relief,
     })
-}
-
-fn load_gray16(path: &Path) -> Result<image::ImageBuffer<image::Luma<u16>, Vec<u16>>, String> {
-    let name = path.display();
-    let bytes = std::fs::read(path).map_err(|e| format!("heightmap {name}: cannot read: {e}"))?;
-    let image = image::load_from_memory(&bytes)
-        .map_err(|e| format!("heightmap {name}: not a readable image: {e}"))?;
-    if image.width() == 0 || image.height() == 0 {
-        return Err(format!("heightmap {name}: image has no pixels"));
-    }
-    Ok(image.to_luma16())
 }
 
 /// Mean elevation of the land patches within `radius` of `centre` (used as the city's first mean).

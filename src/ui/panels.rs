@@ -9,7 +9,7 @@ use egui_plot::{Legend, Line, Plot, PlotPoint, PlotPoints};
 use crate::game::time::{MeasuredRate, SPEEDS, SimSpeed};
 use crate::io::level::{GeneratedTerrain, Level, TerrainSource};
 use crate::render::city::ViewSettings;
-use crate::render::geometry::Overlay;
+use crate::scene::geometry::Overlay;
 use crate::sim::grid::{LandUse, PatchGrid};
 use crate::sim::params::{ParamGroup, ParamSlot, SimParams};
 use crate::sim::setup::{CityEpoch, CityLayout};

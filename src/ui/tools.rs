@@ -9,7 +9,7 @@ use bevy_egui::input::EguiWantsInput;
 
 use crate::render::camera::{CameraInputLock, OverseerCamera, ground_under};
 use crate::render::city::CityScene;
-use crate::render::geometry::{corner_height, world_height};
+use crate::scene::geometry::{corner_height, world_height};
 use crate::sim::grid::{LandUse, PatchGrid, Zone};
 use crate::sim::params::RoadStyle;
 use crate::sim::setup::CityLayout;

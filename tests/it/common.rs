@@ -47,3 +47,24 @@ pub fn grid(app: &App) -> &PatchGrid {
 pub fn layout(app: &App) -> &CityLayout {
     app.world().resource::<CityLayout>()
 }
+
+/// A grown city kept for every test that only reads it.
+pub struct Grown {
+    /// The grid.
+    pub grid: PatchGrid,
+    /// Running totals.
+    pub stats: sprawl::sim::stats::CityStats,
+}
+
+/// [`small_level`] grown 1500 ticks, computed once per test binary.
+pub fn small_city() -> &'static Grown {
+    static CITY: std::sync::OnceLock<Grown> = std::sync::OnceLock::new();
+    CITY.get_or_init(|| {
+        let app = grow(&small_level(), 1500);
+        let world = app.world();
+        Grown {
+            grid: world.resource::<PatchGrid>().clone(),
+            stats: world.resource::<sprawl::sim::stats::CityStats>().clone(),
+        }
+    })
+}

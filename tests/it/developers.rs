@@ -11,8 +11,7 @@ use crate::common::{grid, grow, layout, small_level};
 
 #[test]
 fn nothing_is_built_on_water_or_roads() {
-    let app = grow(&small_level(), 1500);
-    let g = grid(&app);
+    let g = &crate::common::small_city().grid;
     let mut built = 0;
     let mut wet = 0;
     for i in 0..g.len() {
@@ -131,9 +130,8 @@ fn the_city_keeps_growing_and_stays_on_the_map() {
 
 #[test]
 fn running_totals_match_the_map() {
-    let app = grow(&small_level(), 1200);
-    let g = grid(&app);
-    let stats = app.world().resource::<CityStats>();
+    let city = crate::common::small_city();
+    let (g, stats) = (&city.grid, &city.stats);
     for kind in LandUse::BUILT {
         let k = kind as usize;
         let patches = g.land_use.iter().filter(|u| **u == kind).count() as u32;

@@ -1,7 +1,7 @@
 //! The 3D view's plain geometry: blocks per plot, strips per road patch,
 //! heights from density, and chunk dirt marks that follow the simulation.
 
-use sprawl::render::geometry::{all_chunks, building_height, chunk_mesh, terrain_mesh};
+use sprawl::scene::geometry::{all_chunks, building_height, chunk_mesh, terrain_mesh};
 use sprawl::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
 
 use crate::common::{grow, small_level};

@@ -148,13 +148,13 @@ fn heightmap_that_is_not_an_image_is_refused() {
         "(terrain: Heightmap((path: \"fake.png\", water_level: 0.3)))",
     )
     .unwrap();
-    let level = Level::load(&level_path).unwrap();
-    let mut app = sprawl::sim::headless_app(Some(1));
-    let e = sprawl::sim::setup::found_city(app.world_mut(), &level).unwrap_err();
+    // Refused when the level is read, before any city is founded.
+    let e = Level::load(&level_path).unwrap_err().to_string();
     assert!(
-        e.contains("fake.png") && e.contains("not a readable image"),
+        e.contains("level.ron") && e.contains("fake.png") && e.contains("not a readable image"),
         "{e}"
     );
+    assert!(!e.contains('\n'), "{e}");
 }
 
 #[test]

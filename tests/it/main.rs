@@ -2,6 +2,7 @@
 //! Each grows cities headless with the same plugin the game and CLI use and
 //! checks the behaviour the paper describes, with numbers.
 
+mod architecture;
 mod cli;
 mod common;
 mod constraints;

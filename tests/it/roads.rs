@@ -3,15 +3,13 @@
 
 use sprawl::sim::metrics::{network_shape, off_grid_fraction};
 use sprawl::sim::params::RoadStyle;
-use sprawl::sim::stats::CityStats;
 
 use crate::common::{grid, grow, layout, small_level};
 
 #[test]
 fn roads_form_one_network_grown_from_the_seed() {
-    let level = small_level();
-    let app = grow(&level, 1500);
-    let g = grid(&app);
+    let city = crate::common::small_city();
+    let g = &city.grid;
     let shape = network_shape(g);
     let seed = g.index(bevy::math::IVec2::new(64, 64));
     assert!(g.is_road(seed), "the seed patch carries the first road");
@@ -21,7 +19,7 @@ fn roads_form_one_network_grown_from_the_seed() {
         shape.patches
     );
     assert_eq!(shape.components, 1, "one connected network: {shape:?}");
-    let stats = app.world().resource::<CityStats>();
+    let stats = &city.stats;
     assert!(
         stats.extender_segments > 10,
         "extenders laid {} segments",

@@ -3,7 +3,7 @@
 
 use bevy::math::{Dir3, IVec2, Ray3d, Vec3};
 use sprawl::render::camera::{clamp_to_world, ground_under};
-use sprawl::render::geometry::corner_height;
+use sprawl::scene::geometry::corner_height;
 use sprawl::sim::grid::PatchGrid;
 use sprawl::sim::setup::CityLayout;
 use sprawl::ui::tools::ray_to_patch;

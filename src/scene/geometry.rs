@@ -7,7 +7,7 @@
 
 use bevy::math::{IVec2, Vec3};
 
-use crate::io::map::{
+use crate::scene::palette::{
     LAND_HIGH, LAND_LOW, PRIMARY_ROAD, ROAD, WATER_DEEP, WATER_SHALLOW, building_colour,
 };
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, RoadClass};
