@@ -46,6 +46,8 @@ pub enum Command {
     Shot(ShotArgs),
     /// Grow a large city and measure simulation speed, memory and mesh building.
     Bench(crate::bench::BenchArgs),
+    /// Grow one city per seed in parallel processes and summarise their figures.
+    Batch(crate::batch::BatchArgs),
 }
 
 /// Arguments of `sprawl shot`.
@@ -144,6 +146,9 @@ pub struct RunArgs {
     /// Seed of the agents' random streams; overrides the level's seed.
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
+    /// Seed of a generated terrain; overrides the level's terrain seed.
+    #[arg(long, value_name = "T", conflicts_with = "load")]
+    pub terrain_seed: Option<u32>,
     /// Write a stats.csv row every M ticks.
     #[arg(long, value_name = "M", default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
     pub stats_every: u32,
@@ -267,7 +272,24 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             }
             app
         }
-        (None, Some(level)) => city_app(level, args.seed, threads)?,
+        (None, Some(level)) => {
+            let mut loaded = Level::load(level)?;
+            if let Some(s) = args.seed {
+                loaded.seed = s;
+            }
+            if let Some(t) = args.terrain_seed {
+                match &mut loaded.terrain {
+                    crate::io::level::TerrainSource::Generated(g) => g.seed = t,
+                    _ => {
+                        return Err(CliError::Unsupported(format!(
+                            "--terrain-seed {t} needs a level with generated terrain; {} has a heightmap",
+                            level.display()
+                        )));
+                    }
+                }
+            }
+            city_app_from_level(&loaded, level, threads)?
+        }
         (None, None) => unreachable!("clap requires --level or --load"),
     };
     if let Some(seed) = args.seed.filter(|_| args.load.is_some()) {

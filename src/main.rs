@@ -9,6 +9,7 @@ fn main() {
         Some(Command::Run(args)) => run(args),
         Some(Command::Shot(args)) => shot(args),
         Some(Command::Bench(args)) => sprawl::bench::bench(args),
+        Some(Command::Batch(args)) => sprawl::batch::batch(args),
         None => open_game(&cli),
     };
     if let Err(e) = result {

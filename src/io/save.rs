@@ -126,6 +126,10 @@ pub struct WorldSave {
     pub width: u32,
     /// Grid height.
     pub height: u32,
+    /// Version of the model's rules the world grew under
+    /// ([`crate::sim::MODEL_VERSION`]); files without it grew under version 1.
+    #[serde(default = "model_version_one")]
+    pub model_version: u32,
     /// Level file the city was founded from, if known.
     pub level_path: Option<PathBuf>,
     /// Simulation clock.
@@ -219,6 +223,10 @@ fn plain<S: serde::Serializer>(v: &Option<String>, s: S) -> Result<S::Ok, S::Err
     s.serialize_str(v.as_deref().unwrap_or_default())
 }
 
+fn model_version_one() -> u32 {
+    1
+}
+
 /// Reads a plain string into `Some` (layer fields are optional by version).
 fn some<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, D::Error> {
     String::deserialize(d).map(Some)
@@ -309,6 +317,7 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
         version: FORMAT_VERSION,
         width: grid.width(),
         height: grid.height(),
+        model_version: crate::sim::MODEL_VERSION,
         level_path: world
             .get_resource::<LevelSource>()
             .and_then(|l| l.0.clone()),
@@ -907,11 +916,18 @@ pub fn load_into(
         notes.insert(
             0,
             format!(
-                "{} is a version {} world file: it was read exactly and will be saved as version {FORMAT_VERSION}; the model has changed since (roads keep the slope limit on their first and last step), so it does not continue exactly as it would have",
+                "{} is a version {} world file: it was read exactly and will be saved as version {FORMAT_VERSION}",
                 path.display(),
                 save.version
             ),
         );
+    }
+    if save.model_version != crate::sim::MODEL_VERSION {
+        notes.push(format!(
+            "this world grew under model version {}; this Sprawl runs model version {} (see MODEL_VERSION), so it continues under the current rules and does not continue exactly as it would have",
+            save.model_version,
+            crate::sim::MODEL_VERSION
+        ));
     }
     // Version 1 histories kept no sample count: every row was kept.
     save.history.samples = save.history.samples.max(save.history.rows.len() as u64);

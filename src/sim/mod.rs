@@ -21,6 +21,62 @@ use bevy::prelude::*;
 
 pub use schedule::{SimClock, SimPaused, SimSystems};
 
+/// Version of the model's rules: what a tick does. It changes whenever the
+/// tick's semantics change, so that a world saved under other rules says so
+/// when it is loaded, and the golden digests of the shipped levels
+/// (`tests/it/golden.rs`) are bumped on purpose, never by accident.
+///
+/// 1. The rules of the first sessions (saves of format version 1).
+/// 2. Roads keep the slope limit on the first step off a connector's road
+///    and on the last step onto the network; values are computed when shown
+///    (no value layer); the mean value is sampled; demolished plot ids are
+///    reused; the rules the paper does not state are parameters.
+pub const MODEL_VERSION: u32 = 2;
+
+/// A 64-bit digest of the whole world state that a tick can change: every
+/// grid layer and the plot list, the clock, the running totals, and every
+/// agent (id, kind, position, random stream). Same world, same digest, on
+/// any platform.
+pub fn world_digest(world: &mut World) -> u64 {
+    use crate::sim::agents::{AgentId, AgentRng, Developer, Extender, Position, kind_of};
+    let mut h = grid::Fnv64::new();
+    if let Some(g) = world.get_resource::<grid::PatchGrid>() {
+        h.write_u64(g.digest());
+    }
+    if let Some(c) = world.get_resource::<SimClock>() {
+        h.write_u32(c.tick);
+    }
+    if let Some(s) = world.get_resource::<stats::CityStats>() {
+        let text = format!("{s:?}");
+        text.bytes().for_each(|b| h.write_u8(b));
+    }
+    let mut agents: Vec<(u64, u8, IVec2, u128, u64)> = world
+        .query::<(
+            &AgentId,
+            &Position,
+            &AgentRng,
+            Option<&Developer>,
+            Option<&Extender>,
+        )>()
+        .iter(world)
+        .map(|(id, p, rng, d, e)| {
+            let (word, stream) = (rng.0.get_word_pos(), rng.0.get_stream());
+            (id.0, kind_of(d, e) as u8, p.0, word, stream)
+        })
+        .collect();
+    agents.sort_by_key(|a| a.0);
+    for (id, kind, p, word, stream) in agents {
+        h.write_u64(id);
+        h.write_u8(kind);
+        h.write_u32(p.x as u32);
+        h.write_u32(p.y as u32);
+        h.write_u64(word as u64);
+        h.write_u64((word >> 64) as u64);
+        h.write_u64(stream);
+    }
+    h.finish()
+}
+
 /// Registers every rule set of the simulation in `FixedUpdate`.
 ///
 /// The plugin adds no city: call [`setup::found_city`] (or load a save) to

@@ -88,7 +88,7 @@ impl ValueContext<'_> {
         let water = if water_d == UNSTAMPED {
             0.0
         } else {
-            w.water * 0.5f32.powf(water_d as f32 / w.water_falloff)
+            w.water * libm::powf(0.5, water_d as f32 / w.water_falloff)
         };
         let relief = self.layout.relief.max(1e-3);
         let preferred = self.city_elevation + w.elevation_preference * relief;

@@ -115,7 +115,8 @@ impl Stroke {
                 PaintTool::Honey { kind, strength } => {
                     if let Some(h) = Zone::honey_index(kind) {
                         // Soft edges: full strength in the middle, fading out at the rim.
-                        let falloff = 1.0 - (d / radius.max(1.0)).powi(2) * 0.6;
+                        let t = d / radius.max(1.0);
+                        let falloff = 1.0 - t * t * 0.6;
                         new.honey[h] = new.honey[h].max((strength as f32 * falloff) as u8);
                     }
                 }

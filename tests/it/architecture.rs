@@ -89,3 +89,41 @@ fn the_scene_geometry_uses_only_the_model() {
     );
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
+
+#[test]
+fn the_model_calls_no_platform_dependent_float_functions() {
+    // powf, exp, ln, sin and the like come from the platform's libm and may
+    // differ between x86_64 and aarch64; the model uses the pinned `libm`
+    // crate (or integer arithmetic). sqrt, floor, ceil, round and abs are
+    // exactly rounded everywhere and allowed.
+    let files = sources("src/sim");
+    let bad = offences(
+        &files,
+        &[
+            ".powf(",
+            ".powi(",
+            ".exp(",
+            ".exp2(",
+            ".exp_m1(",
+            ".ln(",
+            ".ln_1p(",
+            ".log(",
+            ".log2(",
+            ".log10(",
+            ".sin(",
+            ".cos(",
+            ".tan(",
+            ".asin(",
+            ".acos(",
+            ".atan(",
+            ".atan2(",
+            ".sinh(",
+            ".cosh(",
+            ".tanh(",
+            ".cbrt(",
+            ".hypot(",
+            ".sin_cos(",
+        ],
+    );
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}

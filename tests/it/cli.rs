@@ -230,3 +230,167 @@ fn stats_csv_keeps_every_row_while_the_saved_history_is_thinned() {
         "{kept}"
     );
 }
+
+#[test]
+fn batch_grows_one_city_per_seed_and_shards_merge_into_the_same_summary() {
+    let out = out_dir("batch");
+    let level = out.with_extension("ron");
+    std::fs::write(
+        &level,
+        "(size: (64, 64), city_seeds: [(32, 32)], terrain: Generated((water_level: 0.15)))",
+    )
+    .unwrap();
+    let run = |args: &[&str]| {
+        let result = sprawl().arg("batch").args(args).output().unwrap();
+        assert!(
+            result.status.success(),
+            "{}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+    };
+    let l = level.to_str().unwrap();
+    let whole = out.join("whole");
+    let common = [
+        "--level",
+        l,
+        "--seeds",
+        "3..6",
+        "--ticks",
+        "300",
+        "--terrain-seeds",
+    ];
+    run(&[
+        &common[..],
+        &["--jobs", "2", "--out", whole.to_str().unwrap()],
+    ]
+    .concat());
+    let summary = std::fs::read_to_string(whole.join("summary.csv")).unwrap();
+    let lines: Vec<&str> = summary.lines().collect();
+    assert!(lines[0].starts_with("seed,terrain_seed,tick,road_patches,"));
+    let seeds: Vec<&str> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(seeds, ["3", "4", "5", "6", "mean", "sd", "p10", "p90"]);
+    // Each city is exactly the one `sprawl run` grows with that seed.
+    let single = out.join("single");
+    let result = sprawl()
+        .args([
+            "run",
+            "--quiet",
+            "--level",
+            l,
+            "--seed",
+            "5",
+            "--terrain-seed",
+            "5",
+        ])
+        .args(["--ticks", "300", "--stats-every", "100", "--out"])
+        .arg(&single)
+        .output()
+        .unwrap();
+    assert!(result.status.success());
+    assert_eq!(
+        std::fs::read(single.join("world.ron")).unwrap(),
+        std::fs::read(whole.join("seed-5/world.ron")).unwrap()
+    );
+    // The figures' mean matches the seed rows.
+    let column = |k: usize| -> Vec<f64> {
+        lines[1..5]
+            .iter()
+            .map(|l| l.split(',').nth(k).unwrap().parse().unwrap())
+            .collect()
+    };
+    let roads = column(3);
+    let mean: f64 = lines[5].split(',').nth(3).unwrap().parse().unwrap();
+    assert!(
+        (mean - roads.iter().sum::<f64>() / 4.0).abs() < 1e-3,
+        "{mean} vs {roads:?}"
+    );
+    // Two shards, merged, give the same summary.
+    for i in 0..2 {
+        let shard = format!("{i}/2");
+        let dir = out.join(format!("shard-{i}"));
+        run(&[
+            &common[..],
+            &["--shard", &shard, "--out", dir.to_str().unwrap()],
+        ]
+        .concat());
+    }
+    let merged = out.join("merged");
+    run(&[
+        "--merge",
+        out.join("shard-0").to_str().unwrap(),
+        out.join("shard-1").to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        std::fs::read_to_string(merged.join("summary.csv")).unwrap(),
+        summary,
+        "merged shards equal the whole batch"
+    );
+    assert!(out.join("shard-0/seed-3").is_dir() && out.join("shard-1/seed-4").is_dir());
+    assert!(
+        !out.join("shard-0/seed-4").exists(),
+        "a shard runs only its own seeds"
+    );
+}
+
+#[test]
+fn batch_refuses_bad_input_in_one_line() {
+    for (args, expect) in [
+        (
+            vec![
+                "--level",
+                "levels/default.ron",
+                "--seeds",
+                "5..1",
+                "--ticks",
+                "10",
+            ],
+            "must run upwards",
+        ),
+        (
+            vec![
+                "--level",
+                "levels/default.ron",
+                "--seeds",
+                "1..2",
+                "--ticks",
+                "10",
+                "--shard",
+                "2/2",
+            ],
+            "0 <= I < N",
+        ),
+        (
+            vec![
+                "--level",
+                "levels/heightmap.ron",
+                "--seeds",
+                "1..2",
+                "--ticks",
+                "10",
+                "--terrain-seeds",
+            ],
+            "needs a level with generated terrain",
+        ),
+        (
+            vec!["--merge", "/nonexistent/sprawl-dir"],
+            "cannot read folder",
+        ),
+    ] {
+        let out = out_dir("batch-bad");
+        let result = sprawl()
+            .arg("batch")
+            .args(&args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert!(!result.status.success(), "{args:?}");
+        assert!(stderr.contains(expect), "{args:?}: {stderr}");
+    }
+}

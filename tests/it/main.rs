@@ -10,6 +10,7 @@ mod determinism;
 mod developers;
 mod fuzz;
 mod geometry;
+mod golden;
 #[cfg(feature = "gui")]
 mod input;
 mod levels;

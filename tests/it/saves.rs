@@ -439,10 +439,10 @@ fn a_version_1_file_written_by_the_old_build_loads_exactly_and_runs_on() {
         let path = Path::new("tests/data").join(name);
         let mut app = headless_app(Some(1));
         let notes = sprawl::io::save::load_world(app.world_mut(), &path).unwrap();
-        assert_eq!(notes.len(), 1, "only the version note: {notes:?}");
-        assert!(notes[0].contains("version 1"), "{notes:?}");
+        assert_eq!(notes.len(), 2, "the format and model notes only: {notes:?}");
+        assert!(notes[0].contains("version 1 world file"), "{notes:?}");
         assert!(
-            notes[0].contains("does not continue"),
+            notes[1].contains("model version 1") && notes[1].contains("does not continue exactly"),
             "says the rules changed: {notes:?}"
         );
         // The derived layers recomputed on load matched the ones the old
