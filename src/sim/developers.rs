@@ -164,11 +164,12 @@ impl Site<'_> {
             && self.grid.is_buildable_land(i)
             && self.grid.zone[i].allows(kind)
             && self.grid.road_distance[i] as u32 <= self.params.developer_roam_distance
-            && !continues_dead_end(
-                self.grid,
-                p,
-                (self.params.service_distance + self.params.dead_end_corridor) as i32,
-            )
+            && !(self.params.dead_ends_kept_free
+                && continues_dead_end(
+                    self.grid,
+                    p,
+                    (self.params.service_distance + self.params.dead_end_corridor) as i32,
+                ))
             && !reserved_for_grid(self.grid, self.layout, self.params, p)
     }
 

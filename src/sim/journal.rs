@@ -28,6 +28,10 @@ pub struct SegmentRecord {
     pub agent_at: IVec2,
     /// Road-distance stamp of that patch (extenders start on unserviced land).
     pub start_road_distance: u16,
+    /// Euclidean distance (patches) from that patch to the nearest road
+    /// patch, found by scanning the road layer within [`JUNCTION_LOOKOUT`] + 4;
+    /// `None` if there is none that close.
+    pub start_nearest_road: Option<f32>,
     /// Developed-distance stamp of that patch (extenders stay near development).
     pub start_developed_distance: u16,
     /// The new road patches, in order.
@@ -37,14 +41,23 @@ pub struct SegmentRecord {
     /// Fraction of road patches in the road-density window around the
     /// segment's middle patch, counted from the road layer.
     pub road_density: f32,
-    /// New patches over the Manhattan distance between the segment's ends.
+    /// Steps of the road (from a connector's own patch or an extender's first
+    /// new patch, to the joined patch) over the Manhattan distance between
+    /// those ends.
     pub detour: f32,
     /// Steepest elevation change (metres, water at its surface) between two
     /// consecutive patches of the road: join, new patches, join.
     pub steepest_step: f32,
     /// Per join: Chebyshev distance to the nearest other intersection within
-    /// [`JUNCTION_LOOKOUT`], if any.
+    /// [`JUNCTION_LOOKOUT`], if any, before the segment was laid.
     pub nearest_junction: Vec<Option<i32>>,
+    /// The road patches near the segment and whether each was a junction
+    /// before it was laid (read by [`finish_segment`]).
+    pub before: Vec<(IVec2, bool)>,
+    /// Every junction the segment created, found on the grid after it was
+    /// laid, with the Chebyshev distance to the nearest other junction
+    /// within [`JUNCTION_LOOKOUT`] (new ones included), if any.
+    pub new_junctions: Vec<(IVec2, Option<i32>)>,
 }
 
 /// One committed building or densification.
@@ -110,13 +123,7 @@ pub fn measure_segment(grid: &PatchGrid, d: &SegmentDraft) -> SegmentRecord {
     // The density window is a full square: cells off the map count as not road.
     let side = (2 * d.density_radius + 1) as u32;
     let road_density = roads as f32 / (side * side) as f32;
-    let from = match d.builder {
-        AgentKind::Connector => d.joins[0],
-        _ => d.patches[0],
-    };
     let last = *d.joins.last().expect("a segment joins the network");
-    let span = (last - from).abs();
-    let detour = d.patches.len() as f32 / (span.x + span.y).max(1) as f32;
     let surface = |p: IVec2| grid.elevation[grid.index(p)].max(d.water_level);
     let mut chain: Vec<IVec2> = Vec::with_capacity(d.patches.len() + 2);
     if d.builder == AgentKind::Connector {
@@ -124,6 +131,22 @@ pub fn measure_segment(grid: &PatchGrid, d: &SegmentDraft) -> SegmentRecord {
     }
     chain.extend_from_slice(d.patches);
     chain.push(last);
+    let span = (chain[chain.len() - 1] - chain[0]).abs();
+    let detour = (chain.len() - 1) as f32 / (span.x + span.y).max(1) as f32;
+    let mut before: Vec<(IVec2, bool)> = Vec::new();
+    for &p in d.patches {
+        for q in std::iter::once(p).chain(crate::sim::grid::ORTHOGONAL.iter().map(|o| p + *o)) {
+            if grid.contains(q) && !before.iter().any(|(b, _)| *b == q) {
+                before.push((q, grid.is_intersection(q)));
+            }
+        }
+    }
+    let lookout = JUNCTION_LOOKOUT + 4;
+    let start_nearest_road = grid
+        .window(d.agent_at, lookout)
+        .filter(|q| grid.is_road_at(*q))
+        .map(|q| (q - d.agent_at).as_vec2().length())
+        .min_by(f32::total_cmp);
     let steepest_step = chain
         .windows(2)
         .map(|w| (surface(w[1]) - surface(w[0])).abs())
@@ -143,6 +166,7 @@ pub fn measure_segment(grid: &PatchGrid, d: &SegmentDraft) -> SegmentRecord {
         builder: d.builder,
         agent_at: d.agent_at,
         start_road_distance: grid.road_distance[at],
+        start_nearest_road,
         start_developed_distance: grid.developed_distance[at],
         patches: d.patches.to_vec(),
         joins: d.joins.to_vec(),
@@ -150,7 +174,27 @@ pub fn measure_segment(grid: &PatchGrid, d: &SegmentDraft) -> SegmentRecord {
         detour,
         steepest_step,
         nearest_junction,
+        before,
+        new_junctions: Vec::new(),
     }
+}
+
+/// Completes a record once its segment is laid: finds the junctions it
+/// created and how far each is from the nearest other junction.
+pub fn finish_segment(grid: &PatchGrid, record: &mut SegmentRecord) {
+    record.new_junctions = record
+        .before
+        .iter()
+        .filter(|(q, was)| !was && grid.is_intersection(*q))
+        .map(|(q, _)| {
+            let nearest = grid
+                .window(*q, JUNCTION_LOOKOUT)
+                .filter(|o| o != q && grid.is_intersection(*o))
+                .map(|o| (o - *q).abs().max_element())
+                .min();
+            (*q, nearest)
+        })
+        .collect();
 }
 
 /// The largest road-distance stamp among `patches` ([`UNSTAMPED`] if any is unstamped).

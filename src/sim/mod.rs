@@ -31,7 +31,12 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///    and on the last step onto the network; values are computed when shown
 ///    (no value layer); the mean value is sampled; demolished plot ids are
 ///    reused; the rules the paper does not state are parameters.
-pub const MODEL_VERSION: u32 = 2;
+/// 3. The intersection spacing holds at every junction a segment creates
+///    (where it touches other roads too, and between its own junctions),
+///    not only at its joins; a connector's detour counts its first step;
+///    a connector's network search reaches far enough to judge every join
+///    exactly (up to `connector_search_cap`).
+pub const MODEL_VERSION: u32 = 3;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every

@@ -203,9 +203,15 @@ pub struct SimParams {
     pub connectors_stop_at_dead_ends: bool,
     /// Farthest (patches) a connector searches the network for a way round. Default 96.
     pub connector_search_cap: u32,
-    /// Patches beyond `service_distance` kept free of buildings straight
-    /// ahead of a dead end, so its road can always be extended. Default 1.
+    /// Whether the land straight ahead of a dead end is kept free of
+    /// buildings, so its road can always be extended. Default true.
+    pub dead_ends_kept_free: bool,
+    /// Patches beyond `service_distance` of that free corridor. Default 1.
     pub dead_end_corridor: u32,
+    /// Whether an agent that finds itself off the city (an extender beyond
+    /// every developed-distance stamp, a connector off the roads) returns to
+    /// a city seed; otherwise it stays where it is. Default true.
+    pub strays_return_to_seeds: bool,
     /// Share of a segment's inner patches that may touch an existing road
     /// (plus one) before it counts as hugging the road and is refused. Default 0.25.
     pub max_hugging_share: f32,
@@ -254,7 +260,9 @@ impl Default for SimParams {
             connector_newest_share: 0.2,
             connectors_stop_at_dead_ends: true,
             connector_search_cap: 96,
+            dead_ends_kept_free: true,
             dead_end_corridor: 1,
+            strays_return_to_seeds: true,
             max_hugging_share: 0.25,
             bridge_cost: 5,
             demolish_cost: 2,
@@ -448,7 +456,9 @@ impl SimParams {
             field!(Departures, "connector_newest_share", "connectors move to the newest share of roads", F32, &mut self.connector_newest_share, 0.01, 1),
             field!(Departures, "connectors_stop_at_dead_ends", "connectors stop at dead ends", Bool, &mut self.connectors_stop_at_dead_ends, 0, 1),
             field!(Departures, "connector_search_cap", "connector network search cap", U32, &mut self.connector_search_cap, 8, 96),
+            field!(Departures, "dead_ends_kept_free", "land ahead of dead ends kept free", Bool, &mut self.dead_ends_kept_free, 0, 1),
             field!(Departures, "dead_end_corridor", "free corridor beyond a dead end", U32, &mut self.dead_end_corridor, 0, 8),
+            field!(Departures, "strays_return_to_seeds", "stray agents return to a seed", Bool, &mut self.strays_return_to_seeds, 0, 1),
             field!(Departures, "max_hugging_share", "share of a segment that may hug a road", F32, &mut self.max_hugging_share, 0, 1),
             field!(Departures, "bridge_cost", "bridge cost per patch", U32, &mut self.bridge_cost, 0, 50),
             field!(Departures, "demolish_cost", "demolition cost per density", U32, &mut self.demolish_cost, 0, 50),

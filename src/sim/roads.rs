@@ -9,7 +9,7 @@ use rand::Rng;
 
 use crate::sim::agents::{AgentId, AgentKind, AgentRng, Connector, Extender, Position};
 use crate::sim::grid::{LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone};
-use crate::sim::journal::{CommitJournal, SegmentDraft, measure_segment};
+use crate::sim::journal::{CommitJournal, SegmentDraft, finish_segment, measure_segment};
 use crate::sim::params::{RoadStyle, SimParams};
 use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, network_distances};
 use crate::sim::schedule::SimClock;
@@ -146,9 +146,13 @@ pub fn check_segment(
     if path.is_empty() {
         return Err(Rejection::NoPath);
     }
+    // The road runs from `from` (a connector's own patch, or the first new
+    // patch of an extender's path) to the patch it joins: its steps against
+    // the Manhattan distance between those ends.
+    let steps = path.len() + usize::from(from != path[0]);
     let span = (last - from).abs();
     let span = (span.x + span.y).max(1) as f32;
-    if (path.len() + 1) as f32 > params.max_detour * span + 1.0 {
+    if steps as f32 > params.max_detour * span {
         return Err(Rejection::Detour);
     }
     let mid = grid.index(path[path.len() / 2]);
@@ -165,10 +169,46 @@ pub fn check_segment(
         return Err(Rejection::RoadDensity);
     }
     let spacing = params.min_intersection_spacing as i32;
-    if spacing > 0 && joins.iter().any(|j| intersection_near(grid, *j, spacing)) {
-        return Err(Rejection::NearIntersection);
+    if spacing > 0 {
+        // Every junction the segment would create (at its joins, and where
+        // it touches other roads) keeps the spacing from every other one.
+        let new = junctions_created(grid, path);
+        for (k, j) in new.iter().enumerate() {
+            let crowded = grid
+                .window(*j, spacing)
+                .any(|q| q != *j && grid.is_intersection(q))
+                || new[k + 1..]
+                    .iter()
+                    .any(|o| (*o - *j).abs().max_element() <= spacing);
+            if crowded {
+                return Err(Rejection::NearIntersection);
+            }
+        }
     }
     Ok(())
+}
+
+/// The patches that would become junctions (three or more road neighbours)
+/// if `path` were laid: its own patches, and road patches next to it, that
+/// are not junctions already. In a fixed order.
+pub fn junctions_created(grid: &PatchGrid, path: &[IVec2]) -> Vec<IVec2> {
+    let on_path = |q: IVec2| path.contains(&q);
+    let after = |q: IVec2| {
+        ORTHOGONAL
+            .iter()
+            .filter(|d| grid.is_road_at(q + **d) || on_path(q + **d))
+            .count()
+    };
+    let mut out: Vec<IVec2> = Vec::new();
+    for &p in path {
+        for q in std::iter::once(p).chain(ORTHOGONAL.iter().map(|d| p + *d)) {
+            let road_after = on_path(q) || grid.is_road_at(q);
+            if road_after && !out.contains(&q) && after(q) >= 3 && !grid.is_intersection(q) {
+                out.push(q);
+            }
+        }
+    }
+    out
 }
 
 /// The path search every road agent uses: over pave-able land, avoiding
@@ -229,7 +269,8 @@ pub fn run_extenders(
         }
         match propose_extension(&grid, &layout, &params, &mut scratch, pos.0) {
             Ok((path, join)) => {
-                if journal.enabled {
+                let journal_on = journal.enabled;
+                if journal_on {
                     let record = measure_segment(
                         &grid,
                         &SegmentDraft {
@@ -245,6 +286,9 @@ pub fn run_extenders(
                     journal.segments.push(record);
                 }
                 commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
+                if let Some(record) = journal.segments.last_mut().filter(|_| journal_on) {
+                    finish_segment(&grid, record);
+                }
                 stats.extender_segments = stats.extender_segments.saturating_add(1);
             }
             Err(why) => stats.reject(why),
@@ -262,7 +306,7 @@ fn roam_step(
     rng: &mut impl Rng,
 ) -> IVec2 {
     let here = grid.developed_distance[grid.index(pos)];
-    if here == UNSTAMPED {
+    if here == UNSTAMPED && params.strays_return_to_seeds {
         return layout.spawn_points[rng.random_range(0..layout.spawn_points.len())];
     }
     let next = pos + NEIGHBOURS_8[rng.random_range(0..NEIGHBOURS_8.len())];
@@ -351,7 +395,9 @@ pub fn run_connectors(
             connector.misses = 0;
         }
         if !grid.is_road_at(pos.0) {
-            pos.0 = layout.spawn_points[rng.0.random_range(0..layout.spawn_points.len())];
+            if params.strays_return_to_seeds {
+                pos.0 = layout.spawn_points[rng.0.random_range(0..layout.spawn_points.len())];
+            }
             continue;
         }
         for _ in 0..params.connector_steps {
@@ -367,7 +413,8 @@ pub fn run_connectors(
         match propose_connection(&grid, &layout, &params, &mut scratch, pos.0, target) {
             Ok(None) => connector.misses = connector.misses.saturating_add(1),
             Ok(Some((path, joins))) => {
-                if journal.enabled {
+                let journal_on = journal.enabled;
+                if journal_on {
                     let record = measure_segment(
                         &grid,
                         &SegmentDraft {
@@ -383,6 +430,9 @@ pub fn run_connectors(
                     journal.segments.push(record);
                 }
                 commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
+                if let Some(record) = journal.segments.last_mut().filter(|_| journal_on) {
+                    finish_segment(&grid, record);
+                }
                 stats.connector_segments = stats.connector_segments.saturating_add(1);
                 connector.misses = 0;
             }
@@ -457,9 +507,12 @@ fn propose_connection(
     let radius = params.connector_radius as i32;
     let [network, search_scratch] = scratch;
     // Any network path of length L stays within L of `from`, so searching
-    // k times the farthest Manhattan distance decides "too far out of the
-    // way" exactly; the cap bounds the work for very large k.
-    let reach = (k * 2.0 * radius as f32)
+    // k times the farthest Manhattan distance of any patch asked about (a
+    // target within the radius, or a join the segment search reaches, at
+    // most a segment plus one away) decides "too far out of the way"
+    // exactly, up to the cap that bounds the work.
+    let farthest = (2 * radius).max(params.max_segment_length as i32 + 1);
+    let reach = (k * farthest as f32)
         .ceil()
         .min(params.connector_search_cap as f32) as u32;
     network_distances(grid, network, from, reach as i32, reach);

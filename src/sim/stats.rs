@@ -216,22 +216,25 @@ pub const VALUE_SAMPLE: u32 = 2048;
 /// Random stream of the statistics sample (agent streams are their ids, far below).
 const VALUE_SAMPLE_STREAM: u64 = 1 << 62;
 
-/// Mean current value of built land, estimated at `tick` from a seeded
-/// systematic sample of the plot list (every n-th plot from a random start,
-/// n chosen so the sample holds about [`VALUE_SAMPLE`] patches), weighted
-/// by area: never a whole-map pass. A city of fewer patches is measured
-/// whole. The sample depends only on the world seed, the tick and the
-/// plots, so it is the same in every run.
+/// Mean current value of built land, estimated from a seeded systematic
+/// sample of the plot list (every n-th plot from a start drawn once per
+/// world seed and n, n chosen so the sample holds about [`VALUE_SAMPLE`]
+/// patches), weighted by area: never a whole-map pass. A city of fewer
+/// patches is measured whole. The sample depends only on the world seed and
+/// the plots, so it is the same in every run.
 ///
 /// `built` is the number of built patches (the running total).
-pub fn sampled_mean_value(ctx: &ValueContext, built: u32, seed: u64, tick: u32) -> f32 {
+pub fn sampled_mean_value(ctx: &ValueContext, built: u32, seed: u64) -> f32 {
     let plots = &ctx.grid.plots;
     if plots.is_empty() || built == 0 {
         return 0.0;
     }
     let stride = (built / VALUE_SAMPLE).max(1) as usize;
+    // One draw per city and stride: the same plots are measured tick after
+    // tick while the city keeps its size, so the figure moves only when the
+    // city does.
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(VALUE_SAMPLE_STREAM + tick as u64);
+    rng.set_stream(VALUE_SAMPLE_STREAM + stride as u64);
     let start = rng.random_range(0..stride);
     let (mut sum, mut patches) = (0f64, 0u64);
     for plot in plots.iter().skip(start).step_by(stride) {
@@ -284,7 +287,7 @@ pub fn row_now(world: &World) -> Option<StatsRow> {
     };
     let seed = world.get_resource::<AgentRegistry>()?.seed;
     let agents = world.get_resource::<AgentCounts>()?;
-    let mean = sampled_mean_value(&ctx, stats.total_built_patches(), seed, clock.tick);
+    let mean = sampled_mean_value(&ctx, stats.total_built_patches(), seed);
     Some(current_row(clock.tick, stats, agents, mean))
 }
 
@@ -307,7 +310,7 @@ pub fn record_history(
             layout: &layout,
             city_elevation: stats.mean_built_elevation(layout.seed_elevation),
         };
-        let mean = sampled_mean_value(&ctx, stats.total_built_patches(), registry.seed, clock.tick);
+        let mean = sampled_mean_value(&ctx, stats.total_built_patches(), registry.seed);
         history.push(current_row(clock.tick, &stats, &agents, mean));
     }
 }

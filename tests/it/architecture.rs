@@ -23,21 +23,116 @@ fn sources(dir: &str) -> Vec<(String, String)> {
     out
 }
 
-/// Lines of `files` that contain any of `forbidden` (comments included: a
-/// doc may name another module only as prose, without its path).
+/// The code of a file with comments removed and whitespace squeezed out,
+/// and every `use a::{b, c::{d}}` group written out as `a::b`, `a::c::d`, so
+/// that a check for `crate::io` also sees `use crate::{io, ..}` and
+/// `crate :: io` spread over lines.
+fn normalised(text: &str) -> String {
+    let code: String = text
+        .lines()
+        .map(|l| match l.find("//") {
+            Some(k) => &l[..k],
+            None => l,
+        })
+        .collect::<Vec<_>>()
+        .join(" ");
+    let squeezed: String = code.chars().filter(|c| !c.is_whitespace()).collect();
+    let mut out = squeezed.clone();
+    // Expand brace groups in paths, innermost first.
+    while let Some(open) = out.find("::{") {
+        let start = out[..open]
+            .rfind(|c: char| !(c.is_alphanumeric() || c == '_' || c == ':'))
+            .map_or(0, |k| k + 1);
+        let prefix = out[start..open].to_string();
+        let mut depth = 0;
+        let mut close = open + 2;
+        for (k, c) in out[open + 2..].char_indices() {
+            match c {
+                '{' => depth += 1,
+                '}' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        close = open + 2 + k;
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        let inner = out[open + 3..close].to_string();
+        let mut parts = Vec::new();
+        let (mut level, mut last) = (0, 0);
+        for (k, c) in inner.char_indices() {
+            match c {
+                '{' => level += 1,
+                '}' => level -= 1,
+                ',' if level == 0 => {
+                    parts.push(inner[last..k].to_string());
+                    last = k + 1;
+                }
+                _ => {}
+            }
+        }
+        parts.push(inner[last..].to_string());
+        let expanded: Vec<String> = parts
+            .iter()
+            .filter(|p| !p.is_empty())
+            .map(|p| format!("{prefix}::{p}"))
+            .collect();
+        out = format!(
+            "{}{};{}",
+            &out[..start],
+            expanded.join(";"),
+            &out[close + 1..]
+        );
+    }
+    out
+}
+
+/// Files of `files` whose code uses any of `forbidden` (after [`normalised`]).
 fn offences(files: &[(String, String)], forbidden: &[&str]) -> Vec<String> {
     let mut found = Vec::new();
     for (path, text) in files {
-        for (n, line) in text.lines().enumerate() {
-            if line.trim_start().starts_with("//") {
-                continue;
-            }
-            if let Some(f) = forbidden.iter().find(|f| line.contains(*f)) {
-                found.push(format!("{path}:{}: uses {f}: {}", n + 1, line.trim()));
+        let code = normalised(text);
+        for f in forbidden {
+            let f: String = f.chars().filter(|c| !c.is_whitespace()).collect();
+            if code.contains(&f) {
+                found.push(format!("{path}: uses {f}"));
             }
         }
     }
     found
+}
+
+#[test]
+fn the_check_sees_grouped_and_spread_imports() {
+    let files = vec![
+        (
+            "a.rs".to_string(),
+            "use crate::{\n    io::level,\n    sim::grid,\n};".to_string(),
+        ),
+        (
+            "b.rs".to_string(),
+            "fn f() { crate :: io\n ::save::x(); }".to_string(),
+        ),
+        (
+            "c.rs".to_string(),
+            "use std::{collections::HashMap, fs};".to_string(),
+        ),
+        (
+            "d.rs".to_string(),
+            "// crate::io in a comment is prose\nuse crate::sim::grid;".to_string(),
+        ),
+    ];
+    let bad = offences(&files, &["crate::io", "std::fs"]);
+    assert_eq!(
+        bad,
+        [
+            "a.rs: uses crate::io",
+            "b.rs: uses crate::io",
+            "c.rs: uses std::fs"
+        ]
+    );
 }
 
 #[test]

@@ -25,12 +25,32 @@ struct Journaled {
 /// Agent seeds of the journaled cities.
 const SEEDS: [u64; 4] = [1, 2, 3, 4];
 
-/// Four cities on steep hills (so the slope limit bites) with short
-/// segments (so the length cap bites), grown once for every test here.
-fn journaled() -> &'static [Journaled] {
-    static RUNS: OnceLock<Vec<Journaled>> = OnceLock::new();
-    RUNS.get_or_init(|| {
-        SEEDS
+/// Which rules the journaled cities grow under.
+#[derive(Clone, Copy)]
+enum Rules {
+    /// The defaults (on steep hills, with short segments).
+    Default,
+    /// A constraint switched off through its parameter, to show that the
+    /// test of that constraint would fail without it.
+    NoSpacing,
+    NoDensityLimit,
+    NoSlopeLimit,
+}
+
+/// Cities grown once per test binary for every test here.
+fn runs(rules: Rules) -> &'static [Journaled] {
+    static CELLS: [OnceLock<Vec<Journaled>>; 4] = [
+        OnceLock::new(),
+        OnceLock::new(),
+        OnceLock::new(),
+        OnceLock::new(),
+    ];
+    let seeds: &[u64] = match rules {
+        Rules::Default => &SEEDS,
+        _ => &SEEDS[..2],
+    };
+    CELLS[rules as usize].get_or_init(|| {
+        seeds
             .iter()
             .map(|&seed| {
                 let mut level = small_level();
@@ -39,6 +59,12 @@ fn journaled() -> &'static [Journaled] {
                     t.relief = 110.0;
                 }
                 level.params.max_segment_length = 12;
+                match rules {
+                    Rules::Default => {}
+                    Rules::NoSpacing => level.params.min_intersection_spacing = 0,
+                    Rules::NoDensityLimit => level.params.max_road_density = 1.0,
+                    Rules::NoSlopeLimit => level.params.max_road_slope = 20.0,
+                }
                 let mut app = headless_app(Some(1));
                 found_city(app.world_mut(), &level).unwrap();
                 app.world_mut().resource_mut::<CommitJournal>().enabled = true;
@@ -53,6 +79,11 @@ fn journaled() -> &'static [Journaled] {
             })
             .collect()
     })
+}
+
+/// The cities under the default rules.
+fn journaled() -> &'static [Journaled] {
+    runs(Rules::Default)
 }
 
 /// Checks `limit` against the largest `figure` of each city, printing the margins.
@@ -95,34 +126,60 @@ fn no_road_step_is_steeper_than_the_slope_limit() {
     }
     // The hills are steep enough for the limit to matter.
     assert!(worst.iter().any(|(w, lim)| *w > 0.6 * lim), "{worst:?}");
+    let loose = runs(Rules::NoSlopeLimit)
+        .iter()
+        .flat_map(|r| r.segments.iter().map(|s| s.steepest_step))
+        .fold(0.0, f32::max);
+    println!("with max_road_slope 20: steepest step {loose:.2} m");
+    assert!(loose > 3.0, "{loose}");
+}
+
+/// Distances from every junction a segment created (found on the grid after
+/// it was laid) to the nearest other junction, per city.
+fn junction_gaps(runs: &[Journaled]) -> Vec<Vec<i32>> {
+    runs.iter()
+        .map(|r| {
+            r.segments
+                .iter()
+                .flat_map(|s| s.new_junctions.iter().filter_map(|(_, d)| *d))
+                .collect()
+        })
+        .collect()
 }
 
 #[test]
 fn no_new_junction_lies_within_the_spacing_of_another() {
     let mut near = 0;
-    for run in journaled() {
+    for (run, gaps) in journaled().iter().zip(junction_gaps(journaled())) {
         let spacing = run.params.min_intersection_spacing as i32;
-        assert!(spacing > 0);
-        let mut closest = i32::MAX;
-        for s in &run.segments {
-            for (j, d) in s.joins.iter().zip(&s.nearest_junction) {
-                if let Some(d) = *d {
-                    assert!(
-                        d > spacing,
-                        "seed {}: a junction at {j} is {d} patches from another (spacing {spacing})",
-                        run.seed
-                    );
-                    closest = closest.min(d);
-                    near += (d <= spacing + 2) as u32;
-                }
-            }
-        }
+        assert!(
+            spacing > 0 && gaps.len() > 20,
+            "seed {}: {} junctions",
+            run.seed,
+            gaps.len()
+        );
+        let closest = *gaps.iter().min().unwrap();
+        near += gaps.iter().filter(|d| **d <= spacing + 2).count();
         println!(
-            "junction spacing: seed {} closest {closest}, spacing {spacing}",
+            "junction spacing: seed {} {} new junctions, closest {closest} to another, spacing {spacing}",
+            run.seed,
+            gaps.len()
+        );
+        assert!(
+            closest > spacing,
+            "seed {}: a new junction {closest} from another",
             run.seed
         );
     }
     assert!(near > 10, "junctions come close to the limit: {near}");
+    // Without the rule, junctions do crowd: the test above would fail.
+    let loose: Vec<i32> = junction_gaps(runs(Rules::NoSpacing)).concat();
+    let crowded = loose.iter().filter(|d| **d <= 2).count();
+    println!(
+        "with min_intersection_spacing 0: {crowded} of {} new junctions within 2",
+        loose.len()
+    );
+    assert!(crowded > 10, "{crowded}");
 }
 
 #[test]
@@ -136,6 +193,13 @@ fn road_density_around_a_new_segment_stays_under_the_maximum() {
         assert!(w <= lim, "density {w} over {lim}");
     }
     assert!(worst.iter().any(|(w, lim)| *w > 0.7 * lim), "{worst:?}");
+    // Without the limit, segments go where the network is denser.
+    let loose = runs(Rules::NoDensityLimit)
+        .iter()
+        .flat_map(|r| r.segments.iter().map(|s| s.road_density))
+        .fold(0.0, f32::max);
+    println!("with max_road_density 1: densest {loose:.3}");
+    assert!(loose > 0.3, "{loose}");
 }
 
 #[test]
@@ -148,6 +212,10 @@ fn no_segment_detours_more_than_the_maximum() {
     for (w, lim) in &worst {
         assert!(w <= lim, "detour {w} over {lim}");
     }
+    assert!(
+        worst.iter().any(|(w, lim)| *w > 0.8 * lim),
+        "the limit bites: {worst:?}"
+    );
 }
 
 #[test]
@@ -182,22 +250,26 @@ fn extenders_start_only_on_unserviced_land_within_their_roam_distance() {
         );
         let service = run.params.service_distance as u16;
         let roam = run.params.extender_roam_distance as u16;
-        let nearest = ext.iter().map(|s| s.start_road_distance).min().unwrap();
+        // Measured by scanning the road layer, not from the stamps the rule reads.
+        let nearest = ext
+            .iter()
+            .map(|s| s.start_nearest_road.unwrap_or(f32::INFINITY))
+            .fold(f32::INFINITY, f32::min);
         let farthest = ext
             .iter()
             .map(|s| s.start_developed_distance)
             .max()
             .unwrap();
         println!(
-            "extenders: seed {} nearest start {nearest} patches from a road (must exceed {service}), farthest {farthest} from development (at most {roam})",
+            "extenders: seed {} nearest start {nearest:.2} patches from a road (must exceed {service}), farthest {farthest} from development (at most {roam})",
             run.seed
         );
         for s in &ext {
+            let d = s.start_nearest_road.unwrap_or(f32::INFINITY);
             assert!(
-                s.start_road_distance > service && s.start_road_distance != UNSTAMPED,
-                "seed {}: an extender started {} patches from a road at {}",
+                d > service as f32 && s.start_road_distance != UNSTAMPED,
+                "seed {}: an extender started {d} patches from a road at {}",
                 run.seed,
-                s.start_road_distance,
                 s.agent_at
             );
             assert!(

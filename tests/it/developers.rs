@@ -204,18 +204,7 @@ fn values_shown_and_counted_are_current_not_stamped() {
         .sum::<f64>()
         / built.len() as f64;
     let seed = world.resource::<AgentRegistry>().seed;
-    let tick = world.resource::<sprawl::sim::SimClock>().tick;
-    let sampled = sampled_mean_value(&ctx, stats.total_built_patches(), seed, tick) as f64;
-    // Other ticks draw other samples (the same city): all close to the whole.
-    let worst = (1..6)
-        .map(|t| sampled_mean_value(&ctx, stats.total_built_patches(), seed, tick + t) as f64)
-        .map(|m| (m - exact).abs() / exact.abs())
-        .fold(0.0, f64::max);
-    println!(
-        "other samples of the same city: worst {:.2} % off",
-        100.0 * worst
-    );
-    assert!(worst < 0.05, "{worst}");
+    let sampled = sampled_mean_value(&ctx, stats.total_built_patches(), seed) as f64;
     assert!(
         built.len() > 2 * sprawl::sim::stats::VALUE_SAMPLE as usize,
         "the city is big enough to be sampled, not counted whole: {}",
@@ -232,7 +221,7 @@ fn values_shown_and_counted_are_current_not_stamped() {
     );
     assert_eq!(
         sampled as f32,
-        sampled_mean_value(&ctx, stats.total_built_patches(), seed, tick),
+        sampled_mean_value(&ctx, stats.total_built_patches(), seed),
         "the sample is seeded"
     );
     let row = world

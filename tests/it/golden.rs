@@ -11,19 +11,19 @@ use sprawl::sim::{MODEL_VERSION, headless_app, step, world_digest};
 /// Ticks each level runs before its digest is taken.
 const TICKS: u32 = 400;
 
-/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 2.
+/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 3.
 const GOLDEN: [(&str, u64); 5] = [
-    ("levels/default.ron", 0x1501cdc6d28a19dd),
+    ("levels/default.ron", 0x8f2f1ba022d9b570),
     ("levels/grid.ron", 0x95c51535c658a20a),
-    ("levels/heightmap.ron", 0xd7b82553e29d091f),
-    ("levels/lax.ron", 0x3fb707e250c583ef),
-    ("levels/mixed.ron", 0x7c0c362db922abc2),
+    ("levels/heightmap.ron", 0x8bbf7e98d6245fda),
+    ("levels/lax.ron", 0x13f28b077476d25d),
+    ("levels/mixed.ron", 0x553839058d67418c),
 ];
 
 #[test]
 fn shipped_levels_grow_exactly_the_pinned_worlds() {
     assert_eq!(
-        MODEL_VERSION, 2,
+        MODEL_VERSION, 3,
         "the model version changed: re-pin the digests below for the new version"
     );
     let mut wrong = Vec::new();
