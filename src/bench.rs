@@ -29,7 +29,7 @@ pub struct BenchArgs {
     /// Agents per kind are the defaults times this factor (with the generated map).
     #[arg(long, default_value_t = 8.0)]
     pub agent_scale: f32,
-    /// Size of the task pool; the simulation runs on one thread today whatever it is.
+    /// Threads the simulation's parallel phases use (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Instead: grow a 256x256 city, then put every count and radius at the
@@ -178,6 +178,19 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     println!(
         "agent-steps/s      {:.0}",
         agents as f64 * args.ticks as f64 / secs
+    );
+    let profile = world.resource::<crate::sim::developers::TickProfile>();
+    println!(
+        "developer phases   planning {:.2} s, committing {:.2} s (of {secs:.2} s)",
+        profile.plan_seconds, profile.commit_seconds
+    );
+    println!(
+        "developer plans    {} ({:.1} % made again after a conflict); {} threads",
+        profile.developer_plans,
+        100.0 * profile.developer_replans as f64 / profile.developer_plans.max(1) as f64,
+        world
+            .get_resource::<crate::sim::developers::SimThreads>()
+            .map_or(0, |t| t.0)
     );
     println!(
         "city               {} road patches, {} buildings, population {}",

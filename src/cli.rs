@@ -155,9 +155,8 @@ pub struct RunArgs {
     /// Pixels per patch in map.png.
     #[arg(long, value_name = "K", default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub scale: u32,
-    /// Size of the task pool (default: one per core). The simulation itself runs
-    /// on one thread today, so this does not change its speed; the result is the
-    /// same for any count.
+    /// Threads the simulation's parallel phases use (default: one per core);
+    /// the result is the same for any count.
     #[arg(long, value_name = "T", value_parser = clap::value_parser!(u32).range(1..=256))]
     pub threads: Option<u32>,
     /// Print no progress on stderr.

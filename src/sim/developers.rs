@@ -6,6 +6,7 @@
 use bevy::math::IVec2;
 use bevy::prelude::*;
 use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 
 use crate::sim::agents::{AgentId, AgentRng, Developer, Position};
 use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, Plot, Zone};
@@ -18,6 +19,17 @@ use crate::sim::stats::CityStats;
 use crate::sim::value::ValueContext;
 
 /// Every developer hops, then tries to build or densify where it lands.
+///
+/// The tick runs in two phases so that developers use every core and the
+/// world stays the same for any thread count. First every developer plans
+/// its step in parallel on the grid as the phase began (moving, choosing a
+/// plot, weighing its value), recording the window of patches its plan
+/// read. Then the plans commit one by one in agent-id order; a plan whose
+/// window holds a patch an earlier commit of this phase wrote is planned
+/// again, on the grid as it now stands, from the agent's state before the
+/// phase. A plan that read nothing another changed is exactly the plan the
+/// agent would have made in turn, so the result equals one agent after
+/// another, whatever the number of threads.
 pub fn run_developers(
     mut grid: ResMut<PatchGrid>,
     params: Res<SimParams>,
@@ -25,31 +37,197 @@ pub fn run_developers(
     clock: Res<SimClock>,
     mut stats: ResMut<CityStats>,
     mut journal: ResMut<CommitJournal>,
+    mut written: Local<WrittenPatches>,
+    options: Res<TickOptions>,
+    threads: Option<Res<SimThreads>>,
+    mut profile: ResMut<TickProfile>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng, &mut Developer)>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
     order.sort_unstable_by_key(|(id, ..)| **id);
-    for (_, mut pos, mut rng, mut dev) in order {
-        let rng = &mut rng.0;
-        let restless = params.developer_restless_ticks;
-        if restless > 0 && dev.idle_ticks >= restless && !grid.road_patches.is_empty() {
-            pos.0 = relocate(&grid, &params, dev.kind, rng);
-            dev.idle_ticks = 0;
-        }
-        pos.0 = hop(&grid, &params, dev.kind, pos.0, rng);
-        let site = Site {
-            grid: &mut grid,
-            params: &params,
-            layout: &layout,
-            stats: &mut stats,
-            journal: &mut journal,
-            tick: clock.tick,
-        };
-        if site.develop(pos.0, dev.kind, rng) {
-            dev.idle_ticks = 0;
+    // The city's mean elevation (the elevation term's reference) as the
+    // phase began: one reference for every developer of the tick.
+    let city_elevation = stats.mean_built_elevation(layout.seed_elevation);
+    let starts: Vec<DeveloperStart> = order
+        .iter()
+        .map(|(_, pos, rng, dev)| DeveloperStart {
+            pos: pos.0,
+            rng: rng.0.clone(),
+            dev: **dev,
+        })
+        .collect();
+    let planner = Planner {
+        grid: &grid,
+        params: &params,
+        layout: &layout,
+        city_elevation,
+    };
+    let started = std::time::Instant::now();
+    let plans = plan_in_parallel(&planner, &starts, threads.map(|t| t.0));
+    profile.plan_seconds += started.elapsed().as_secs_f64();
+    let started = std::time::Instant::now();
+    written.reset(grid.len());
+    for (k, (_, mut pos, mut rng, mut dev)) in order.into_iter().enumerate() {
+        profile.developer_plans += 1;
+        let plan = if options.replan_every_agent || written.any_in(&grid, plans[k].window) {
+            profile.developer_replans += 1;
+            Planner {
+                grid: &grid,
+                params: &params,
+                layout: &layout,
+                city_elevation,
+            }
+            .plan(starts[k].clone())
         } else {
-            dev.idle_ticks = dev.idle_ticks.saturating_add(1);
+            plans[k].clone()
+        };
+        let built = commit(
+            &mut grid,
+            &params,
+            &layout,
+            &mut stats,
+            &mut journal,
+            &mut written,
+            clock.tick,
+            &plan.action,
+            city_elevation,
+        );
+        debug_assert_eq!(built, !matches!(plan.action, Action::Nothing));
+        pos.0 = plan.pos;
+        rng.0 = plan.rng;
+        *dev = plan.dev;
+    }
+    profile.commit_seconds += started.elapsed().as_secs_f64();
+}
+
+/// How the two-phase tick runs (not part of the world).
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TickOptions {
+    /// Plan every agent again at commit time, on the grid as it then stands:
+    /// one agent after another, as a sequential tick would. The result must
+    /// be the same as without; tests check that it is.
+    pub replan_every_agent: bool,
+}
+
+/// Threads the simulation's parallel phases use (1: plan one agent after
+/// another on the calling thread). Set by [`crate::sim::headless_app`]; the
+/// game uses its compute task pool. The world is the same for any number.
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SimThreads(pub usize);
+
+/// Counts of the two-phase tick's work, for the benchmark (not part of the world).
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
+pub struct TickProfile {
+    /// Developer plans made in parallel.
+    pub developer_plans: u64,
+    /// Of those, plans made again at commit time because they read a patch
+    /// an earlier commit of the same tick wrote.
+    pub developer_replans: u64,
+    /// Seconds spent planning (the parallel phase).
+    pub plan_seconds: f64,
+    /// Seconds spent committing, re-planning included (the sequential phase).
+    pub commit_seconds: f64,
+}
+
+/// A developer's state as the phase began.
+#[derive(Clone)]
+struct DeveloperStart {
+    pos: IVec2,
+    rng: ChaCha8Rng,
+    dev: Developer,
+}
+
+/// What a developer decided to do this tick.
+#[derive(Clone)]
+enum Action {
+    /// Nothing: no plot raised the value.
+    Nothing,
+    /// Build `plot` (value of its patches before and after).
+    Build(Plot, f32, f32),
+    /// Raise plot `id` from `density` by one (value before and after).
+    Densify(u32, u16, f32, f32),
+}
+
+/// A developer's plan, made on the grid as the phase began.
+#[derive(Clone)]
+struct Plan {
+    pos: IVec2,
+    rng: ChaCha8Rng,
+    dev: Developer,
+    action: Action,
+    /// Every patch whose use, density or plot the plan read lies in this
+    /// window (inclusive corners).
+    window: (IVec2, IVec2),
+}
+
+/// Plans every developer's step, on `threads` threads (the calling one and
+/// `threads - 1` scoped ones, each planning one contiguous share); the plans
+/// come back in the developers' order.
+fn plan_in_parallel(
+    planner: &Planner,
+    starts: &[DeveloperStart],
+    threads: Option<usize>,
+) -> Vec<Plan> {
+    let threads = threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    if threads == 1 || starts.len() < 64 {
+        return starts.iter().map(|s| planner.plan(s.clone())).collect();
+    }
+    let chunk = starts.len().div_ceil(threads);
+    let mut parts = starts.chunks(chunk);
+    let first = parts.next().unwrap_or(&[]);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = parts
+            .map(|part| {
+                scope.spawn(move || {
+                    part.iter()
+                        .map(|s| planner.plan(s.clone()))
+                        .collect::<Vec<Plan>>()
+                })
+            })
+            .collect();
+        let mut plans: Vec<Plan> = first.iter().map(|s| planner.plan(s.clone())).collect();
+        for h in handles {
+            plans.extend(h.join().expect("a planning thread panicked"));
         }
+        plans
+    })
+}
+
+/// Patches written by this phase's commits so far.
+#[derive(Default)]
+pub struct WrittenPatches {
+    mark: Vec<bool>,
+    list: Vec<u32>,
+}
+
+impl WrittenPatches {
+    fn reset(&mut self, n: usize) {
+        if self.mark.len() != n {
+            self.mark = vec![false; n];
+        } else {
+            for &i in &self.list {
+                self.mark[i as usize] = false;
+            }
+        }
+        self.list.clear();
+    }
+
+    fn note(&mut self, i: usize) {
+        if !self.mark[i] {
+            self.mark[i] = true;
+            self.list.push(i as u32);
+        }
+    }
+
+    /// Whether any patch of the window was written.
+    fn any_in(&self, grid: &PatchGrid, (lo, hi): (IVec2, IVec2)) -> bool {
+        if self.list.is_empty() {
+            return false;
+        }
+        let (lo, hi) = (grid.clamp(lo), grid.clamp(hi));
+        (lo.y..=hi.y).any(|y| (lo.x..=hi.x).any(|x| self.mark[grid.index(IVec2::new(x, y))]))
     }
 }
 
@@ -121,28 +299,42 @@ fn reserved_for_grid(grid: &PatchGrid, layout: &CityLayout, params: &SimParams, 
     style.grid_deviation == 0.0 && style.grid_offset(rel.x, rel.y) == 0
 }
 
-/// Everything a developer needs to act on the patch it stands on.
-struct Site<'a> {
-    grid: &'a mut PatchGrid,
+/// Everything a developer reads to plan its step (never writes).
+struct Planner<'a> {
+    grid: &'a PatchGrid,
     params: &'a SimParams,
     layout: &'a CityLayout,
-    stats: &'a mut CityStats,
-    journal: &'a mut CommitJournal,
-    tick: u32,
+    city_elevation: f32,
 }
 
-impl Site<'_> {
-    /// Builds or densifies at `p`; true when something was built.
-    fn develop(self, p: IVec2, kind: LandUse, rng: &mut impl Rng) -> bool {
-        let i = self.grid.index(p);
-        if self.grid.land_use[i] == kind {
-            return self.densify(i, kind);
+impl Planner<'_> {
+    /// The developer's whole step: move, then build or densify where it lands.
+    fn plan(&self, start: DeveloperStart) -> Plan {
+        let DeveloperStart {
+            mut pos,
+            mut rng,
+            mut dev,
+        } = start;
+        let (grid, params) = (self.grid, self.params);
+        let restless = params.developer_restless_ticks;
+        if restless > 0 && dev.idle_ticks >= restless && !grid.road_patches.is_empty() {
+            pos = relocate(grid, params, dev.kind, &mut rng);
+            dev.idle_ticks = 0;
         }
-        if !self.may_build(p, kind) {
-            return false;
+        pos = hop(grid, params, dev.kind, pos, &mut rng);
+        let (action, window) = self.develop(pos, dev.kind, &mut rng);
+        if matches!(action, Action::Nothing) {
+            dev.idle_ticks = dev.idle_ticks.saturating_add(1);
+        } else {
+            dev.idle_ticks = 0;
         }
-        let plot = self.propose_plot(p, kind, rng);
-        self.build(plot)
+        Plan {
+            pos,
+            rng,
+            dev,
+            action,
+            window,
+        }
     }
 
     fn context(&self) -> ValueContext<'_> {
@@ -150,8 +342,35 @@ impl Site<'_> {
             grid: self.grid,
             params: self.params,
             layout: self.layout,
-            city_elevation: self.stats.mean_built_elevation(self.layout.seed_elevation),
+            city_elevation: self.city_elevation,
         }
+    }
+
+    /// The window of patches read when looking at `plot` and its neighbours.
+    fn window_around(&self, p: IVec2, plot: &Plot) -> (IVec2, IVec2) {
+        let r = IVec2::splat(self.params.neighbourhood_radius as i32 + 1);
+        let lo = p.min(plot.min);
+        let hi = p.max(plot.min + plot.size - IVec2::ONE);
+        (lo - r, hi + r)
+    }
+
+    /// Builds or densifies at `p`, if that raises the value.
+    fn develop(&self, p: IVec2, kind: LandUse, rng: &mut impl Rng) -> (Action, (IVec2, IVec2)) {
+        let i = self.grid.index(p);
+        let here = (p, p);
+        if self.grid.land_use[i] == kind {
+            let Some(plot) = self.grid.plot_at(i).copied() else {
+                return (Action::Nothing, here);
+            };
+            return (self.densify(i, kind, &plot), self.window_around(p, &plot));
+        }
+        if !self.may_build(p, kind) {
+            return (Action::Nothing, here);
+        }
+        let (proposed, plot) = self.propose_plot(p, kind, rng);
+        let (lo, hi) = self.window_around(p, &proposed);
+        let (lo2, hi2) = self.window_around(p, &plot);
+        (self.build(plot), (lo.min(lo2), hi.max(hi2)))
     }
 
     /// Whether a developer of `kind` may put a new building on `p`.
@@ -173,8 +392,9 @@ impl Site<'_> {
             && !reserved_for_grid(self.grid, self.layout, self.params, p)
     }
 
-    /// A plot of random size containing `p`, or just `p` when that does not fit.
-    fn propose_plot(&self, p: IVec2, kind: LandUse, rng: &mut impl Rng) -> Plot {
+    /// A plot of random size containing `p` (the one proposed, and the one
+    /// taken: the proposal, or just `p` when the proposal does not fit).
+    fn propose_plot(&self, p: IVec2, kind: LandUse, rng: &mut impl Rng) -> (Plot, Plot) {
         let side = self.params.max_plot_side as i32;
         let size = IVec2::new(rng.random_range(1..=side), rng.random_range(1..=side));
         let offset = IVec2::new(rng.random_range(0..size.x), rng.random_range(0..size.y));
@@ -184,18 +404,19 @@ impl Site<'_> {
             land_use: kind,
         };
         if plot.patches().all(|q| self.may_build(q, kind)) {
-            plot
+            (plot, plot)
         } else {
-            Plot {
+            let single = Plot {
                 min: p,
                 size: IVec2::ONE,
                 land_use: kind,
-            }
+            };
+            (plot, single)
         }
     }
 
-    /// Commits `plot` if the building raises the value of its land.
-    fn build(self, plot: Plot) -> bool {
+    /// Building `plot`, if the building raises the value of its land.
+    fn build(&self, plot: Plot) -> Action {
         let ctx = self.context();
         let (mut before, mut after) = (0.0, 0.0);
         for q in plot.patches() {
@@ -204,56 +425,16 @@ impl Site<'_> {
             after += ctx.terms(q, plot.land_use, 1, 0).total();
         }
         if after <= before {
-            return false;
+            return Action::Nothing;
         }
-        let grid = self.grid;
-        let id = grid.add_plot(plot);
-        let kind = plot.land_use as usize;
-        let (w, h) = (grid.width(), grid.height());
-        for q in plot.patches() {
-            let i = grid.index(q);
-            grid.land_use[i] = plot.land_use;
-            grid.density[i] = 1;
-            grid.plot_id[i] = id;
-            grid.tick_built[i] = self.tick;
-            grid.mark_dirty(q);
-            PatchGrid::stamp_distance(
-                &mut grid.developed_distance,
-                w,
-                h,
-                q,
-                self.layout.stamp_radius,
-            );
-            self.stats.built_elevation_sum += grid.elevation[i] as f64;
-        }
-        self.stats.buildings[kind] = self.stats.buildings[kind].saturating_add(1);
-        self.stats.built_patches[kind] += plot.area() as u32;
-        self.stats.population[kind] += plot.area() as u64;
-        if self.journal.enabled {
-            record_building(
-                self.journal,
-                grid,
-                self.params,
-                self.layout,
-                self.stats,
-                self.tick,
-                &plot,
-                id,
-                1,
-                (before, after),
-            );
-        }
-        true
+        Action::Build(plot, before, after)
     }
 
-    /// Raises the density of the plot at `i` by one if that raises its value.
-    fn densify(self, i: usize, kind: LandUse) -> bool {
-        let Some(plot) = self.grid.plot_at(i).copied() else {
-            return false;
-        };
+    /// Raising the plot at `i` by one, if that raises its value.
+    fn densify(&self, i: usize, kind: LandUse, plot: &Plot) -> Action {
         let density = self.grid.density[i];
         if density >= self.params.max_density {
-            return false;
+            return Action::Nothing;
         }
         let id = self.grid.plot_id[i];
         let ctx = self.context();
@@ -263,31 +444,92 @@ impl Site<'_> {
             after += ctx.terms(q, kind, density + 1, id).total();
         }
         if after <= before {
-            return false;
+            return Action::Nothing;
         }
-        let grid = self.grid;
-        for q in plot.patches() {
-            let j = grid.index(q);
-            grid.density[j] += 1;
-            grid.tick_built[j] = self.tick;
-            grid.mark_dirty(q);
+        Action::Densify(id, density, before, after)
+    }
+}
+
+/// Carries out a developer's action; true when something was built.
+fn commit(
+    grid: &mut PatchGrid,
+    params: &SimParams,
+    layout: &CityLayout,
+    stats: &mut CityStats,
+    journal: &mut CommitJournal,
+    written: &mut WrittenPatches,
+    tick: u32,
+    action: &Action,
+    city_elevation: f32,
+) -> bool {
+    match *action {
+        Action::Nothing => false,
+        Action::Build(plot, before, after) => {
+            let id = grid.add_plot(plot);
+            let kind = plot.land_use as usize;
+            let (w, h) = (grid.width(), grid.height());
+            for q in plot.patches() {
+                let i = grid.index(q);
+                grid.land_use[i] = plot.land_use;
+                grid.density[i] = 1;
+                grid.plot_id[i] = id;
+                grid.tick_built[i] = tick;
+                grid.mark_dirty(q);
+                written.note(i);
+                PatchGrid::stamp_distance(
+                    &mut grid.developed_distance,
+                    w,
+                    h,
+                    q,
+                    layout.stamp_radius,
+                );
+                stats.built_elevation_sum += grid.elevation[i] as f64;
+            }
+            stats.buildings[kind] = stats.buildings[kind].saturating_add(1);
+            stats.built_patches[kind] += plot.area() as u32;
+            stats.population[kind] += plot.area() as u64;
+            if journal.enabled {
+                record_building(
+                    journal,
+                    grid,
+                    params,
+                    layout,
+                    city_elevation,
+                    tick,
+                    &plot,
+                    id,
+                    1,
+                    (before, after),
+                );
+            }
+            true
         }
-        self.stats.population[kind as usize] += plot.area() as u64;
-        if self.journal.enabled {
-            record_building(
-                self.journal,
-                grid,
-                self.params,
-                self.layout,
-                self.stats,
-                self.tick,
-                &plot,
-                id,
-                density + 1,
-                (before, after),
-            );
+        Action::Densify(id, density, before, after) => {
+            let plot = grid.plots[id as usize - 1];
+            for q in plot.patches() {
+                let j = grid.index(q);
+                grid.density[j] += 1;
+                grid.tick_built[j] = tick;
+                grid.mark_dirty(q);
+                written.note(j);
+            }
+            stats.population[plot.land_use as usize] += plot.area() as u64;
+            if journal.enabled {
+                record_building(
+                    journal,
+                    grid,
+                    params,
+                    layout,
+                    city_elevation,
+                    tick,
+                    &plot,
+                    id,
+                    density + 1,
+                    (before, after),
+                );
+            }
+            true
         }
-        true
     }
 }
 
@@ -297,7 +539,7 @@ fn record_building(
     grid: &PatchGrid,
     params: &SimParams,
     layout: &CityLayout,
-    stats: &CityStats,
+    city_elevation: f32,
     tick: u32,
     plot: &Plot,
     id: u32,
@@ -308,7 +550,7 @@ fn record_building(
         grid,
         params,
         layout,
-        city_elevation: stats.mean_built_elevation(layout.seed_elevation),
+        city_elevation,
     };
     journal.buildings.push(BuildingRecord {
         tick,

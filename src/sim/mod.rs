@@ -36,7 +36,10 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///    not only at its joins; a connector's detour counts its first step;
 ///    a connector's network search reaches far enough to judge every join
 ///    exactly (up to `connector_search_cap`).
-pub const MODEL_VERSION: u32 = 3;
+/// 4. Developers plan in parallel and commit in id order; the elevation
+///    term's reference (the city's mean elevation) is taken once per tick,
+///    as the developers' phase begins, instead of after every building.
+pub const MODEL_VERSION: u32 = 4;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every
@@ -92,6 +95,8 @@ impl Plugin for SimPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<SimPaused>();
         app.init_resource::<journal::CommitJournal>();
+        app.init_resource::<developers::TickOptions>();
+        app.init_resource::<developers::TickProfile>();
         app.configure_sets(
             FixedUpdate,
             (
@@ -121,14 +126,31 @@ impl Plugin for SimPlugin {
 
 /// A headless app stepping the simulation: `MinimalPlugins` plus [`SimPlugin`].
 ///
-/// `threads` fixes the task pool size (`None`: one per core).
+/// `threads` is the number of threads the simulation's parallel work uses
+/// (`None`: one per core); the world is the same for any number.
 pub fn headless_app(threads: Option<usize>) -> App {
     let mut app = App::new();
+    let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let n = n.max(1);
+    let one = |percent: f32, count: usize| bevy::app::TaskPoolThreadAssignmentPolicy {
+        min_threads: count,
+        max_threads: count,
+        percent,
+        on_thread_spawn: None,
+        on_thread_destroy: None,
+    };
     let mut pool = bevy::app::TaskPoolPlugin::default();
-    if let Some(n) = threads {
-        pool.task_pool_options = bevy::app::TaskPoolOptions::with_num_threads(n.max(1));
-    }
+    // The compute pool (the agents' planning) gets every simulation thread;
+    // the calling thread works in it too, so n threads in all.
+    pool.task_pool_options = bevy::app::TaskPoolOptions {
+        min_total_threads: n + 1,
+        max_total_threads: n + 1,
+        io: one(0.0, 1),
+        async_compute: one(0.0, 1),
+        compute: one(1.0, n.saturating_sub(1).max(1)),
+    };
     app.add_plugins(MinimalPlugins.set(pool));
+    app.insert_resource(developers::SimThreads(n));
     app.add_plugins(SimPlugin);
     app.finish();
     app.cleanup();
