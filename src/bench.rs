@@ -179,19 +179,20 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         "agent-steps/s      {:.0}",
         agents as f64 * args.ticks as f64 / secs
     );
-    let profile = world.resource::<crate::sim::developers::TickProfile>();
-    println!(
-        "developer phases   planning {:.2} s, committing {:.2} s (of {secs:.2} s)",
-        profile.plan_seconds, profile.commit_seconds
-    );
-    println!(
-        "developer plans    {} ({:.1} % made again after a conflict); {} threads",
-        profile.developer_plans,
-        100.0 * profile.developer_replans as f64 / profile.developer_plans.max(1) as f64,
-        world
-            .get_resource::<crate::sim::developers::SimThreads>()
-            .map_or(0, |t| t.0)
-    );
+    let profile = world.resource::<crate::sim::parallel::TickProfile>();
+    let threads = world
+        .get_resource::<crate::sim::parallel::SimThreads>()
+        .map_or(0, |t| t.0);
+    println!("threads            {threads}");
+    for (k, name) in ["extenders", "connectors", "developers"].iter().enumerate() {
+        println!(
+            "{name:<18} planning {:.2} s, committing {:.2} s; {} plans, {:.1} % made again after a conflict",
+            profile.plan_seconds[k],
+            profile.commit_seconds[k],
+            profile.plans[k],
+            100.0 * profile.replans[k] as f64 / profile.plans[k].max(1) as f64
+        );
+    }
     println!(
         "city               {} road patches, {} buildings, population {}",
         stats.road_patches,

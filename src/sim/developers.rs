@@ -11,6 +11,9 @@ use rand_chacha::ChaCha8Rng;
 use crate::sim::agents::{AgentId, AgentRng, Developer, Position};
 use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, Plot, Zone};
 use crate::sim::journal::{BuildingRecord, CommitJournal, farthest_road};
+use crate::sim::parallel::{
+    DEVELOPERS_IN_PARALLEL, Phase, SimThreads, TickOptions, TickProfile, plan_all, thread_count,
+};
 use crate::sim::params::SimParams;
 use crate::sim::roads::style_at;
 use crate::sim::schedule::SimClock;
@@ -41,6 +44,7 @@ pub fn run_developers(
     options: Res<TickOptions>,
     threads: Option<Res<SimThreads>>,
     mut profile: ResMut<TickProfile>,
+    mut workspaces: Local<Vec<()>>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng, &mut Developer)>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
@@ -63,14 +67,23 @@ pub fn run_developers(
         city_elevation,
     };
     let started = std::time::Instant::now();
-    let plans = plan_in_parallel(&planner, &starts, threads.map(|t| t.0));
-    profile.plan_seconds += started.elapsed().as_secs_f64();
+    let threads = thread_count(threads.map(|t| t.0));
+    let plans = plan_all(
+        &starts,
+        threads,
+        DEVELOPERS_IN_PARALLEL,
+        &mut workspaces,
+        || (),
+        |s, _| planner.plan(s.clone()),
+    );
+    let d = Phase::Developers as usize;
+    profile.plan_seconds[d] += started.elapsed().as_secs_f64();
     let started = std::time::Instant::now();
     written.reset(grid.len());
     for (k, (_, mut pos, mut rng, mut dev)) in order.into_iter().enumerate() {
-        profile.developer_plans += 1;
+        profile.plans[d] += 1;
         let plan = if options.replan_every_agent || written.any_in(&grid, plans[k].window) {
-            profile.developer_replans += 1;
+            profile.replans[d] += 1;
             Planner {
                 grid: &grid,
                 params: &params,
@@ -97,36 +110,7 @@ pub fn run_developers(
         rng.0 = plan.rng;
         *dev = plan.dev;
     }
-    profile.commit_seconds += started.elapsed().as_secs_f64();
-}
-
-/// How the two-phase tick runs (not part of the world).
-#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct TickOptions {
-    /// Plan every agent again at commit time, on the grid as it then stands:
-    /// one agent after another, as a sequential tick would. The result must
-    /// be the same as without; tests check that it is.
-    pub replan_every_agent: bool,
-}
-
-/// Threads the simulation's parallel phases use (1: plan one agent after
-/// another on the calling thread). Set by [`crate::sim::headless_app`]; the
-/// game uses its compute task pool. The world is the same for any number.
-#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
-pub struct SimThreads(pub usize);
-
-/// Counts of the two-phase tick's work, for the benchmark (not part of the world).
-#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
-pub struct TickProfile {
-    /// Developer plans made in parallel.
-    pub developer_plans: u64,
-    /// Of those, plans made again at commit time because they read a patch
-    /// an earlier commit of the same tick wrote.
-    pub developer_replans: u64,
-    /// Seconds spent planning (the parallel phase).
-    pub plan_seconds: f64,
-    /// Seconds spent committing, re-planning included (the sequential phase).
-    pub commit_seconds: f64,
+    profile.commit_seconds[d] += started.elapsed().as_secs_f64();
 }
 
 /// A developer's state as the phase began.
@@ -158,41 +142,6 @@ struct Plan {
     /// Every patch whose use, density or plot the plan read lies in this
     /// window (inclusive corners).
     window: (IVec2, IVec2),
-}
-
-/// Plans every developer's step, on `threads` threads (the calling one and
-/// `threads - 1` scoped ones, each planning one contiguous share); the plans
-/// come back in the developers' order.
-fn plan_in_parallel(
-    planner: &Planner,
-    starts: &[DeveloperStart],
-    threads: Option<usize>,
-) -> Vec<Plan> {
-    let threads = threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1);
-    if threads == 1 || starts.len() < 64 {
-        return starts.iter().map(|s| planner.plan(s.clone())).collect();
-    }
-    let chunk = starts.len().div_ceil(threads);
-    let mut parts = starts.chunks(chunk);
-    let first = parts.next().unwrap_or(&[]);
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = parts
-            .map(|part| {
-                scope.spawn(move || {
-                    part.iter()
-                        .map(|s| planner.plan(s.clone()))
-                        .collect::<Vec<Plan>>()
-                })
-            })
-            .collect();
-        let mut plans: Vec<Plan> = first.iter().map(|s| planner.plan(s.clone())).collect();
-        for h in handles {
-            plans.extend(h.join().expect("a planning thread panicked"));
-        }
-        plans
-    })
 }
 
 /// Patches written by this phase's commits so far.

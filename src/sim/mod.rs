@@ -7,6 +7,7 @@ pub mod grid;
 pub mod journal;
 pub mod level;
 pub mod metrics;
+pub mod parallel;
 pub mod params;
 pub mod pathfind;
 pub mod roads;
@@ -95,8 +96,8 @@ impl Plugin for SimPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<SimPaused>();
         app.init_resource::<journal::CommitJournal>();
-        app.init_resource::<developers::TickOptions>();
-        app.init_resource::<developers::TickProfile>();
+        app.init_resource::<parallel::TickOptions>();
+        app.init_resource::<parallel::TickProfile>();
         app.configure_sets(
             FixedUpdate,
             (
@@ -132,25 +133,11 @@ pub fn headless_app(threads: Option<usize>) -> App {
     let mut app = App::new();
     let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let n = n.max(1);
-    let one = |percent: f32, count: usize| bevy::app::TaskPoolThreadAssignmentPolicy {
-        min_threads: count,
-        max_threads: count,
-        percent,
-        on_thread_spawn: None,
-        on_thread_destroy: None,
-    };
-    let mut pool = bevy::app::TaskPoolPlugin::default();
-    // The compute pool (the agents' planning) gets every simulation thread;
-    // the calling thread works in it too, so n threads in all.
-    pool.task_pool_options = bevy::app::TaskPoolOptions {
-        min_total_threads: n + 1,
-        max_total_threads: n + 1,
-        io: one(0.0, 1),
-        async_compute: one(0.0, 1),
-        compute: one(1.0, n.saturating_sub(1).max(1)),
+    let pool = bevy::app::TaskPoolPlugin {
+        task_pool_options: bevy::app::TaskPoolOptions::with_num_threads(n),
     };
     app.add_plugins(MinimalPlugins.set(pool));
-    app.insert_resource(developers::SimThreads(n));
+    app.insert_resource(parallel::SimThreads(n));
     app.add_plugins(SimPlugin);
     app.finish();
     app.cleanup();

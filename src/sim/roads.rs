@@ -10,11 +10,16 @@ use rand::Rng;
 use crate::sim::agents::{AgentId, AgentKind, AgentRng, Connector, Extender, Position};
 use crate::sim::grid::{LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone};
 use crate::sim::journal::{CommitJournal, SegmentDraft, finish_segment, measure_segment};
+use crate::sim::parallel::{
+    Phase, ROAD_AGENTS_IN_PARALLEL, SimThreads, TickOptions, TickProfile, Written, plan_all,
+    thread_count,
+};
 use crate::sim::params::{RoadStyle, SimParams};
 use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, network_distances};
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::CityLayout;
 use crate::sim::stats::{CityStats, Rejection};
+use rand_chacha::ChaCha8Rng;
 
 /// The road style that governs patch `i`.
 pub fn style_at(grid: &PatchGrid, layout: &CityLayout, params: &SimParams, i: usize) -> RoadStyle {
@@ -236,18 +241,27 @@ fn commit_segment(
     stats: &mut CityStats,
     path: &[IVec2],
     tick: u32,
+    written: &mut Written,
 ) {
     for &p in path {
         let i = grid.index(p);
         if grid.land_use[i] != LandUse::Empty {
+            // Every patch of the demolished plot changes, not only this one.
+            if let Some(plot) = grid.plot_at(i).copied() {
+                plot.patches().for_each(|q| written.note(q));
+            }
             demolish_plot(grid, stats, i);
         }
         lay_road(grid, layout, p, RoadClass::Tertiary, tick);
+        written.note(p);
     }
+    written.roads_added = true;
     stats.road_patches = grid.road_patches.len() as u32;
 }
 
-/// Extenders roam unserviced land near development and build roads back to the network.
+/// Extenders roam unserviced land near development and build roads back to
+/// the network: they plan in parallel, then commit in id order (see
+/// [`crate::sim::parallel`]).
 pub fn run_extenders(
     mut grid: ResMut<PatchGrid>,
     params: Res<SimParams>,
@@ -255,20 +269,47 @@ pub fn run_extenders(
     clock: Res<SimClock>,
     mut stats: ResMut<CityStats>,
     mut journal: ResMut<CommitJournal>,
-    mut scratch: Local<SearchScratch>,
+    options: Res<TickOptions>,
+    threads: Option<Res<SimThreads>>,
+    mut profile: ResMut<TickProfile>,
+    mut workspaces: Local<Vec<SearchScratch>>,
+    mut written: Local<Written>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng), With<Extender>>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
     order.sort_unstable_by_key(|(id, ..)| **id);
-    for (_, mut pos, mut rng) in order {
-        for _ in 0..params.extender_steps {
-            pos.0 = roam_step(&grid, &params, &layout, pos.0, &mut rng.0);
-        }
-        if !is_unserviced(&grid, &params, pos.0) {
-            continue;
-        }
-        match propose_extension(&grid, &layout, &params, &mut scratch, pos.0) {
-            Ok((path, join)) => {
+    let starts: Vec<(IVec2, ChaCha8Rng)> =
+        order.iter().map(|(_, p, r)| (p.0, r.0.clone())).collect();
+    let e = Phase::Extenders as usize;
+    let started = std::time::Instant::now();
+    let plans = plan_all(
+        &starts,
+        thread_count(threads.map(|t| t.0)),
+        ROAD_AGENTS_IN_PARALLEL,
+        &mut workspaces,
+        SearchScratch::default,
+        |(pos, rng), scratch| plan_extender(&grid, &params, &layout, *pos, rng.clone(), scratch),
+    );
+    profile.plan_seconds[e] += started.elapsed().as_secs_f64();
+    let started = std::time::Instant::now();
+    written.clear();
+    // The road-distance stamps a plan read change wherever a road was laid
+    // within the stamp radius: that far around its window counts.
+    let reach = layout.stamp_radius;
+    for (k, (_, mut pos, mut rng)) in order.into_iter().enumerate() {
+        profile.plans[e] += 1;
+        let plan = if options.replan_every_agent || written.near(plans[k].window, reach) {
+            profile.replans[e] += 1;
+            let (p, r) = &starts[k];
+            plan_extender(&grid, &params, &layout, *p, r.clone(), &mut workspaces[0])
+        } else {
+            plans[k].clone()
+        };
+        pos.0 = plan.pos;
+        rng.0 = plan.rng;
+        match plan.outcome {
+            None => {}
+            Some(Ok((path, join))) => {
                 let journal_on = journal.enabled;
                 if journal_on {
                     let record = measure_segment(
@@ -276,7 +317,7 @@ pub fn run_extenders(
                         &SegmentDraft {
                             tick: clock.tick,
                             builder: AgentKind::Extender,
-                            agent_at: pos.0,
+                            agent_at: plan.pos,
                             patches: &path,
                             joins: &[join],
                             density_radius: layout.density_radius,
@@ -285,14 +326,66 @@ pub fn run_extenders(
                     );
                     journal.segments.push(record);
                 }
-                commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
+                commit_segment(
+                    &mut grid,
+                    &layout,
+                    &mut stats,
+                    &path,
+                    clock.tick,
+                    &mut written,
+                );
                 if let Some(record) = journal.segments.last_mut().filter(|_| journal_on) {
                     finish_segment(&grid, record);
                 }
                 stats.extender_segments = stats.extender_segments.saturating_add(1);
             }
-            Err(why) => stats.reject(why),
+            Some(Err(why)) => stats.reject(why),
         }
+    }
+    profile.commit_seconds[e] += started.elapsed().as_secs_f64();
+}
+
+/// An extender's plan: where it walked to, its random stream after, and
+/// the segment it proposes (`None`: the land there is serviced).
+#[derive(Clone)]
+struct ExtenderPlan {
+    pos: IVec2,
+    rng: ChaCha8Rng,
+    outcome: Option<Result<(Vec<IVec2>, IVec2), Rejection>>,
+    /// Every patch whose road, building or stamps the plan read lies in
+    /// this window (the stamps also depend on roads up to a stamp radius
+    /// beyond it).
+    window: (IVec2, IVec2),
+}
+
+/// An extender's step, planned on `grid` as it stands.
+fn plan_extender(
+    grid: &PatchGrid,
+    params: &SimParams,
+    layout: &CityLayout,
+    mut pos: IVec2,
+    mut rng: ChaCha8Rng,
+    scratch: &mut SearchScratch,
+) -> ExtenderPlan {
+    for _ in 0..params.extender_steps {
+        pos = roam_step(grid, params, layout, pos, &mut rng);
+    }
+    // The search reaches a segment and a join from the (snapped) start; the
+    // checks look a spacing and a density window beyond.
+    let snap = style_at(grid, layout, params, grid.index(pos)).grid_spacing as i32 / 2 + 1;
+    let margin = params.max_segment_length as i32
+        + 2
+        + snap
+        + params.min_intersection_spacing as i32
+        + layout.density_radius;
+    let window = (pos - IVec2::splat(margin), pos + IVec2::splat(margin));
+    let outcome = is_unserviced(grid, params, pos)
+        .then(|| propose_extension(grid, layout, params, scratch, pos));
+    ExtenderPlan {
+        pos,
+        rng,
+        outcome,
+        window,
     }
 }
 
@@ -375,7 +468,9 @@ fn snap_to_grid(
         })
 }
 
-/// Connectors wander the network and propose a shortcut where the network is too roundabout.
+/// Connectors wander the network and propose a shortcut where the network
+/// is too roundabout: they plan in parallel, then commit in id order (see
+/// [`crate::sim::parallel`]).
 pub fn run_connectors(
     mut grid: ResMut<PatchGrid>,
     params: Res<SimParams>,
@@ -383,36 +478,59 @@ pub fn run_connectors(
     clock: Res<SimClock>,
     mut stats: ResMut<CityStats>,
     mut journal: ResMut<CommitJournal>,
-    mut scratch: Local<[SearchScratch; 2]>,
+    options: Res<TickOptions>,
+    threads: Option<Res<SimThreads>>,
+    mut profile: ResMut<TickProfile>,
+    mut workspaces: Local<Vec<[SearchScratch; 2]>>,
+    mut written: Local<Written>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng, &mut Connector)>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
     order.sort_unstable_by_key(|(id, ..)| **id);
-    for (_, mut pos, mut rng, mut connector) in order {
-        let restless = params.connector_restless_misses;
-        if restless > 0 && connector.misses >= restless && !grid.road_patches.is_empty() {
-            pos.0 = newest_road(&grid, params.connector_newest_share, &mut rng.0);
-            connector.misses = 0;
-        }
-        if !grid.is_road_at(pos.0) {
-            if params.strays_return_to_seeds {
-                pos.0 = layout.spawn_points[rng.0.random_range(0..layout.spawn_points.len())];
-            }
-            continue;
-        }
-        for _ in 0..params.connector_steps {
-            pos.0 = wander_road(&grid, pos.0, &mut rng.0);
-            // Dead ends are where the network most needs another way out.
-            if params.connectors_stop_at_dead_ends && grid.road_neighbours(pos.0) == 1 {
-                break;
-            }
-        }
-        let Some(target) = sample_road(&grid, &params, pos.0, &mut rng.0) else {
-            continue;
+    let starts: Vec<(IVec2, ChaCha8Rng, Connector)> = order
+        .iter()
+        .map(|(_, p, r, c)| (p.0, r.0.clone(), **c))
+        .collect();
+    let c = Phase::Connectors as usize;
+    let started = std::time::Instant::now();
+    let plans = plan_all(
+        &starts,
+        thread_count(threads.map(|t| t.0)),
+        ROAD_AGENTS_IN_PARALLEL,
+        &mut workspaces,
+        Default::default,
+        |(pos, rng, con), scratch| {
+            plan_connector(&grid, &params, &layout, *pos, rng.clone(), *con, scratch)
+        },
+    );
+    profile.plan_seconds[c] += started.elapsed().as_secs_f64();
+    let started = std::time::Instant::now();
+    written.clear();
+    for (k, (_, mut pos, mut rng, mut connector)) in order.into_iter().enumerate() {
+        profile.plans[c] += 1;
+        let stale =
+            written.near(plans[k].window, 0) || (plans[k].read_newest && written.roads_added);
+        let plan = if options.replan_every_agent || stale {
+            profile.replans[c] += 1;
+            let (p, r, con) = &starts[k];
+            plan_connector(
+                &grid,
+                &params,
+                &layout,
+                *p,
+                r.clone(),
+                *con,
+                &mut workspaces[0],
+            )
+        } else {
+            plans[k].clone()
         };
-        match propose_connection(&grid, &layout, &params, &mut scratch, pos.0, target) {
-            Ok(None) => connector.misses = connector.misses.saturating_add(1),
-            Ok(Some((path, joins))) => {
+        pos.0 = plan.pos;
+        rng.0 = plan.rng;
+        *connector = plan.connector;
+        match plan.outcome {
+            None | Some(Ok(None)) => {}
+            Some(Ok(Some((path, joins)))) => {
                 let journal_on = journal.enabled;
                 if journal_on {
                     let record = measure_segment(
@@ -420,7 +538,7 @@ pub fn run_connectors(
                         &SegmentDraft {
                             tick: clock.tick,
                             builder: AgentKind::Connector,
-                            agent_at: pos.0,
+                            agent_at: plan.pos,
                             patches: &path,
                             joins: &joins,
                             density_radius: layout.density_radius,
@@ -429,20 +547,115 @@ pub fn run_connectors(
                     );
                     journal.segments.push(record);
                 }
-                commit_segment(&mut grid, &layout, &mut stats, &path, clock.tick);
+                commit_segment(
+                    &mut grid,
+                    &layout,
+                    &mut stats,
+                    &path,
+                    clock.tick,
+                    &mut written,
+                );
                 if let Some(record) = journal.segments.last_mut().filter(|_| journal_on) {
                     finish_segment(&grid, record);
                 }
                 stats.connector_segments = stats.connector_segments.saturating_add(1);
-                connector.misses = 0;
             }
-            Err(why) => {
+            Some(Err(why)) => {
                 stats.connector_rejections[why as usize] =
                     stats.connector_rejections[why as usize].saturating_add(1);
-                connector.misses = connector.misses.saturating_add(1);
             }
         }
     }
+    profile.commit_seconds[c] += started.elapsed().as_secs_f64();
+}
+
+/// A connector's plan: where it wandered, its stream and state after, and
+/// the outcome of its proposal (`None`: it proposed nothing this tick).
+#[derive(Clone)]
+struct ConnectorPlan {
+    pos: IVec2,
+    rng: ChaCha8Rng,
+    connector: Connector,
+    outcome: Option<Result<Option<(Vec<IVec2>, [IVec2; 2])>, Rejection>>,
+    /// Every road or building patch the plan read lies in this window.
+    window: (IVec2, IVec2),
+    /// Whether it read the end of the road list (moving to the newest roads).
+    read_newest: bool,
+}
+
+/// A connector's step, planned on `grid` as it stands.
+fn plan_connector(
+    grid: &PatchGrid,
+    params: &SimParams,
+    layout: &CityLayout,
+    mut pos: IVec2,
+    mut rng: ChaCha8Rng,
+    mut connector: Connector,
+    scratch: &mut [SearchScratch; 2],
+) -> ConnectorPlan {
+    let start = pos;
+    let mut read_newest = false;
+    let restless = params.connector_restless_misses;
+    if restless > 0 && connector.misses >= restless && !grid.road_patches.is_empty() {
+        pos = newest_road(grid, params.connector_newest_share, &mut rng);
+        connector.misses = 0;
+        read_newest = true;
+    }
+    if !grid.is_road_at(pos) {
+        let window = (pos.min(start), pos.max(start));
+        if params.strays_return_to_seeds {
+            pos = layout.spawn_points[rng.random_range(0..layout.spawn_points.len())];
+        }
+        return ConnectorPlan {
+            pos,
+            rng,
+            connector,
+            outcome: None,
+            window,
+            read_newest,
+        };
+    }
+    let (mut lo, mut hi) = (pos.min(start), pos.max(start));
+    for _ in 0..params.connector_steps {
+        pos = wander_road(grid, pos, &mut rng);
+        (lo, hi) = (lo.min(pos), hi.max(pos));
+        // Dead ends are where the network most needs another way out.
+        if params.connectors_stop_at_dead_ends && grid.road_neighbours(pos) == 1 {
+            break;
+        }
+    }
+    // The network search, the segment search and the checks all stay this
+    // close to where the connector stands.
+    let reach = connector_reach(params).max(params.max_segment_length + 1) as i32;
+    let margin = reach
+        + 2
+        + params.min_intersection_spacing as i32
+        + layout.density_radius
+        + params.connector_radius as i32;
+    let window = (lo - IVec2::splat(margin), hi + IVec2::splat(margin));
+    let outcome = sample_road(grid, params, pos, &mut rng)
+        .map(|target| propose_connection(grid, layout, params, scratch, pos, target));
+    match &outcome {
+        Some(Ok(None) | Err(_)) => connector.misses = connector.misses.saturating_add(1),
+        Some(Ok(Some(_))) => connector.misses = 0,
+        None => {}
+    }
+    ConnectorPlan {
+        pos,
+        rng,
+        connector,
+        outcome,
+        window,
+        read_newest,
+    }
+}
+
+/// How far (network steps) a connector's search of the network reaches.
+fn connector_reach(params: &SimParams) -> u32 {
+    let farthest = (2 * params.connector_radius).max(params.max_segment_length + 1);
+    (params.connector_k * farthest as f32)
+        .ceil()
+        .min(params.connector_search_cap as f32) as u32
 }
 
 /// A random road patch among the most recently laid: the growing edge of
@@ -504,17 +717,13 @@ fn propose_connection(
     to: IVec2,
 ) -> Result<Option<(Vec<IVec2>, [IVec2; 2])>, Rejection> {
     let k = params.connector_k;
-    let radius = params.connector_radius as i32;
     let [network, search_scratch] = scratch;
     // Any network path of length L stays within L of `from`, so searching
     // k times the farthest Manhattan distance of any patch asked about (a
     // target within the radius, or a join the segment search reaches, at
     // most a segment plus one away) decides "too far out of the way"
     // exactly, up to the cap that bounds the work.
-    let farthest = (2 * radius).max(params.max_segment_length as i32 + 1);
-    let reach = (k * farthest as f32)
-        .ceil()
-        .min(params.connector_search_cap as f32) as u32;
+    let reach = connector_reach(params);
     network_distances(grid, network, from, reach as i32, reach);
     let spacing = params.min_intersection_spacing as i32;
     let poorly_connected = |q: IVec2| {

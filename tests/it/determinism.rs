@@ -30,20 +30,23 @@ fn a_different_seed_gives_a_different_city() {
 }
 
 #[test]
-fn parallel_planning_gives_the_world_of_one_developer_after_another() {
-    // The developers plan in parallel on the grid as their phase began and
-    // re-plan only when an earlier commit wrote a patch their plan read.
-    // Planning every one again at commit time is the sequential tick: both
-    // must give the same world, on many threads and on one.
+fn parallel_planning_gives_the_world_of_one_agent_after_another() {
+    // Every rule set plans in parallel on the grid as its phase began and
+    // re-plans only when an earlier commit wrote what a plan read. Planning
+    // every agent again at commit time is the sequential tick: both must
+    // give the same world, on many threads and on one, with every rule set
+    // busy.
     let mut level = small_level();
-    level.params.residential_developers = 400;
-    level.params.commercial_developers = 200;
+    level.params.extenders = 160;
+    level.params.connectors = 160;
+    level.params.residential_developers = 1200;
+    level.params.commercial_developers = 600;
     let mut digests = Vec::new();
     for (threads, replan) in [(1, true), (1, false), (4, false), (2, true)] {
         let mut app = sprawl::sim::headless_app(Some(threads));
         sprawl::sim::setup::found_city(app.world_mut(), &level).unwrap();
         app.world_mut()
-            .resource_mut::<sprawl::sim::developers::TickOptions>()
+            .resource_mut::<sprawl::sim::parallel::TickOptions>()
             .replan_every_agent = replan;
         sprawl::sim::step(&mut app, 600);
         digests.push(sprawl::sim::world_digest(app.world_mut()));
