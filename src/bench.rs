@@ -97,6 +97,7 @@ fn worst_case(args: &BenchArgs) -> Result<(), CliError> {
         stats.road_patches,
         stats.buildings.iter().sum::<u32>()
     );
+    print_profile(app.world());
     println!("first tick         {first_ms:.1} ms (with the births)");
     println!(
         "slowest tick       {slowest:.1} ms of {} (99th percentile {p99:.1} ms, mean {mean:.1} ms); limit {WORST_CASE_LIMIT_MS} ms",
@@ -108,6 +109,24 @@ fn worst_case(args: &BenchArgs) -> Result<(), CliError> {
         )));
     }
     Ok(())
+}
+
+/// Prints the threads and each rule set's planning and committing time.
+fn print_profile(world: &bevy::prelude::World) {
+    let profile = world.resource::<crate::sim::parallel::TickProfile>();
+    let threads = world
+        .get_resource::<crate::sim::parallel::SimThreads>()
+        .map_or(0, |t| t.0);
+    println!("threads            {threads}");
+    for (k, name) in ["extenders", "connectors", "developers"].iter().enumerate() {
+        println!(
+            "{name:<18} planning {:.2} s, committing {:.2} s; {} plans, {:.1} % made again after a conflict",
+            profile.plan_seconds[k],
+            profile.commit_seconds[k],
+            profile.plans[k],
+            100.0 * profile.replans[k] as f64 / profile.plans[k].max(1) as f64
+        );
+    }
 }
 
 fn set_to_max(f: &mut crate::sim::params::ParamField<'_>) {
@@ -179,20 +198,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         "agent-steps/s      {:.0}",
         agents as f64 * args.ticks as f64 / secs
     );
-    let profile = world.resource::<crate::sim::parallel::TickProfile>();
-    let threads = world
-        .get_resource::<crate::sim::parallel::SimThreads>()
-        .map_or(0, |t| t.0);
-    println!("threads            {threads}");
-    for (k, name) in ["extenders", "connectors", "developers"].iter().enumerate() {
-        println!(
-            "{name:<18} planning {:.2} s, committing {:.2} s; {} plans, {:.1} % made again after a conflict",
-            profile.plan_seconds[k],
-            profile.commit_seconds[k],
-            profile.plans[k],
-            100.0 * profile.replans[k] as f64 / profile.plans[k].max(1) as f64
-        );
-    }
+    print_profile(world);
     println!(
         "city               {} road patches, {} buildings, population {}",
         stats.road_patches,

@@ -12,7 +12,8 @@ use crate::sim::agents::{AgentId, AgentRng, Developer, Position};
 use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, Plot, Zone};
 use crate::sim::journal::{BuildingRecord, CommitJournal, farthest_road};
 use crate::sim::parallel::{
-    DEVELOPERS_IN_PARALLEL, Phase, SimThreads, TickOptions, TickProfile, plan_all, thread_count,
+    Adaptive, DEVELOPERS_IN_PARALLEL, Phase, SimThreads, TickOptions, TickProfile, plan_all,
+    thread_count,
 };
 use crate::sim::params::SimParams;
 use crate::sim::roads::style_at;
@@ -45,6 +46,7 @@ pub fn run_developers(
     threads: Option<Res<SimThreads>>,
     mut profile: ResMut<TickProfile>,
     mut workspaces: Local<Vec<()>>,
+    mut adaptive: Local<Adaptive>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng, &mut Developer)>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
@@ -67,7 +69,7 @@ pub fn run_developers(
         city_elevation,
     };
     let started = std::time::Instant::now();
-    let threads = thread_count(threads.map(|t| t.0));
+    let threads = adaptive.threads(thread_count(threads.map(|t| t.0)));
     let plans = plan_all(
         &starts,
         threads,
@@ -80,19 +82,23 @@ pub fn run_developers(
     profile.plan_seconds[d] += started.elapsed().as_secs_f64();
     let started = std::time::Instant::now();
     written.reset(grid.len());
+    let (mut tick_plans, mut tick_replans) = (0u64, 0u64);
     for (k, (_, mut pos, mut rng, mut dev)) in order.into_iter().enumerate() {
-        profile.plans[d] += 1;
-        let plan = if options.replan_every_agent || written.any_in(&grid, plans[k].window) {
-            profile.replans[d] += 1;
-            Planner {
+        let ready = plans.as_ref().map(|p| &p[k]).filter(|p| {
+            tick_plans += 1;
+            let stale = options.replan_every_agent || written.any_in(&grid, p.window);
+            tick_replans += stale as u64;
+            !stale
+        });
+        let plan = match ready {
+            Some(plan) => plan.clone(),
+            None => Planner {
                 grid: &grid,
                 params: &params,
                 layout: &layout,
                 city_elevation,
             }
-            .plan(starts[k].clone())
-        } else {
-            plans[k].clone()
+            .plan(starts[k].clone()),
         };
         let built = commit(
             &mut grid,
@@ -110,7 +116,12 @@ pub fn run_developers(
         rng.0 = plan.rng;
         *dev = plan.dev;
     }
+    profile.plans[d] += tick_plans;
+    profile.replans[d] += tick_replans;
     profile.commit_seconds[d] += started.elapsed().as_secs_f64();
+    if plans.is_some() {
+        adaptive.record(tick_plans, tick_replans);
+    }
 }
 
 /// A developer's state as the phase began.

@@ -67,8 +67,10 @@ pub const DEVELOPERS_IN_PARALLEL: usize = 1500;
 
 /// Plans every start on `threads` threads (the calling one and `threads - 1`
 /// scoped ones, each planning one contiguous share with a workspace of its
-/// own), or on the calling thread alone when there are fewer than
-/// `parallel_from` starts; the plans come back in the starts' order.
+/// own); the plans come back in the starts' order. With one thread, or
+/// fewer than `parallel_from` starts, it plans nothing and returns `None`:
+/// the caller then plans each agent in turn as it commits, which is the
+/// same world without the plans a conflict would throw away.
 pub fn plan_all<S, P, W>(
     starts: &[S],
     threads: usize,
@@ -76,7 +78,7 @@ pub fn plan_all<S, P, W>(
     workspaces: &mut Vec<W>,
     make: impl Fn() -> W,
     plan: impl Fn(&S, &mut W) -> P + Sync,
-) -> Vec<P>
+) -> Option<Vec<P>>
 where
     S: Sync,
     P: Send,
@@ -91,8 +93,7 @@ where
         workspaces.push(make());
     }
     if threads == 1 {
-        let w = &mut workspaces[0];
-        return starts.iter().map(|s| plan(s, w)).collect();
+        return None;
     }
     let chunk = starts.len().div_ceil(threads);
     let plan = &plan;
@@ -113,8 +114,43 @@ where
         for h in handles {
             plans.extend(h.join().expect("a planning thread panicked"));
         }
-        plans
+        Some(plans)
     })
+}
+
+/// Whether a phase plans in parallel this tick: when most plans of the last
+/// parallel tick were thrown away (agents crowding each other), planning
+/// them all first is wasted work, so the phase plans one agent after
+/// another for a while and then tries again. Either way the world is the
+/// same; only the time differs.
+#[derive(Default)]
+pub struct Adaptive {
+    /// Ticks left to plan one agent after another.
+    sequential_for: u32,
+}
+
+/// Share of re-planned agents above which a phase stops planning ahead.
+const MOSTLY_REPLANNED: f64 = 0.3;
+/// Ticks a crowded phase plans one agent after another before trying again.
+const SEQUENTIAL_TICKS: u32 = 50;
+
+impl Adaptive {
+    /// The thread count to plan on this tick.
+    pub fn threads(&mut self, threads: usize) -> usize {
+        if self.sequential_for > 0 {
+            self.sequential_for -= 1;
+            1
+        } else {
+            threads
+        }
+    }
+
+    /// Records how a parallel tick went: `replans` of `plans` were redone.
+    pub fn record(&mut self, plans: u64, replans: u64) {
+        if plans > 0 && replans as f64 > MOSTLY_REPLANNED * plans as f64 {
+            self.sequential_for = SEQUENTIAL_TICKS;
+        }
+    }
 }
 
 /// Patches the commits of one phase wrote, as a list (commits are few).

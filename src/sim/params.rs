@@ -404,10 +404,10 @@ impl SimParams {
         let d = MAX_DENSITY_CAP;
         let v = &mut self.value;
         vec![
-            field!(Agents, "extenders", "extenders", U32, &mut self.extenders, 0, 500),
-            field!(Agents, "connectors", "connectors", U32, &mut self.connectors, 0, 500),
-            field!(Agents, "residential_developers", "residential developers", U32, &mut self.residential_developers, 0, 3000),
-            field!(Agents, "commercial_developers", "commercial developers", U32, &mut self.commercial_developers, 0, 3000),
+            field!(Agents, "extenders", "extenders", U32, &mut self.extenders, 0, 400),
+            field!(Agents, "connectors", "connectors", U32, &mut self.connectors, 0, 400),
+            field!(Agents, "residential_developers", "residential developers", U32, &mut self.residential_developers, 0, 2500),
+            field!(Agents, "commercial_developers", "commercial developers", U32, &mut self.commercial_developers, 0, 2500),
             field!(Roads, "road_style.grid_spacing", "grid spacing", U32, &mut self.road_style.grid_spacing, 1, 64),
             field!(Roads, "road_style.grid_deviation", "grid deviation (0 = on the grid)", F32, &mut self.road_style.grid_deviation, 0, 64),
             field!(Roads, "connector_k", "connector k (low = more loops)", F32, &mut self.connector_k, 1, 8),

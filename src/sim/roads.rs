@@ -11,8 +11,8 @@ use crate::sim::agents::{AgentId, AgentKind, AgentRng, Connector, Extender, Posi
 use crate::sim::grid::{LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone};
 use crate::sim::journal::{CommitJournal, SegmentDraft, finish_segment, measure_segment};
 use crate::sim::parallel::{
-    Phase, ROAD_AGENTS_IN_PARALLEL, SimThreads, TickOptions, TickProfile, Written, plan_all,
-    thread_count,
+    Adaptive, Phase, ROAD_AGENTS_IN_PARALLEL, SimThreads, TickOptions, TickProfile, Written,
+    plan_all, thread_count,
 };
 use crate::sim::params::{RoadStyle, SimParams};
 use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, network_distances};
@@ -197,18 +197,21 @@ pub fn check_segment(
 /// if `path` were laid: its own patches, and road patches next to it, that
 /// are not junctions already. In a fixed order.
 pub fn junctions_created(grid: &PatchGrid, path: &[IVec2]) -> Vec<IVec2> {
-    let on_path = |q: IVec2| path.contains(&q);
+    // Membership only (the order of the result follows the path).
+    let on: std::collections::HashSet<IVec2> = path.iter().copied().collect();
+    let on_path = |q: IVec2| on.contains(&q);
     let after = |q: IVec2| {
         ORTHOGONAL
             .iter()
             .filter(|d| grid.is_road_at(q + **d) || on_path(q + **d))
             .count()
     };
+    let mut seen = std::collections::HashSet::new();
     let mut out: Vec<IVec2> = Vec::new();
     for &p in path {
         for q in std::iter::once(p).chain(ORTHOGONAL.iter().map(|d| p + *d)) {
             let road_after = on_path(q) || grid.is_road_at(q);
-            if road_after && !out.contains(&q) && after(q) >= 3 && !grid.is_intersection(q) {
+            if road_after && seen.insert(q) && after(q) >= 3 && !grid.is_intersection(q) {
                 out.push(q);
             }
         }
@@ -274,6 +277,7 @@ pub fn run_extenders(
     mut profile: ResMut<TickProfile>,
     mut workspaces: Local<Vec<SearchScratch>>,
     mut written: Local<Written>,
+    mut adaptive: Local<Adaptive>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng), With<Extender>>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
@@ -284,7 +288,7 @@ pub fn run_extenders(
     let started = std::time::Instant::now();
     let plans = plan_all(
         &starts,
-        thread_count(threads.map(|t| t.0)),
+        adaptive.threads(thread_count(threads.map(|t| t.0))),
         ROAD_AGENTS_IN_PARALLEL,
         &mut workspaces,
         SearchScratch::default,
@@ -293,17 +297,26 @@ pub fn run_extenders(
     profile.plan_seconds[e] += started.elapsed().as_secs_f64();
     let started = std::time::Instant::now();
     written.clear();
+    let (mut tick_plans, mut tick_replans) = (0u64, 0u64);
     // The road-distance stamps a plan read change wherever a road was laid
     // within the stamp radius: that far around its window counts.
     let reach = layout.stamp_radius;
     for (k, (_, mut pos, mut rng)) in order.into_iter().enumerate() {
-        profile.plans[e] += 1;
-        let plan = if options.replan_every_agent || written.near(plans[k].window, reach) {
-            profile.replans[e] += 1;
-            let (p, r) = &starts[k];
-            plan_extender(&grid, &params, &layout, *p, r.clone(), &mut workspaces[0])
-        } else {
-            plans[k].clone()
+        let ready = plans.as_ref().map(|p| &p[k]).filter(|p| {
+            tick_plans += 1;
+            let stale = options.replan_every_agent || written.near(p.window, reach);
+            tick_replans += stale as u64;
+            !stale
+        });
+        let plan = match ready {
+            Some(plan) => plan.clone(),
+            None => {
+                let (p, r) = &starts[k];
+                if workspaces.is_empty() {
+                    workspaces.push(SearchScratch::default());
+                }
+                plan_extender(&grid, &params, &layout, *p, r.clone(), &mut workspaces[0])
+            }
         };
         pos.0 = plan.pos;
         rng.0 = plan.rng;
@@ -342,7 +355,12 @@ pub fn run_extenders(
             Some(Err(why)) => stats.reject(why),
         }
     }
+    profile.plans[e] += tick_plans;
+    profile.replans[e] += tick_replans;
     profile.commit_seconds[e] += started.elapsed().as_secs_f64();
+    if plans.is_some() {
+        adaptive.record(tick_plans, tick_replans);
+    }
 }
 
 /// An extender's plan: where it walked to, its random stream after, and
@@ -483,6 +501,7 @@ pub fn run_connectors(
     mut profile: ResMut<TickProfile>,
     mut workspaces: Local<Vec<[SearchScratch; 2]>>,
     mut written: Local<Written>,
+    mut adaptive: Local<Adaptive>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng, &mut Connector)>,
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
@@ -495,7 +514,7 @@ pub fn run_connectors(
     let started = std::time::Instant::now();
     let plans = plan_all(
         &starts,
-        thread_count(threads.map(|t| t.0)),
+        adaptive.threads(thread_count(threads.map(|t| t.0))),
         ROAD_AGENTS_IN_PARALLEL,
         &mut workspaces,
         Default::default,
@@ -506,24 +525,33 @@ pub fn run_connectors(
     profile.plan_seconds[c] += started.elapsed().as_secs_f64();
     let started = std::time::Instant::now();
     written.clear();
+    let (mut tick_plans, mut tick_replans) = (0u64, 0u64);
     for (k, (_, mut pos, mut rng, mut connector)) in order.into_iter().enumerate() {
-        profile.plans[c] += 1;
-        let stale =
-            written.near(plans[k].window, 0) || (plans[k].read_newest && written.roads_added);
-        let plan = if options.replan_every_agent || stale {
-            profile.replans[c] += 1;
-            let (p, r, con) = &starts[k];
-            plan_connector(
-                &grid,
-                &params,
-                &layout,
-                *p,
-                r.clone(),
-                *con,
-                &mut workspaces[0],
-            )
-        } else {
-            plans[k].clone()
+        let ready = plans.as_ref().map(|p| &p[k]).filter(|p| {
+            tick_plans += 1;
+            let stale = options.replan_every_agent
+                || written.near(p.window, 0)
+                || (p.read_newest && written.roads_added);
+            tick_replans += stale as u64;
+            !stale
+        });
+        let plan = match ready {
+            Some(plan) => plan.clone(),
+            None => {
+                let (p, r, con) = &starts[k];
+                if workspaces.is_empty() {
+                    workspaces.push(Default::default());
+                }
+                plan_connector(
+                    &grid,
+                    &params,
+                    &layout,
+                    *p,
+                    r.clone(),
+                    *con,
+                    &mut workspaces[0],
+                )
+            }
         };
         pos.0 = plan.pos;
         rng.0 = plan.rng;
@@ -566,7 +594,12 @@ pub fn run_connectors(
             }
         }
     }
+    profile.plans[c] += tick_plans;
+    profile.replans[c] += tick_replans;
     profile.commit_seconds[c] += started.elapsed().as_secs_f64();
+    if plans.is_some() {
+        adaptive.record(tick_plans, tick_replans);
+    }
 }
 
 /// A connector's plan: where it wandered, its stream and state after, and
