@@ -78,20 +78,21 @@ pub fn run_developers(
         || (),
         |s, _| planner.plan(s.clone()),
     );
+    let mut plans: Option<Vec<Option<_>>> = plans.map(|v| v.into_iter().map(Some).collect());
     let d = Phase::Developers as usize;
     profile.plan_seconds[d] += started.elapsed().as_secs_f64();
     let started = std::time::Instant::now();
     written.reset(grid.len());
     let (mut tick_plans, mut tick_replans) = (0u64, 0u64);
     for (k, (_, mut pos, mut rng, mut dev)) in order.into_iter().enumerate() {
-        let ready = plans.as_ref().map(|p| &p[k]).filter(|p| {
+        let ready = plans.as_mut().and_then(|p| p[k].take()).filter(|p| {
             tick_plans += 1;
             let stale = options.replan_every_agent || written.any_in(&grid, p.window);
             tick_replans += stale as u64;
             !stale
         });
         let plan = match ready {
-            Some(plan) => plan.clone(),
+            Some(plan) => plan,
             None => Planner {
                 grid: &grid,
                 params: &params,

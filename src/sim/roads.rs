@@ -294,6 +294,7 @@ pub fn run_extenders(
         SearchScratch::default,
         |(pos, rng), scratch| plan_extender(&grid, &params, &layout, *pos, rng.clone(), scratch),
     );
+    let mut plans: Option<Vec<Option<_>>> = plans.map(|v| v.into_iter().map(Some).collect());
     profile.plan_seconds[e] += started.elapsed().as_secs_f64();
     let started = std::time::Instant::now();
     written.clear();
@@ -302,14 +303,14 @@ pub fn run_extenders(
     // within the stamp radius: that far around its window counts.
     let reach = layout.stamp_radius;
     for (k, (_, mut pos, mut rng)) in order.into_iter().enumerate() {
-        let ready = plans.as_ref().map(|p| &p[k]).filter(|p| {
+        let ready = plans.as_mut().and_then(|p| p[k].take()).filter(|p| {
             tick_plans += 1;
             let stale = options.replan_every_agent || written.near(p.window, reach);
             tick_replans += stale as u64;
             !stale
         });
         let plan = match ready {
-            Some(plan) => plan.clone(),
+            Some(plan) => plan,
             None => {
                 let (p, r) = &starts[k];
                 if workspaces.is_empty() {
@@ -522,12 +523,13 @@ pub fn run_connectors(
             plan_connector(&grid, &params, &layout, *pos, rng.clone(), *con, scratch)
         },
     );
+    let mut plans: Option<Vec<Option<_>>> = plans.map(|v| v.into_iter().map(Some).collect());
     profile.plan_seconds[c] += started.elapsed().as_secs_f64();
     let started = std::time::Instant::now();
     written.clear();
     let (mut tick_plans, mut tick_replans) = (0u64, 0u64);
     for (k, (_, mut pos, mut rng, mut connector)) in order.into_iter().enumerate() {
-        let ready = plans.as_ref().map(|p| &p[k]).filter(|p| {
+        let ready = plans.as_mut().and_then(|p| p[k].take()).filter(|p| {
             tick_plans += 1;
             let stale = options.replan_every_agent
                 || written.near(p.window, 0)
@@ -536,7 +538,7 @@ pub fn run_connectors(
             !stale
         });
         let plan = match ready {
-            Some(plan) => plan.clone(),
+            Some(plan) => plan,
             None => {
                 let (p, r, con) = &starts[k];
                 if workspaces.is_empty() {

@@ -88,7 +88,7 @@ impl ValueContext<'_> {
         let water = if water_d == UNSTAMPED {
             0.0
         } else {
-            w.water * libm::powf(0.5, water_d as f32 / w.water_falloff)
+            w.water * halving(water_d, w.water_falloff)
         };
         let relief = self.layout.relief.max(1e-3);
         let preferred = self.city_elevation + w.elevation_preference * relief;
@@ -206,4 +206,31 @@ impl ValueContext<'_> {
             mean_density: (built > 0).then(|| density_sum as f32 / built as f32),
         }
     }
+}
+
+/// Distances [`halving`] keeps a table for.
+const HALVING_TABLE: usize = 4096;
+
+thread_local! {
+    /// `0.5^(d / falloff)` for d below [`HALVING_TABLE`], for the falloff
+    /// (as bits) it was made for: the water term is asked for constantly,
+    /// with few distinct distances.
+    static HALVINGS: std::cell::RefCell<(u32, Vec<f32>)> = const { std::cell::RefCell::new((u32::MAX, Vec::new())) };
+}
+
+/// `0.5^(d / falloff)`, from the pinned `libm` (through a table of the same
+/// values, so the result is the same bits either way).
+fn halving(d: u16, falloff: f32) -> f32 {
+    let exact = |d: u16| libm::powf(0.5, d as f32 / falloff);
+    if d as usize >= HALVING_TABLE {
+        return exact(d);
+    }
+    HALVINGS.with(|cell| {
+        let mut table = cell.borrow_mut();
+        if table.0 != falloff.to_bits() {
+            table.1 = (0..HALVING_TABLE as u16).map(exact).collect();
+            table.0 = falloff.to_bits();
+        }
+        table.1[d as usize]
+    })
 }
