@@ -262,6 +262,44 @@ fn commit_segment(
     stats.road_patches = grid.road_patches.len() as u32;
 }
 
+/// A checked segment about to be laid, and who laid it.
+struct Segment<'a> {
+    builder: AgentKind,
+    agent_at: IVec2,
+    patches: &'a [IVec2],
+    joins: &'a [IVec2],
+}
+
+/// Lays a checked segment, recording it in the journal (when on) before and
+/// after.
+fn lay_segment(
+    grid: &mut PatchGrid,
+    layout: &CityLayout,
+    stats: &mut CityStats,
+    journal: &mut CommitJournal,
+    written: &mut Written,
+    tick: u32,
+    segment: &Segment,
+) {
+    let journal_on = journal.enabled;
+    if journal_on {
+        let draft = SegmentDraft {
+            tick,
+            builder: segment.builder,
+            agent_at: segment.agent_at,
+            patches: segment.patches,
+            joins: segment.joins,
+            density_radius: layout.density_radius,
+            water_level: layout.water_level,
+        };
+        journal.segments.push(measure_segment(grid, &draft));
+    }
+    commit_segment(grid, layout, stats, segment.patches, tick, written);
+    if let Some(record) = journal.segments.last_mut().filter(|_| journal_on) {
+        finish_segment(grid, record);
+    }
+}
+
 /// Extenders roam unserviced land near development and build roads back to
 /// the network: they plan in parallel, then commit in id order (see
 /// [`crate::sim::parallel`]).
@@ -324,33 +362,21 @@ pub fn run_extenders(
         match plan.outcome {
             None => {}
             Some(Ok((path, join))) => {
-                let journal_on = journal.enabled;
-                if journal_on {
-                    let record = measure_segment(
-                        &grid,
-                        &SegmentDraft {
-                            tick: clock.tick,
-                            builder: AgentKind::Extender,
-                            agent_at: plan.pos,
-                            patches: &path,
-                            joins: &[join],
-                            density_radius: layout.density_radius,
-                            water_level: layout.water_level,
-                        },
-                    );
-                    journal.segments.push(record);
-                }
-                commit_segment(
+                let segment = Segment {
+                    builder: AgentKind::Extender,
+                    agent_at: plan.pos,
+                    patches: &path,
+                    joins: &[join],
+                };
+                lay_segment(
                     &mut grid,
                     &layout,
                     &mut stats,
-                    &path,
-                    clock.tick,
+                    &mut journal,
                     &mut written,
+                    clock.tick,
+                    &segment,
                 );
-                if let Some(record) = journal.segments.last_mut().filter(|_| journal_on) {
-                    finish_segment(&grid, record);
-                }
                 stats.extender_segments = stats.extender_segments.saturating_add(1);
             }
             Some(Err(why)) => stats.reject(why),
@@ -561,33 +587,21 @@ pub fn run_connectors(
         match plan.outcome {
             None | Some(Ok(None)) => {}
             Some(Ok(Some((path, joins)))) => {
-                let journal_on = journal.enabled;
-                if journal_on {
-                    let record = measure_segment(
-                        &grid,
-                        &SegmentDraft {
-                            tick: clock.tick,
-                            builder: AgentKind::Connector,
-                            agent_at: plan.pos,
-                            patches: &path,
-                            joins: &joins,
-                            density_radius: layout.density_radius,
-                            water_level: layout.water_level,
-                        },
-                    );
-                    journal.segments.push(record);
-                }
-                commit_segment(
+                let segment = Segment {
+                    builder: AgentKind::Connector,
+                    agent_at: plan.pos,
+                    patches: &path,
+                    joins: &joins,
+                };
+                lay_segment(
                     &mut grid,
                     &layout,
                     &mut stats,
-                    &path,
-                    clock.tick,
+                    &mut journal,
                     &mut written,
+                    clock.tick,
+                    &segment,
                 );
-                if let Some(record) = journal.segments.last_mut().filter(|_| journal_on) {
-                    finish_segment(&grid, record);
-                }
                 stats.connector_segments = stats.connector_segments.saturating_add(1);
             }
             Some(Err(why)) => {
