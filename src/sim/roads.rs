@@ -675,12 +675,10 @@ fn plan_connector(
     }
     // The network search, the segment search and the checks all stay this
     // close to where the connector stands.
-    let reach = connector_reach(params).max(params.max_segment_length + 1) as i32;
-    let margin = reach
-        + 2
-        + params.min_intersection_spacing as i32
-        + layout.density_radius
-        + params.connector_radius as i32;
+    let reach = connector_reach(params)
+        .max(params.max_segment_length + 1)
+        .max(params.connector_radius) as i32;
+    let margin = reach + 2 + params.min_intersection_spacing as i32 + layout.density_radius;
     let window = (lo - IVec2::splat(margin), hi + IVec2::splat(margin));
     let outcome = sample_road(grid, params, pos, &mut rng)
         .map(|target| propose_connection(grid, layout, params, scratch, pos, target));
