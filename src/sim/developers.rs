@@ -12,8 +12,8 @@ use crate::sim::agents::{AgentId, AgentRng, Developer, Position};
 use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, Plot, Zone};
 use crate::sim::journal::{BuildingRecord, CommitJournal, farthest_road};
 use crate::sim::parallel::{
-    Adaptive, DEVELOPERS_IN_PARALLEL, Phase, SimThreads, TickOptions, TickProfile, plan_all,
-    thread_count,
+    Adaptive, DEVELOPERS_IN_PARALLEL, Phase, Planned, SimThreads, TickOptions, TickProfile,
+    plan_all, thread_count,
 };
 use crate::sim::params::SimParams;
 use crate::sim::roads::style_at;
@@ -78,20 +78,11 @@ pub fn run_developers(
         || (),
         |s, _| planner.plan(s.clone()),
     );
-    let mut plans: Option<Vec<Option<_>>> = plans.map(|v| v.into_iter().map(Some).collect());
-    let d = Phase::Developers as usize;
-    profile.plan_seconds[d] += started.elapsed().as_secs_f64();
-    let started = std::time::Instant::now();
+    let mut planned = Planned::new(plans, Phase::Developers, started, &mut profile);
     written.reset(grid.len());
-    let (mut tick_plans, mut tick_replans) = (0u64, 0u64);
     for (k, (_, mut pos, mut rng, mut dev)) in order.into_iter().enumerate() {
-        let ready = plans.as_mut().and_then(|p| p[k].take()).filter(|p| {
-            tick_plans += 1;
-            let stale = options.replan_every_agent || written.any_in(&grid, p.window);
-            tick_replans += stale as u64;
-            !stale
-        });
-        let plan = match ready {
+        let stale = |p: &Plan| written.any_in(&grid, p.window);
+        let plan = match planned.take(k, options.replan_every_agent, stale) {
             Some(plan) => plan,
             None => Planner {
                 grid: &grid,
@@ -117,12 +108,7 @@ pub fn run_developers(
         rng.0 = plan.rng;
         *dev = plan.dev;
     }
-    profile.plans[d] += tick_plans;
-    profile.replans[d] += tick_replans;
-    profile.commit_seconds[d] += started.elapsed().as_secs_f64();
-    if plans.is_some() {
-        adaptive.record(tick_plans, tick_replans);
-    }
+    planned.finish(&mut profile, &mut adaptive);
 }
 
 /// A developer's state as the phase began.
@@ -423,8 +409,8 @@ fn commit(
     action: &Action,
     city_elevation: f32,
 ) -> bool {
-    match *action {
-        Action::Nothing => false,
+    let (plot, id, density, (before, after)) = match *action {
+        Action::Nothing => return false,
         Action::Build(plot, before, after) => {
             let id = grid.add_plot(plot);
             let kind = plot.land_use as usize;
@@ -449,21 +435,7 @@ fn commit(
             stats.buildings[kind] = stats.buildings[kind].saturating_add(1);
             stats.built_patches[kind] += plot.area() as u32;
             stats.population[kind] += plot.area() as u64;
-            if journal.enabled {
-                record_building(
-                    journal,
-                    grid,
-                    params,
-                    layout,
-                    city_elevation,
-                    tick,
-                    &plot,
-                    id,
-                    1,
-                    (before, after),
-                );
-            }
-            true
+            (plot, id, 1, (before, after))
         }
         Action::Densify(id, density, before, after) => {
             let plot = grid.plots[id as usize - 1];
@@ -475,53 +447,27 @@ fn commit(
                 written.note(j);
             }
             stats.population[plot.land_use as usize] += plot.area() as u64;
-            if journal.enabled {
-                record_building(
-                    journal,
-                    grid,
-                    params,
-                    layout,
-                    city_elevation,
-                    tick,
-                    &plot,
-                    id,
-                    density + 1,
-                    (before, after),
-                );
-            }
-            true
+            (plot, id, density + 1, (before, after))
         }
-    }
-}
-
-/// Writes a committed building (or densification) into the journal.
-fn record_building(
-    journal: &mut CommitJournal,
-    grid: &PatchGrid,
-    params: &SimParams,
-    layout: &CityLayout,
-    city_elevation: f32,
-    tick: u32,
-    plot: &Plot,
-    id: u32,
-    density: u16,
-    (before, after): (f32, f32),
-) {
-    let ctx = ValueContext {
-        grid,
-        params,
-        layout,
-        city_elevation,
     };
-    journal.buildings.push(BuildingRecord {
-        tick,
-        plot: id,
-        land_use: plot.land_use,
-        density,
-        area: plot.area() as u32,
-        farthest_road: farthest_road(grid, plot.patches()),
-        value_before: before,
-        value_after: after,
-        terms: ctx.terms(plot.min, plot.land_use, density, id),
-    });
+    if journal.enabled {
+        let ctx = ValueContext {
+            grid,
+            params,
+            layout,
+            city_elevation,
+        };
+        journal.buildings.push(BuildingRecord {
+            tick,
+            plot: id,
+            land_use: plot.land_use,
+            density,
+            area: plot.area() as u32,
+            farthest_road: farthest_road(grid, plot.patches()),
+            value_before: before,
+            value_after: after,
+            terms: ctx.terms(plot.min, plot.land_use, density, id),
+        });
+    }
+    true
 }

@@ -390,11 +390,6 @@ impl PatchGrid {
         self.free_plots.push(Reverse(id));
     }
 
-    /// Number of plot ids waiting to be reused.
-    pub fn free_plot_count(&self) -> usize {
-        self.free_plots.len()
-    }
-
     /// Rebuilds the list of reusable plot ids from the plots (after loading).
     pub fn rebuild_free_plots(&mut self) {
         self.free_plots = self

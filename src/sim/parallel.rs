@@ -180,9 +180,57 @@ impl Written {
             .iter()
             .any(|c| c.x >= lo.x && c.y >= lo.y && c.x <= hi.x && c.y <= hi.y)
     }
+}
 
-    /// Whether nothing was written yet.
-    pub fn is_empty(&self) -> bool {
-        self.cells.is_empty() && !self.roads_added
+/// A phase's plans made ahead, handed out one by one as the agents commit,
+/// with the tick's counts for [`TickProfile`] and [`Adaptive`].
+pub struct Planned<P> {
+    plans: Option<Vec<Option<P>>>,
+    phase: Phase,
+    made: u64,
+    redone: u64,
+    committing: std::time::Instant,
+}
+
+impl<P> Planned<P> {
+    /// The result of [`plan_all`] for `phase`, planned since `planning`.
+    pub fn new(
+        plans: Option<Vec<P>>,
+        phase: Phase,
+        planning: std::time::Instant,
+        profile: &mut TickProfile,
+    ) -> Self {
+        profile.plan_seconds[phase as usize] += planning.elapsed().as_secs_f64();
+        Self {
+            plans: plans.map(|v| v.into_iter().map(Some).collect()),
+            phase,
+            made: 0,
+            redone: 0,
+            committing: std::time::Instant::now(),
+        }
+    }
+
+    /// Agent `k`'s plan made ahead, unless there is none or it must be made
+    /// again: `redo` (every plan is), or `stale` says it read what an earlier
+    /// commit of the phase wrote. `None`: plan the agent now.
+    pub fn take(&mut self, k: usize, redo: bool, stale: impl FnOnce(&P) -> bool) -> Option<P> {
+        let plan = self.plans.as_mut()?[k].take()?;
+        self.made += 1;
+        if redo || stale(&plan) {
+            self.redone += 1;
+            return None;
+        }
+        Some(plan)
+    }
+
+    /// Books the phase's counts and time once every agent has committed.
+    pub fn finish(self, profile: &mut TickProfile, adaptive: &mut Adaptive) {
+        let k = self.phase as usize;
+        profile.plans[k] += self.made;
+        profile.replans[k] += self.redone;
+        profile.commit_seconds[k] += self.committing.elapsed().as_secs_f64();
+        if self.plans.is_some() {
+            adaptive.record(self.made, self.redone);
+        }
     }
 }

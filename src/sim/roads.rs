@@ -11,8 +11,8 @@ use crate::sim::agents::{AgentId, AgentKind, AgentRng, Connector, Extender, Posi
 use crate::sim::grid::{LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone};
 use crate::sim::journal::{CommitJournal, SegmentDraft, finish_segment, measure_segment};
 use crate::sim::parallel::{
-    Adaptive, Phase, ROAD_AGENTS_IN_PARALLEL, SimThreads, TickOptions, TickProfile, Written,
-    plan_all, thread_count,
+    Adaptive, Phase, Planned, ROAD_AGENTS_IN_PARALLEL, SimThreads, TickOptions, TickProfile,
+    Written, plan_all, thread_count,
 };
 use crate::sim::params::{RoadStyle, SimParams};
 use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, network_distances};
@@ -322,7 +322,6 @@ pub fn run_extenders(
     order.sort_unstable_by_key(|(id, ..)| **id);
     let starts: Vec<(IVec2, ChaCha8Rng)> =
         order.iter().map(|(_, p, r)| (p.0, r.0.clone())).collect();
-    let e = Phase::Extenders as usize;
     let started = std::time::Instant::now();
     let plans = plan_all(
         &starts,
@@ -332,31 +331,19 @@ pub fn run_extenders(
         SearchScratch::default,
         |(pos, rng), scratch| plan_extender(&grid, &params, &layout, *pos, rng.clone(), scratch),
     );
-    let mut plans: Option<Vec<Option<_>>> = plans.map(|v| v.into_iter().map(Some).collect());
-    profile.plan_seconds[e] += started.elapsed().as_secs_f64();
-    let started = std::time::Instant::now();
+    let mut planned = Planned::new(plans, Phase::Extenders, started, &mut profile);
     written.clear();
-    let (mut tick_plans, mut tick_replans) = (0u64, 0u64);
     // The road-distance stamps a plan read change wherever a road was laid
     // within the stamp radius: that far around its window counts.
     let reach = layout.stamp_radius;
     for (k, (_, mut pos, mut rng)) in order.into_iter().enumerate() {
-        let ready = plans.as_mut().and_then(|p| p[k].take()).filter(|p| {
-            tick_plans += 1;
-            let stale = options.replan_every_agent || written.near(p.window, reach);
-            tick_replans += stale as u64;
-            !stale
-        });
-        let plan = match ready {
-            Some(plan) => plan,
-            None => {
+        let stale = |p: &ExtenderPlan| written.near(p.window, reach);
+        let plan = planned
+            .take(k, options.replan_every_agent, stale)
+            .unwrap_or_else(|| {
                 let (p, r) = &starts[k];
-                if workspaces.is_empty() {
-                    workspaces.push(SearchScratch::default());
-                }
                 plan_extender(&grid, &params, &layout, *p, r.clone(), &mut workspaces[0])
-            }
-        };
+            });
         pos.0 = plan.pos;
         rng.0 = plan.rng;
         match plan.outcome {
@@ -382,12 +369,7 @@ pub fn run_extenders(
             Some(Err(why)) => stats.reject(why),
         }
     }
-    profile.plans[e] += tick_plans;
-    profile.replans[e] += tick_replans;
-    profile.commit_seconds[e] += started.elapsed().as_secs_f64();
-    if plans.is_some() {
-        adaptive.record(tick_plans, tick_replans);
-    }
+    planned.finish(&mut profile, &mut adaptive);
 }
 
 /// An extender's plan: where it walked to, its random stream after, and
@@ -537,7 +519,6 @@ pub fn run_connectors(
         .iter()
         .map(|(_, p, r, c)| (p.0, r.0.clone(), **c))
         .collect();
-    let c = Phase::Connectors as usize;
     let started = std::time::Instant::now();
     let plans = plan_all(
         &starts,
@@ -549,27 +530,15 @@ pub fn run_connectors(
             plan_connector(&grid, &params, &layout, *pos, rng.clone(), *con, scratch)
         },
     );
-    let mut plans: Option<Vec<Option<_>>> = plans.map(|v| v.into_iter().map(Some).collect());
-    profile.plan_seconds[c] += started.elapsed().as_secs_f64();
-    let started = std::time::Instant::now();
+    let mut planned = Planned::new(plans, Phase::Connectors, started, &mut profile);
     written.clear();
-    let (mut tick_plans, mut tick_replans) = (0u64, 0u64);
     for (k, (_, mut pos, mut rng, mut connector)) in order.into_iter().enumerate() {
-        let ready = plans.as_mut().and_then(|p| p[k].take()).filter(|p| {
-            tick_plans += 1;
-            let stale = options.replan_every_agent
-                || written.near(p.window, 0)
-                || (p.read_newest && written.roads_added);
-            tick_replans += stale as u64;
-            !stale
-        });
-        let plan = match ready {
-            Some(plan) => plan,
-            None => {
+        let stale =
+            |p: &ConnectorPlan| written.near(p.window, 0) || (p.read_newest && written.roads_added);
+        let plan = planned
+            .take(k, options.replan_every_agent, stale)
+            .unwrap_or_else(|| {
                 let (p, r, con) = &starts[k];
-                if workspaces.is_empty() {
-                    workspaces.push(Default::default());
-                }
                 plan_connector(
                     &grid,
                     &params,
@@ -579,8 +548,7 @@ pub fn run_connectors(
                     *con,
                     &mut workspaces[0],
                 )
-            }
-        };
+            });
         pos.0 = plan.pos;
         rng.0 = plan.rng;
         *connector = plan.connector;
@@ -610,12 +578,7 @@ pub fn run_connectors(
             }
         }
     }
-    profile.plans[c] += tick_plans;
-    profile.replans[c] += tick_replans;
-    profile.commit_seconds[c] += started.elapsed().as_secs_f64();
-    if plans.is_some() {
-        adaptive.record(tick_plans, tick_replans);
-    }
+    planned.finish(&mut profile, &mut adaptive);
 }
 
 /// A connector's plan: where it wandered, its stream and state after, and

@@ -274,20 +274,35 @@ pub fn current_row(
     }
 }
 
+/// The sampled mean value of the city as it stands ([`sampled_mean_value`]).
+fn mean_value_now(
+    grid: &PatchGrid,
+    params: &SimParams,
+    layout: &CityLayout,
+    stats: &CityStats,
+    seed: u64,
+) -> f32 {
+    let ctx = ValueContext {
+        grid,
+        params,
+        layout,
+        city_elevation: stats.mean_built_elevation(layout.seed_elevation),
+    };
+    sampled_mean_value(&ctx, stats.total_built_patches(), seed)
+}
+
 /// The row for the world's current state (mean value sampled now).
 pub fn row_now(world: &World) -> Option<StatsRow> {
     let clock = world.get_resource::<SimClock>()?;
     let stats = world.get_resource::<CityStats>()?;
-    let ctx = ValueContext {
-        grid: world.get_resource::<PatchGrid>()?,
-        params: world.get_resource::<SimParams>()?,
-        layout: world.get_resource::<CityLayout>()?,
-        city_elevation: stats
-            .mean_built_elevation(world.get_resource::<CityLayout>()?.seed_elevation),
-    };
-    let seed = world.get_resource::<AgentRegistry>()?.seed;
+    let mean = mean_value_now(
+        world.get_resource::<PatchGrid>()?,
+        world.get_resource::<SimParams>()?,
+        world.get_resource::<CityLayout>()?,
+        stats,
+        world.get_resource::<AgentRegistry>()?.seed,
+    );
     let agents = world.get_resource::<AgentCounts>()?;
-    let mean = sampled_mean_value(&ctx, stats.total_built_patches(), seed);
     Some(current_row(clock.tick, stats, agents, mean))
 }
 
@@ -304,13 +319,7 @@ pub fn record_history(
 ) {
     let every = history.every.max(1);
     if clock.tick == 1 || clock.tick.is_multiple_of(every) {
-        let ctx = ValueContext {
-            grid: &grid,
-            params: &params,
-            layout: &layout,
-            city_elevation: stats.mean_built_elevation(layout.seed_elevation),
-        };
-        let mean = sampled_mean_value(&ctx, stats.total_built_patches(), registry.seed);
+        let mean = mean_value_now(&grid, &params, &layout, &stats, registry.seed);
         history.push(current_row(clock.tick, &stats, &agents, mean));
     }
 }
