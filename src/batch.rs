@@ -1,7 +1,8 @@
 //! `sprawl batch`: many cities at once. One city per agent seed, each grown
 //! by its own `sprawl run` process (so a batch uses every core, and a crash
-//! stays in its seed), then a summary of their final statistics with the
-//! mean, standard deviation and 10th and 90th percentiles of every figure.
+//! stays in its seed), then a summary of their final statistics and
+//! `metrics.json` figures with the mean, standard deviation and 10th and
+//! 90th percentiles of every figure.
 //!
 //! `--shard I/N` runs every N-th seed of the range, so that the array jobs of
 //! a cluster scheduler (Slurm, Kubernetes indexed jobs) split one batch over
@@ -15,6 +16,8 @@ use clap::Args;
 
 use crate::cli::CliError;
 use crate::io::atomic::write_atomic;
+use crate::io::metrics::read_metrics;
+use crate::sim::city_metrics::CityMetrics;
 use crate::sim::stats::StatsRow;
 
 /// Arguments of `sprawl batch`.
@@ -84,17 +87,34 @@ fn parse_shard(text: &str) -> Result<(u32, u32), String> {
 /// Most seeds one batch may hold.
 pub const MAX_SEEDS: u64 = 100_000;
 
-/// The figures of a summary, after the seed columns (those of `stats.csv`).
+/// The figures of a summary, after the seed columns: those of the last
+/// row of `stats.csv`, then those of `metrics.json`.
 fn figure_names() -> Vec<&'static str> {
-    StatsRow::CSV_HEADER.split(',').collect()
+    let mut names: Vec<&'static str> = StatsRow::CSV_HEADER.split(',').collect();
+    names.extend(CityMetrics::figure_names());
+    names
 }
 
 /// One city's final figures.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 struct SeedRow {
     seed: u64,
     terrain_seed: Option<u32>,
     figures: Vec<f64>,
+}
+
+impl SeedRow {
+    /// Equal figure for figure (bit for bit, so a missing figure equals itself).
+    fn same(&self, other: &SeedRow) -> bool {
+        self.seed == other.seed
+            && self.terrain_seed == other.terrain_seed
+            && self.figures.len() == other.figures.len()
+            && self
+                .figures
+                .iter()
+                .zip(&other.figures)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
 }
 
 /// `sprawl batch`.
@@ -185,7 +205,11 @@ pub fn batch(args: &BatchArgs) -> Result<(), CliError> {
     let mut rows = Vec::new();
     for &seed in &seeds {
         let dir = args.out.join(format!("seed-{seed}"));
-        if let Ok(figures) = last_row(&dir.join("stats.csv")) {
+        if let (Ok(mut figures), Ok(metrics)) = (
+            last_row(&dir.join("stats.csv")),
+            read_metrics(&dir.join("metrics.json")),
+        ) {
+            figures.extend(metrics.figures().into_iter().map(|(_, v)| v));
             rows.push(SeedRow {
                 seed,
                 terrain_seed: args.terrain_seeds.then(|| terrain_seed(seed)),
@@ -247,7 +271,8 @@ fn summary_csv(rows: &[SeedRow]) -> String {
     let names = figure_names();
     let mut out = format!("seed,terrain_seed,{}\n", names.join(","));
     for r in rows {
-        let figures: Vec<String> = r.figures.iter().map(|v| fmt(*v)).collect();
+        // Seed rows keep every digit, so merged shards recompute the same statistics.
+        let figures: Vec<String> = r.figures.iter().map(|v| exact(*v)).collect();
         out.push_str(&format!(
             "{},{},{}\n",
             r.seed,
@@ -257,9 +282,11 @@ fn summary_csv(rows: &[SeedRow]) -> String {
     }
     let n = rows.len();
     let column = |k: usize| -> Vec<f64> {
+        // A figure a city has no value for (NaN) is left out of its statistics.
         let mut v: Vec<f64> = rows
             .iter()
             .filter_map(|r| r.figures.get(k).copied())
+            .filter(|v| !v.is_nan())
             .collect();
         v.sort_by(f64::total_cmp);
         v
@@ -291,7 +318,19 @@ fn summary_csv(rows: &[SeedRow]) -> String {
     out
 }
 
+/// `v` with every digit it needs to read back exactly (empty for NaN).
+fn exact(v: f64) -> String {
+    if v.is_nan() {
+        String::new()
+    } else {
+        format!("{v}")
+    }
+}
+
 fn fmt(v: f64) -> String {
+    if v.is_nan() {
+        return String::new();
+    }
     if v.fract() == 0.0 && v.abs() < 1e15 {
         format!("{v:.0}")
     } else {
@@ -351,7 +390,10 @@ fn merge(dirs: &[PathBuf], out: &Path) -> Result<(), CliError> {
                     None => return Err(bad()),
                 };
                 let figures = cells
-                    .map(|v| v.parse::<f64>().map_err(|_| bad()))
+                    .map(|v| match v {
+                        "" => Ok(f64::NAN),
+                        v => v.parse::<f64>().map_err(|_| bad()),
+                    })
                     .collect::<Result<Vec<_>, _>>()?;
                 let row = SeedRow {
                     seed,
@@ -359,7 +401,7 @@ fn merge(dirs: &[PathBuf], out: &Path) -> Result<(), CliError> {
                     figures,
                 };
                 if let Some(old) = rows.insert(seed, row.clone())
-                    && old != row
+                    && !old.same(&row)
                 {
                     return Err(CliError::Unsupported(format!(
                         "seed {seed} appears twice with different figures ({})",

@@ -11,6 +11,7 @@ use thiserror::Error;
 use crate::io::atomic::{AtomicWriter, WriteError};
 use crate::io::level::{Level, LevelError};
 use crate::io::map::write_map;
+use crate::io::metrics::{city_metrics, write_metrics};
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
 use crate::sim::setup::CityLayout;
@@ -40,7 +41,7 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Grow a city headless (or continue a saved world), then write DIR/map.png, DIR/stats.csv and DIR/world.ron.
+    /// Grow a city headless (or continue a saved world), then write DIR/map.png, DIR/stats.csv, DIR/metrics.json and DIR/world.ron.
     Run(RunArgs),
     /// Grow a city headless and render it offscreen in 3D to a PNG (needs the `gui` feature).
     Shot(ShotArgs),
@@ -48,6 +49,19 @@ pub enum Command {
     Bench(crate::bench::BenchArgs),
     /// Grow one city per seed in parallel processes and summarise their figures.
     Batch(crate::batch::BatchArgs),
+    /// Print the street-network and density figures of a saved world (as in metrics.json).
+    Metrics(MetricsArgs),
+}
+
+/// Arguments of `sprawl metrics`.
+#[derive(Debug, Args)]
+pub struct MetricsArgs {
+    /// The saved world (a world.ron) to measure.
+    #[arg(long, value_name = "WORLD")]
+    pub load: PathBuf,
+    /// Print metrics.json's text instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `sprawl shot`.
@@ -140,7 +154,7 @@ pub struct RunArgs {
     /// Number of simulation ticks to run.
     #[arg(long, value_name = "N")]
     pub ticks: u32,
-    /// Folder to write map.png, stats.csv and world.ron into (created if missing).
+    /// Folder to write map.png, stats.csv, metrics.json and world.ron into (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Seed of the agents' random streams; overrides the level's seed.
@@ -200,6 +214,9 @@ pub fn city_app(
     threads: Option<usize>,
 ) -> Result<App, CliError> {
     let mut level = Level::load(level_path)?;
+    for note in &level.notes {
+        eprintln!("note: {}: {note}", level_path.display());
+    }
     if let Some(s) = seed {
         level.seed = s;
     }
@@ -273,6 +290,11 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         }
         (None, Some(level)) => {
             let mut loaded = Level::load(level)?;
+            if !args.quiet {
+                for note in &loaded.notes {
+                    eprintln!("note: {}: {note}", level.display());
+                }
+            }
             if let Some(s) = args.seed {
                 loaded.seed = s;
             }
@@ -336,10 +358,28 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     }
     write_map_of(&app, &args.out.join("map.png"), args.scale)?;
     csv.commit()?;
+    let metrics = city_metrics(app.world_mut()).expect("a city was founded or loaded");
+    write_metrics(&args.out.join("metrics.json"), &metrics)?;
     crate::io::save::save_world(app.world(), &args.out.join("world.ron"))?;
     if !args.quiet {
         let out = args.out.display();
-        eprintln!("wrote {out}/map.png, {out}/stats.csv and {out}/world.ron");
+        eprintln!("wrote {out}/map.png, {out}/stats.csv, {out}/metrics.json and {out}/world.ron");
+    }
+    Ok(())
+}
+
+/// `sprawl metrics`: measures a saved world and prints the figures.
+pub fn metrics(args: &MetricsArgs) -> Result<(), CliError> {
+    let save = crate::io::save::read_save(&args.load)?;
+    let mut app = headless_app(Some(1));
+    for note in crate::io::save::load_into(app.world_mut(), save, &args.load)? {
+        eprintln!("note: {note}");
+    }
+    let metrics = city_metrics(app.world_mut()).expect("a world was loaded");
+    if args.json {
+        print!("{}", crate::io::metrics::to_json(&metrics));
+    } else {
+        print!("{}", crate::io::metrics::to_text(&metrics));
     }
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! The `sprawl` binary: parses the command line and reports errors as one line.
 
 use clap::Parser;
-use sprawl::cli::{Cli, CliError, Command, run, shot};
+use sprawl::cli::{Cli, CliError, Command, metrics, run, shot};
 
 fn main() {
     let cli = Cli::parse();
@@ -10,6 +10,7 @@ fn main() {
         Some(Command::Shot(args)) => shot(args),
         Some(Command::Bench(args)) => sprawl::bench::bench(args),
         Some(Command::Batch(args)) => sprawl::batch::batch(args),
+        Some(Command::Metrics(args)) => metrics(args),
         None => open_game(&cli),
     };
     if let Err(e) = result {

@@ -213,6 +213,9 @@ pub fn run_game(
     screenshot_on_quit: Option<PathBuf>,
 ) -> Result<(), RenderError> {
     let level = Level::load(level_path)?;
+    for note in &level.notes {
+        eprintln!("note: {}: {note}", level_path.display());
+    }
     let mut app = game_app(
         &level,
         level_path,

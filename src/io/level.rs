@@ -68,12 +68,13 @@ impl Level {
 
     /// Parses and validates level text; `path` is only used in error messages.
     pub fn parse(text: &str, path: &Path) -> Result<Level, LevelError> {
-        let level: Level = ron::from_str(text).map_err(|e| LevelError::Syntax {
+        let mut level: Level = ron::from_str(text).map_err(|e| LevelError::Syntax {
             path: path.to_path_buf(),
             line: e.span.start.line,
             column: e.span.start.col,
             message: e.code.to_string(),
         })?;
+        level.notes = level.params.migrate();
         level.validate().map_err(|message| LevelError::Invalid {
             path: path.to_path_buf(),
             message,

@@ -408,6 +408,8 @@ pub fn parse_save(text: &str, path: &Path) -> Result<WorldSave, SaveError> {
         }
     }
     let mut save: WorldSave = ron::from_str(text).map_err(syntax)?;
+    let migrated = save.params.migrate();
+    save.notes.extend(migrated);
     check_save(&save).map_err(corrupt)?;
     if save.version == 1 {
         let v1: V1Seeds = ron::from_str(text).map_err(syntax)?;
@@ -967,6 +969,7 @@ pub fn load_into(
             }
         }
     }
+    world.insert_resource(crate::sim::streets::StreetGraph::build(&grid));
     world.insert_resource(grid);
     world.insert_resource(save.params);
     world.insert_resource(save.layout);

@@ -13,8 +13,8 @@ use crate::scene::palette::{
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, RoadClass};
 use crate::sim::value::ValueContext;
 
-/// Metres one patch spans on the ground.
-pub const METRES_PER_PATCH: f32 = 10.0;
+/// Metres one patch spans on the ground (the model's unit).
+pub use crate::sim::units::METRES_PER_PATCH;
 /// Heights are drawn this much taller than true scale, so gentle terrain still reads.
 pub const VERTICAL_EXAGGERATION: f32 = 1.5;
 /// Gap left around each building inside its plot, in patches.

@@ -309,6 +309,15 @@ impl Planner<'_> {
             let Some(plot) = self.grid.plot_at(i).copied() else {
                 return (Action::Nothing, here);
             };
+            // A building left beyond the roam distance (the stub that served
+            // it was taken up) is no longer worked on.
+            let roam = self.params.developer_roam_distance;
+            if plot
+                .patches()
+                .any(|q| self.grid.road_distance[self.grid.index(q)] as u32 > roam)
+            {
+                return (Action::Nothing, here);
+            }
             return (self.densify(i, kind, &plot), self.window_around(p, &plot));
         }
         if !self.may_build(p, kind) {

@@ -204,6 +204,11 @@ pub struct PatchGrid {
     /// Derived from [`PatchGrid::plots`] (see [`PatchGrid::rebuild_free_plots`]).
     #[serde(skip)]
     free_plots: BinaryHeap<Reverse<u32>>,
+    /// Road patches laid or removed since the street graph last took them
+    /// (see [`crate::sim::streets`]); the graph's own dirty set, separate
+    /// from the view's chunks; not part of the world state.
+    #[serde(skip)]
+    pub street_changes: Vec<u32>,
 }
 
 impl PatchGrid {
@@ -231,6 +236,7 @@ impl PatchGrid {
             road_patches: Vec::new(),
             dirty_chunks: Vec::new(),
             free_plots: BinaryHeap::new(),
+            street_changes: Vec::new(),
         }
     }
 
@@ -441,6 +447,20 @@ impl PatchGrid {
             let row = y as usize * w;
             for x in lo.x..=hi.x {
                 self.road_count[row + x as usize] += 1;
+            }
+        }
+    }
+
+    /// Takes one from the road count of every patch in the window of
+    /// half-size `radius` around `p`, a road patch being removed.
+    pub fn uncount_road_around(&mut self, p: IVec2, radius: i32) {
+        let w = self.width as usize;
+        let lo = self.clamp(p - IVec2::splat(radius));
+        let hi = self.clamp(p + IVec2::splat(radius));
+        for y in lo.y..=hi.y {
+            let row = y as usize * w;
+            for x in lo.x..=hi.x {
+                self.road_count[row + x as usize] -= 1;
             }
         }
     }

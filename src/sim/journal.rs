@@ -48,6 +48,10 @@ pub struct SegmentRecord {
     /// Steepest elevation change (metres, water at its surface) between two
     /// consecutive patches of the road: join, new patches, join.
     pub steepest_step: f32,
+    /// Steepest grade (percent) of the road, each patch against the one
+    /// [`GRADE_RUN`](crate::sim::units::GRADE_RUN) steps back (see
+    /// [`steepest_grade`](crate::sim::units::steepest_grade)): join, new patches, join.
+    pub steepest_grade: f32,
     /// Per join: Chebyshev distance to the nearest other intersection within
     /// [`JUNCTION_LOOKOUT`], if any, before the segment was laid.
     pub nearest_junction: Vec<Option<i32>>,
@@ -147,10 +151,12 @@ pub fn measure_segment(grid: &PatchGrid, d: &SegmentDraft) -> SegmentRecord {
         .filter(|q| grid.is_road_at(*q))
         .map(|q| (q - d.agent_at).as_vec2().length())
         .min_by(f32::total_cmp);
-    let steepest_step = chain
+    let heights: Vec<f32> = chain.iter().map(|p| surface(*p)).collect();
+    let steepest_step = heights
         .windows(2)
-        .map(|w| (surface(w[1]) - surface(w[0])).abs())
+        .map(|w| (w[1] - w[0]).abs())
         .fold(0.0, f32::max);
+    let steepest_grade = crate::sim::units::steepest_grade(&heights);
     let nearest_junction = d
         .joins
         .iter()
@@ -173,6 +179,7 @@ pub fn measure_segment(grid: &PatchGrid, d: &SegmentDraft) -> SegmentRecord {
         road_density,
         detour,
         steepest_step,
+        steepest_grade,
         nearest_junction,
         before,
         new_junctions: Vec::new(),

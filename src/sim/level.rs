@@ -31,6 +31,10 @@ pub struct Level {
     pub road_regions: Vec<RoadRegion>,
     /// Regions painted with a land-use zone or as no-build.
     pub zones: Vec<ZoneRegion>,
+    /// What loading changed in the file's fields (an older field migrated),
+    /// for the player; never written.
+    #[serde(skip)]
+    pub notes: Vec<String>,
 }
 
 impl Default for Level {
@@ -44,6 +48,7 @@ impl Default for Level {
             params: SimParams::default(),
             road_regions: Vec::new(),
             zones: Vec::new(),
+            notes: Vec::new(),
         }
     }
 }

@@ -2,6 +2,7 @@
 //! `MinimalPlugins` (tests, CLI) and `DefaultPlugins` (the game).
 
 pub mod agents;
+pub mod city_metrics;
 pub mod developers;
 pub mod grid;
 pub mod journal;
@@ -14,7 +15,9 @@ pub mod roads;
 pub mod schedule;
 pub mod setup;
 pub mod stats;
+pub mod streets;
 pub mod terrain;
+pub mod units;
 pub mod value;
 pub mod zoning;
 
@@ -40,7 +43,15 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 /// 4. Developers plan in parallel and commit in id order; the elevation
 ///    term's reference (the city's mean elevation) is taken once per tick,
 ///    as the developers' phase begins, instead of after every building.
-pub const MODEL_VERSION: u32 = 4;
+/// 5. Units: a road's grade is limited in percent (`max_road_grade`,
+///    default 15 %), measured between each patch of its path and the patch
+///    three steps back (30 m), with no single step rising more than that
+///    run's allowance; before, any step of up to 3 m (a 30 % grade) passed.
+///    A dead end left at most `min_intersection_spacing` patches past a
+///    junction a new segment makes is taken up (`stubs_pruned`), and a
+///    building left beyond `developer_roam_distance` of every road by that
+///    is no longer raised.
+pub const MODEL_VERSION: u32 = 5;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every
@@ -98,6 +109,7 @@ impl Plugin for SimPlugin {
         app.init_resource::<journal::CommitJournal>();
         app.init_resource::<parallel::TickOptions>();
         app.init_resource::<parallel::TickProfile>();
+        app.init_resource::<streets::StreetGraph>();
         app.configure_sets(
             FixedUpdate,
             (
@@ -105,6 +117,7 @@ impl Plugin for SimPlugin {
                 SimSystems::Extenders,
                 SimSystems::Connectors,
                 SimSystems::Developers,
+                SimSystems::Streets,
                 SimSystems::Statistics,
             )
                 .chain()
@@ -119,6 +132,7 @@ impl Plugin for SimPlugin {
                 roads::run_extenders.in_set(SimSystems::Extenders),
                 roads::run_connectors.in_set(SimSystems::Connectors),
                 developers::run_developers.in_set(SimSystems::Developers),
+                streets::update_street_graph.in_set(SimSystems::Streets),
                 stats::record_history.in_set(SimSystems::Statistics),
             ),
         );

@@ -63,7 +63,7 @@ impl RoadStyle {
 pub struct ValueWeights {
     /// Worth of land right next to water, fading with distance. Default 0.4.
     pub water: f32,
-    /// Distance (patches) over which the water bonus halves. Default 10.
+    /// Distance (patches of 10 m) over which the water bonus halves. Default 10.
     pub water_falloff: f32,
     /// Worth of land at the preferred elevation. Default 0.3.
     pub elevation: f32,
@@ -134,54 +134,66 @@ pub struct SimParams {
     /// Number of commercial developer agents. Default 30.
     pub commercial_developers: u32,
 
-    /// Radius (patches) within which a road patch stamps its distance. Default 16.
+    /// Radius (patches of 10 m) within which a road patch stamps its distance. Default 16.
     pub road_stamp_radius: u32,
-    /// Land farther than this from a road (patches) is unserviced. Default 4.
+    /// Land farther than this from a road (patches of 10 m) is unserviced. Default 4.
     pub service_distance: u32,
-    /// Extenders never roam farther than this (patches) from developed land. Default 6.
+    /// Extenders never roam farther than this (patches of 10 m) from developed land. Default 6.
     pub extender_roam_distance: u32,
     /// Patches an extender walks per tick. Default 3.
     pub extender_steps: u32,
-    /// Longest road segment (patches) an agent may propose. Default 24.
+    /// Longest road segment (patches of 10 m) an agent may propose. Default 24.
     pub max_segment_length: u32,
     /// Longest allowed ratio of a segment's length to the straight distance between its ends. Default 2.0.
     pub max_detour: f32,
     /// Largest fraction of road patches around a new segment's start. Default 0.3.
     pub max_road_density: f32,
-    /// Half-size (patches) of the square window in which road density is counted. Default 4.
+    /// Half-size (patches of 10 m) of the square window in which road density is counted. Default 4.
     pub road_density_radius: u32,
-    /// No new junction closer than this (patches) to an existing intersection. Default 2.
+    /// No new junction closer than this (patches of 10 m) to an existing intersection. Default 2.
     pub min_intersection_spacing: u32,
-    /// Steepest elevation change (metres) a road may take between two patches. Default 3.0.
-    pub max_road_slope: f32,
+    /// Steepest grade (percent) a road may climb, measured between each of
+    /// its patches and the patch [`GRADE_RUN`](crate::sim::units::GRADE_RUN)
+    /// steps back (30 m), so one rough patch does not block a road and a
+    /// steady climb is caught; no single step rises more than the whole
+    /// three-step allowance. Default 15.
+    pub max_road_grade: f32,
+    /// The pre-units slope field (metres per patch step) of old levels and
+    /// saves; [`SimParams::migrate`] turns it into `max_road_grade`. Never written.
+    #[serde(
+        rename = "max_road_slope",
+        skip_serializing,
+        deserialize_with = "plain_some"
+    )]
+    pub legacy_max_road_slope: Option<f32>,
     /// Extra path cost per metre of elevation change, so roads avoid hills. Default 1.0.
     pub slope_cost: f32,
     /// Buildings up to this density may be cut through (demolished) by a new road; denser ones block it. Default 6.
     pub max_demolish_density: u16,
-    /// Longest stretch of water (patches) a road may bridge; 0 forbids bridges. Default 6.
+    /// Longest stretch of water (patches of 10 m) a road may bridge; 0 forbids bridges. Default 6.
     pub max_bridge_length: u32,
     /// The road style outside any road region. Default: organic (spacing 8, deviation 8).
     pub road_style: RoadStyle,
     /// Origin of the road grid as (x, y). Default: the first city seed.
     pub grid_origin: Option<(i32, i32)>,
-    /// Radius (patches) within which a connector samples a road patch to reach. Default 10.
+    /// Radius (patches of 10 m) within which a connector samples a road patch to reach. Default 10.
     pub connector_radius: u32,
     /// A connector builds when the network path is longer than k times the Manhattan distance. Default 2.0.
     pub connector_k: f32,
     /// Road patches a connector wanders per tick. Default 4.
     pub connector_steps: u32,
-    /// Length (patches) of each arm of the road cross laid at a city seed. Default 4.
+    /// Length (patches of 10 m) of each arm of the road cross laid at a city seed. Default 4.
     pub seed_road_length: u32,
 
-    /// Developers roam within this distance (patches) of a road. Default 4.
+    /// Developers roam within this distance (patches of 10 m) of a road. Default 4.
     pub developer_roam_distance: u32,
-    /// Farthest a developer hops (patches) in one tick. Default 4.
+    /// Farthest a developer hops (patches of 10 m) in one tick. Default 4.
     pub developer_hop: u32,
-    /// Largest plot side (patches); plots span 1x1 up to this square. Default 3.
+    /// Largest plot side (patches of 10 m); plots span 1x1 up to this square. Default 3.
     pub max_plot_side: u32,
     /// Highest density a building may reach. Default 24.
     pub max_density: u16,
-    /// Half-size (patches) of the neighbourhood developers look at. Default 2.
+    /// Half-size (patches of 10 m) of the neighbourhood developers look at. Default 2.
     pub neighbourhood_radius: u32,
     /// Weights of the value functions.
     pub value: ValueWeights,
@@ -201,7 +213,7 @@ pub struct SimParams {
     pub connector_newest_share: f32,
     /// Whether a wandering connector stops at a dead end it passes. Default true.
     pub connectors_stop_at_dead_ends: bool,
-    /// Farthest (patches) a connector searches the network for a way round. Default 96.
+    /// Farthest (patches of 10 m) a connector searches the network for a way round. Default 96.
     pub connector_search_cap: u32,
     /// Whether the land straight ahead of a dead end is kept free of
     /// buildings, so its road can always be extended. Default true.
@@ -215,6 +227,10 @@ pub struct SimParams {
     /// Share of a segment's inner patches that may touch an existing road
     /// (plus one) before it counts as hugging the road and is refused. Default 0.25.
     pub max_hugging_share: f32,
+    /// Whether a dead end left at most `min_intersection_spacing` patches
+    /// past a junction that a new segment makes (a stub of pavement, not a
+    /// street) is taken up when the segment is laid. Default true.
+    pub stubs_pruned: bool,
     /// Extra path cost (patch steps) per patch of bridge. Default 5.
     pub bridge_cost: u32,
     /// Extra path cost (patch steps) of demolishing a building, per density unit plus one. Default 2.
@@ -237,7 +253,8 @@ impl Default for SimParams {
             max_road_density: 0.3,
             road_density_radius: 4,
             min_intersection_spacing: 2,
-            max_road_slope: 3.0,
+            max_road_grade: 15.0,
+            legacy_max_road_slope: None,
             slope_cost: 1.0,
             max_demolish_density: 6,
             max_bridge_length: 6,
@@ -264,6 +281,7 @@ impl Default for SimParams {
             dead_end_corridor: 1,
             strays_return_to_seeds: true,
             max_hugging_share: 0.25,
+            stubs_pruned: true,
             bridge_cost: 5,
             demolish_cost: 2,
         }
@@ -420,7 +438,7 @@ impl SimParams {
             field!(Roads, "max_detour", "max detour", F32, &mut self.max_detour, 1, 5),
             field!(Roads, "max_road_density", "max road density", F32, &mut self.max_road_density, 0, 1),
             field!(Roads, "min_intersection_spacing", "intersection spacing", U32, &mut self.min_intersection_spacing, 0, 8),
-            field!(Roads, "max_road_slope", "max road slope (m)", F32, &mut self.max_road_slope, 0, 20),
+            field!(Roads, "max_road_grade", "max road grade (% over 30 m)", F32, &mut self.max_road_grade, 0, 200),
             field!(Roads, "slope_cost", "slope cost", F32, &mut self.slope_cost, 0, 10),
             field!(Roads, "max_demolish_density", "roads may demolish up to density", U16, &mut self.max_demolish_density, 0, d),
             field!(Roads, "max_bridge_length", "longest bridge (0: none)", U32, &mut self.max_bridge_length, 0, 20),
@@ -460,9 +478,25 @@ impl SimParams {
             field!(Departures, "dead_end_corridor", "free corridor beyond a dead end", U32, &mut self.dead_end_corridor, 0, 8),
             field!(Departures, "strays_return_to_seeds", "stray agents return to a seed", Bool, &mut self.strays_return_to_seeds, 0, 1),
             field!(Departures, "max_hugging_share", "share of a segment that may hug a road", F32, &mut self.max_hugging_share, 0, 1),
+            field!(Departures, "stubs_pruned", "stubs past new junctions are taken up", Bool, &mut self.stubs_pruned, 0, 1),
             field!(Departures, "bridge_cost", "bridge cost per patch", U32, &mut self.bridge_cost, 0, 50),
             field!(Departures, "demolish_cost", "demolition cost per density", U32, &mut self.demolish_cost, 0, 50),
         ]
+    }
+
+    /// Turns fields of older files into today's: the pre-units
+    /// `max_road_slope` (metres per 10 m patch step) becomes `max_road_grade`
+    /// (the same rise per run, in percent). Returns a note per change, for the player.
+    pub fn migrate(&mut self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if let Some(slope) = self.legacy_max_road_slope.take() {
+            let grade = slope * (100.0 / crate::sim::units::METRES_PER_PATCH);
+            self.max_road_grade = grade;
+            notes.push(format!(
+                "max_road_slope {slope} m a patch is now max_road_grade {grade} % (a grade measured over 30 m)"
+            ));
+        }
+        notes
     }
 
     /// The documented range `(min, max)` of the parameter named `name` (as in
@@ -527,7 +561,12 @@ impl SimParams {
     }
 }
 
-/// Farthest coordinate (patches, either sign) an area or grid origin may name.
+/// Reads a plain number (as old files wrote it) into `Some`.
+fn plain_some<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
+    f32::deserialize(d).map(Some)
+}
+
+/// Farthest coordinate (patches of 10 m, either sign) an area or grid origin may name.
 pub const MAX_COORDINATE: i32 = 4 * crate::sim::grid::MAX_GRID_SIDE as i32;
 
 /// Checks that the coordinate `name` = (x, y) lies within [`MAX_COORDINATE`] either way.

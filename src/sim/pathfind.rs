@@ -12,6 +12,7 @@ use bevy::math::IVec2;
 
 use crate::sim::grid::{ORTHOGONAL, PatchGrid, UNSTAMPED};
 use crate::sim::stats::Rejection;
+use crate::sim::units::{GRADE_RUN, grade_percent, keeps_grade, max_step_rise};
 
 /// Reusable buffers for searches in a window around a centre patch.
 #[derive(Default)]
@@ -114,8 +115,10 @@ pub struct RoadSearch<'a, F: Fn(IVec2) -> Option<u32>> {
     pub max_bridge: u32,
     /// Extra cost (in patch steps) of laying a road at a patch, `None` where it may not go.
     pub pave_cost: F,
-    /// Steepest elevation change allowed between two path patches, metres.
-    pub max_slope: f32,
+    /// Steepest grade allowed, percent, measured over
+    /// [`GRADE_RUN`](crate::sim::units::GRADE_RUN) steps (see
+    /// [`keeps_grade`](crate::sim::units::keeps_grade)).
+    pub max_grade: f32,
     /// Extra cost per metre of elevation change.
     pub slope_cost: f32,
     /// Longest path, in patches.
@@ -126,17 +129,61 @@ pub struct RoadSearch<'a, F: Fn(IVec2) -> Option<u32>> {
 const STEP: u32 = 16;
 
 impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
-    /// Best-first search from `starts` to a patch next to the goal.
+    /// The surface a road runs on at `p`: the land, or the water's surface
+    /// where it bridges.
+    fn surface(&self, p: IVec2) -> f32 {
+        self.grid.elevation[self.grid.index(p)].max(self.surface_floor)
+    }
+
+    /// Whether stepping from the path ending at local patch `l` onto `q`
+    /// keeps the grade: `q` against the patch [`GRADE_RUN`] steps back
+    /// along the path (after `before`, the road the path leaves from), or
+    /// the earliest there is, and no single step rising more than the run's
+    /// allowance.
+    fn grade_allows(
+        &self,
+        scratch: &SearchScratch,
+        l: u32,
+        q: IVec2,
+        before: Option<IVec2>,
+    ) -> bool {
+        let zq = self.surface(q);
+        let mut at = scratch.global(l);
+        if (zq - self.surface(at)).abs() > max_step_rise(self.max_grade) {
+            return false;
+        }
+        let mut back = 1;
+        let mut cursor = l;
+        while back < GRADE_RUN {
+            let parent = scratch.parent[cursor as usize];
+            if parent != NO_PARENT {
+                cursor = parent;
+                at = scratch.global(parent);
+            } else if let Some(b) = before.filter(|_| back == scratch.steps[l as usize] as usize) {
+                at = b;
+            } else {
+                break;
+            }
+            back += 1;
+        }
+        grade_percent(zq - self.surface(at), back) <= self.max_grade
+    }
+
+    /// Best-first search from `starts` to a patch next to the goal; `before`
+    /// is the road patch the starts leave from, if any (a connector's own),
+    /// which the grade is measured against for the first steps.
     ///
     /// Returns the new road patches in order from the start, and the existing
-    /// road patch the last one joins. Every returned patch is passable. When
-    /// there is none, the reason is [`Rejection::TooLong`] if the search was
-    /// cut off at `max_len` patches (a longer path might exist), else
+    /// road patch the last one joins. Every returned patch is passable and
+    /// the whole run, from `before` to the join, keeps the grade. When there
+    /// is none, the reason is [`Rejection::TooLong`] if the search was cut
+    /// off at `max_len` patches (a longer path might exist), else
     /// [`Rejection::NoPath`].
     pub fn find(
         &self,
         scratch: &mut SearchScratch,
         starts: &[IVec2],
+        before: Option<IVec2>,
         goal: RoadGoal,
     ) -> Result<(Vec<IVec2>, IVec2), Rejection> {
         let centre = *starts.first().ok_or(Rejection::NoPath)?;
@@ -157,8 +204,21 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
         }
         while let Some(Reverse((_, _, l))) = scratch.heap.pop() {
             let p = scratch.global(l);
-            if let Some(join) = self.joins(p, goal) {
-                return Ok((scratch.trace(l), join));
+            if let Some(join) = self.joins(scratch, l, before, goal) {
+                let path = scratch.trace(l);
+                // A patch reached again more cheaply changes the chain behind
+                // its later steps, so the grade is checked once more on the
+                // path as laid.
+                let heights: Vec<f32> = before
+                    .iter()
+                    .chain(&path)
+                    .chain(std::iter::once(&join))
+                    .map(|q| self.surface(*q))
+                    .collect();
+                if keeps_grade(&heights, self.max_grade) {
+                    return Ok((path, join));
+                }
+                continue;
             }
             let g = scratch.cost[l as usize];
             if scratch.steps[l as usize] >= self.max_len {
@@ -178,11 +238,11 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 if self.grid.water[iq] && !self.grid.crossing_along(q, d.abs(), self.max_bridge) {
                     continue;
                 }
-                let surface = |i: usize| self.grid.elevation[i].max(self.surface_floor);
-                let dz = (surface(iq) - surface(here)).abs();
-                if dz > self.max_slope {
+                if !self.grade_allows(scratch, l, q, before) {
                     continue;
                 }
+                let surface = |i: usize| self.grid.elevation[i].max(self.surface_floor);
+                let dz = (surface(iq) - surface(here)).abs();
                 let cost = g + STEP * (1 + extra) + (dz * self.slope_cost * STEP as f32) as u32;
                 if scratch.is_seen(lq) && scratch.cost[lq as usize] <= cost {
                     continue;
@@ -218,17 +278,21 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
         }
     }
 
-    /// The road patch next to `p` that the goal accepts, if any (fixed
-    /// neighbour order). The step onto it keeps the slope limit too.
-    fn joins(&self, p: IVec2, goal: RoadGoal) -> Option<IVec2> {
+    /// The road patch next to the path's end `l` that the goal accepts, if
+    /// any (fixed neighbour order). The step onto it keeps the grade too.
+    fn joins(
+        &self,
+        scratch: &SearchScratch,
+        l: u32,
+        before: Option<IVec2>,
+        goal: RoadGoal,
+    ) -> Option<IVec2> {
         let accept = match goal {
             RoadGoal::AnyRoad { accept } | RoadGoal::Toward { accept, .. } => accept,
         };
-        let surface = |q: IVec2| self.grid.elevation[self.grid.index(q)].max(self.surface_floor);
+        let p = scratch.global(l);
         ORTHOGONAL.iter().map(|d| p + *d).find(|q| {
-            self.grid.is_road_at(*q)
-                && (surface(*q) - surface(p)).abs() <= self.max_slope
-                && accept(*q)
+            self.grid.is_road_at(*q) && self.grade_allows(scratch, l, *q, before) && accept(*q)
         })
     }
 }

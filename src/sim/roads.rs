@@ -19,6 +19,7 @@ use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, network_distance
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::CityLayout;
 use crate::sim::stats::{CityStats, Rejection};
+use crate::sim::units::grade_percent;
 use rand_chacha::ChaCha8Rng;
 
 /// The road style that governs patch `i`.
@@ -117,7 +118,39 @@ pub fn lay_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2, class: Road
     PatchGrid::stamp_distance(&mut grid.road_distance, w, h, p, layout.stamp_radius);
     grid.count_road_around(p, layout.density_radius);
     grid.road_patches.push(i as u32);
+    grid.street_changes.push(i as u32);
     grid.mark_dirty(p);
+}
+
+/// Removes the road on `p` (demolished by the overseer) and brings the
+/// road-distance stamps and road counts around it up to date. Returns
+/// whether there was a road.
+pub fn remove_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2) -> bool {
+    let Some(i) = grid.try_index(p).filter(|i| grid.is_road(*i)) else {
+        return false;
+    };
+    grid.road[i] = RoadClass::None;
+    grid.road_patches.retain(|r| *r as usize != i);
+    grid.uncount_road_around(p, layout.density_radius);
+    // Every stamp this road could have made is taken again from the roads
+    // that remain within reach.
+    let r = layout.stamp_radius;
+    let window: Vec<IVec2> = grid.window(p, r).collect();
+    for q in &window {
+        let j = grid.index(*q);
+        grid.road_distance[j] = UNSTAMPED;
+    }
+    let (w, h) = (grid.width(), grid.height());
+    let near: Vec<IVec2> = grid
+        .window(p, 2 * r)
+        .filter(|q| grid.is_road_at(*q))
+        .collect();
+    for q in near {
+        PatchGrid::stamp_distance(&mut grid.road_distance, w, h, q, r);
+    }
+    grid.street_changes.push(i as u32);
+    grid.mark_dirty(p);
+    true
 }
 
 /// Fraction of road patches in the density window around patch `i`.
@@ -231,7 +264,7 @@ fn road_search<'a>(
         surface_floor: layout.water_level,
         max_bridge: params.max_bridge_length,
         pave_cost: move |p| pave_cost(grid, layout, params, p),
-        max_slope: params.max_road_slope,
+        max_grade: params.max_road_grade,
         slope_cost: params.slope_cost,
         max_len: params.max_segment_length,
     }
@@ -241,6 +274,7 @@ fn road_search<'a>(
 fn commit_segment(
     grid: &mut PatchGrid,
     layout: &CityLayout,
+    params: &SimParams,
     stats: &mut CityStats,
     path: &[IVec2],
     tick: u32,
@@ -258,8 +292,60 @@ fn commit_segment(
         lay_road(grid, layout, p, RoadClass::Tertiary, tick);
         written.note(p);
     }
+    if params.stubs_pruned {
+        for q in stubs_left(grid, path, params.min_intersection_spacing as i32) {
+            remove_road(grid, layout, q);
+            written.note(q);
+        }
+    }
     written.roads_added = true;
     stats.road_patches = grid.road_patches.len() as u32;
+}
+
+/// The road patches of the stubs that laying `path` left: dead-end runs of
+/// at most `spacing` patches from a junction on or next to the path to
+/// their end, in a fixed order.
+pub fn stubs_left(grid: &PatchGrid, path: &[IVec2], spacing: i32) -> Vec<IVec2> {
+    let mut out: Vec<IVec2> = Vec::new();
+    if spacing <= 0 {
+        return out;
+    }
+    let mut junctions: Vec<IVec2> = Vec::new();
+    for &p in path {
+        for q in std::iter::once(p).chain(ORTHOGONAL.iter().map(|d| p + *d)) {
+            if grid.is_intersection(q) && !junctions.contains(&q) {
+                junctions.push(q);
+            }
+        }
+    }
+    for j in junctions {
+        for d in ORTHOGONAL {
+            let (mut prev, mut cur) = (j, j + d);
+            let mut run = Vec::new();
+            while grid.is_road_at(cur) && run.len() < spacing as usize {
+                run.push(cur);
+                let next: Vec<IVec2> = ORTHOGONAL
+                    .iter()
+                    .map(|e| cur + *e)
+                    .filter(|n| *n != prev && grid.is_road_at(*n))
+                    .collect();
+                match next.as_slice() {
+                    [] => {
+                        // A dead end within reach: the whole run is a stub.
+                        for q in run.drain(..) {
+                            if !out.contains(&q) {
+                                out.push(q);
+                            }
+                        }
+                        break;
+                    }
+                    [n] => (prev, cur) = (cur, *n),
+                    _ => break,
+                }
+            }
+        }
+    }
+    out
 }
 
 /// A checked segment about to be laid, and who laid it.
@@ -275,6 +361,7 @@ struct Segment<'a> {
 fn lay_segment(
     grid: &mut PatchGrid,
     layout: &CityLayout,
+    params: &SimParams,
     stats: &mut CityStats,
     journal: &mut CommitJournal,
     written: &mut Written,
@@ -294,7 +381,7 @@ fn lay_segment(
         };
         journal.segments.push(measure_segment(grid, &draft));
     }
-    commit_segment(grid, layout, stats, segment.patches, tick, written);
+    commit_segment(grid, layout, params, stats, segment.patches, tick, written);
     if let Some(record) = journal.segments.last_mut().filter(|_| journal_on) {
         finish_segment(grid, record);
     }
@@ -358,6 +445,7 @@ pub fn run_extenders(
                 lay_segment(
                     &mut grid,
                     &layout,
+                    &params,
                     &mut stats,
                     &mut journal,
                     &mut written,
@@ -467,6 +555,7 @@ fn propose_extension(
     let (path, join) = search.find(
         scratch,
         &[start],
+        None,
         RoadGoal::AnyRoad {
             accept: &well_spaced,
         },
@@ -564,6 +653,7 @@ pub fn run_connectors(
                 lay_segment(
                     &mut grid,
                     &layout,
+                    &params,
                     &mut stats,
                     &mut journal,
                     &mut written,
@@ -746,15 +836,15 @@ fn propose_connection(
     if !poorly_connected(to) {
         return Ok(None);
     }
-    // The first step, off the connector's own road patch, keeps the slope
-    // limit like every other step of the segment.
+    // The first step, off the connector's own road patch, keeps the grade
+    // like every other step of the segment (measured against `from`).
     let surface = |p: IVec2| grid.elevation[grid.index(p)].max(layout.water_level);
     let starts: Vec<IVec2> = ORTHOGONAL
         .iter()
         .map(|d| from + *d)
         .filter(|q| {
             pave_cost(grid, layout, params, *q).is_some()
-                && (surface(*q) - surface(from)).abs() <= params.max_road_slope
+                && grade_percent(surface(*q) - surface(from), 1) <= params.max_road_grade
         })
         .collect();
     if starts.is_empty() {
@@ -765,7 +855,7 @@ fn propose_connection(
         target: to,
         accept: &poorly_connected,
     };
-    let (path, join) = search.find(search_scratch, &starts, goal)?;
+    let (path, join) = search.find(search_scratch, &starts, Some(from), goal)?;
     check_segment(grid, layout, params, &path, from, &[from, join])?;
     Ok(Some((path, [from, join])))
 }

@@ -15,6 +15,8 @@ pub enum SimSystems {
     Connectors,
     /// Building developers.
     Developers,
+    /// The street graph catches up with the roads laid this tick.
+    Streets,
     /// Statistics sampling.
     Statistics,
 }

@@ -106,6 +106,8 @@ pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
     world.insert_resource(SimClock::default());
     world.insert_resource(params.clone());
     world.insert_resource(layout);
+    grid.street_changes.clear();
+    world.insert_resource(crate::sim::streets::StreetGraph::build(&grid));
     world.insert_resource(grid);
     let epoch = world.get_resource::<CityEpoch>().map_or(0, |e| e.0);
     world.insert_resource(CityEpoch(epoch + 1));

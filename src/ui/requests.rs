@@ -51,7 +51,12 @@ fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
         WorldRequest::Found(level, path) => {
             found_city(world, &level)?;
             world.insert_resource(LevelSource(path));
-            Ok(format!("founded {}", level.name))
+            let mut news = format!("founded {}", level.name);
+            for note in &level.notes {
+                news.push_str("; ");
+                news.push_str(note);
+            }
+            Ok(news)
         }
         WorldRequest::Save(path) => {
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

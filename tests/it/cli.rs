@@ -272,6 +272,21 @@ fn batch_grows_one_city_per_seed_and_shards_merge_into_the_same_summary() {
         .map(|l| l.split(',').next().unwrap())
         .collect();
     assert_eq!(seeds, ["3", "4", "5", "6", "mean", "sd", "p10", "p90"]);
+    // metrics.json's figures follow the stats columns.
+    assert!(
+        lines[0].contains(",streets.nodes,streets.edges,streets.streets_per_node_mean,"),
+        "{}",
+        lines[0]
+    );
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let nodes = header.iter().position(|h| *h == "streets.nodes").unwrap();
+    let metrics: sprawl::sim::city_metrics::CityMetrics =
+        serde_json::from_str(&std::fs::read_to_string(whole.join("seed-4/metrics.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        lines[2].split(',').nth(nodes).unwrap(),
+        metrics.streets.nodes.to_string()
+    );
     // Each city is exactly the one `sprawl run` grows with that seed.
     let single = out.join("single");
     let result = sprawl()
@@ -393,4 +408,69 @@ fn batch_refuses_bad_input_in_one_line() {
         assert!(!result.status.success(), "{args:?}");
         assert!(stderr.contains(expect), "{args:?}: {stderr}");
     }
+}
+
+#[test]
+fn run_writes_metrics_json_and_metrics_prints_the_same_figures() {
+    let out = out_dir("metrics");
+    let level = out.with_extension("ron");
+    std::fs::write(
+        &level,
+        "(size: (96, 96), seed: 2, city_seeds: [(48, 48)], terrain: Generated((water_level: 0.15)))",
+    )
+    .unwrap();
+    let result = sprawl()
+        .args(["run", "--quiet", "--level"])
+        .arg(&level)
+        .args(["--ticks", "600", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let text = std::fs::read_to_string(out.join("metrics.json")).unwrap();
+    let written: sprawl::sim::city_metrics::CityMetrics = serde_json::from_str(&text).unwrap();
+    assert_eq!(written.model_version, sprawl::sim::MODEL_VERSION);
+    assert_eq!(written.tick, 600);
+    assert!(written.streets.nodes > 10, "{written:?}");
+    // `sprawl metrics` on the saved world measures the very same city.
+    let printed = sprawl()
+        .args(["metrics", "--json", "--load"])
+        .arg(out.join("world.ron"))
+        .output()
+        .unwrap();
+    assert!(
+        printed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&printed.stderr)
+    );
+    assert_eq!(String::from_utf8_lossy(&printed.stdout), text);
+    let table = sprawl()
+        .args(["metrics", "--load"])
+        .arg(out.join("world.ron"))
+        .output()
+        .unwrap();
+    let table = String::from_utf8_lossy(&table.stdout);
+    assert!(
+        table.contains("streets per node (mean)") && table.contains("trip circuity"),
+        "{table}"
+    );
+    // A file that is not a world: one line naming it, non-zero exit.
+    let bad = out.join("bad.ron");
+    std::fs::write(&bad, "(format: \"nope\")").unwrap();
+    let result = sprawl()
+        .args(["metrics", "--load"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert!(!result.status.success());
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("bad.ron") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
 }

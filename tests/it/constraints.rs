@@ -63,7 +63,7 @@ fn runs(rules: Rules) -> &'static [Journaled] {
                     Rules::Default => {}
                     Rules::NoSpacing => level.params.min_intersection_spacing = 0,
                     Rules::NoDensityLimit => level.params.max_road_density = 1.0,
-                    Rules::NoSlopeLimit => level.params.max_road_slope = 20.0,
+                    Rules::NoSlopeLimit => level.params.max_road_grade = 200.0,
                 }
                 let mut app = headless_app(Some(1));
                 found_city(app.world_mut(), &level).unwrap();
@@ -115,23 +115,32 @@ fn worst_per_city(
 }
 
 #[test]
-fn no_road_step_is_steeper_than_the_slope_limit() {
+fn no_road_is_steeper_than_the_grade_limit() {
     let worst = worst_per_city(
-        "steepest step (m)",
-        |r| r.segments.iter().map(|s| s.steepest_step).collect(),
-        |p| p.max_road_slope,
+        "steepest grade over 30 m (%)",
+        |r| r.segments.iter().map(|s| s.steepest_grade).collect(),
+        |p| p.max_road_grade,
     );
     for (w, lim) in &worst {
-        assert!(w <= lim, "a step of {w} m under a limit of {lim} m");
+        assert!(w <= lim, "a grade of {w} % under a limit of {lim} %");
     }
     // The hills are steep enough for the limit to matter.
     assert!(worst.iter().any(|(w, lim)| *w > 0.6 * lim), "{worst:?}");
+    // No single step rises more than the whole three-step allowance.
+    let steps = worst_per_city(
+        "steepest single step (m)",
+        |r| r.segments.iter().map(|s| s.steepest_step).collect(),
+        |p| sprawl::sim::units::max_step_rise(p.max_road_grade),
+    );
+    for (w, lim) in &steps {
+        assert!(w <= lim, "a step of {w} m under an allowance of {lim} m");
+    }
     let loose = runs(Rules::NoSlopeLimit)
         .iter()
-        .flat_map(|r| r.segments.iter().map(|s| s.steepest_step))
+        .flat_map(|r| r.segments.iter().map(|s| s.steepest_grade))
         .fold(0.0, f32::max);
-    println!("with max_road_slope 20: steepest step {loose:.2} m");
-    assert!(loose > 3.0, "{loose}");
+    println!("with max_road_grade 200: steepest grade {loose:.1} %");
+    assert!(loose > 20.0, "{loose}");
 }
 
 /// Distances from every junction a segment created (found on the grid after

@@ -84,13 +84,31 @@ fn commercial_sits_nearer_roads_and_in_denser_networks_than_residential() {
         worst_n > 1.05,
         "commercial in denser networks on every seed: {with:?}"
     );
-    assert!(
-        off_d > worst_d + 0.05,
-        "the road terms make the difference: {without:?}"
-    );
-    assert!(
-        off_n < worst_n - 0.03,
-        "the road terms make the difference: {without:?}"
+    // The ablation is paired: on each seed (same terrain, same agents), the
+    // road terms move both ratios. Seeds differ more than the rule's effect,
+    // so the worst seed with the rule is not compared with the best without.
+    for (seed, ((d, n), (d0, n0))) in with.iter().zip(&without).enumerate() {
+        assert!(
+            *d0 > d + 0.05,
+            "seed {}: the road terms make the distance difference: {d} vs {d0} off",
+            seed + 1
+        );
+        assert!(
+            *n0 < n - 0.03,
+            "seed {}: the road terms make the density difference: {n} vs {n0} off",
+            seed + 1
+        );
+    }
+    println!(
+        "(off - on) per seed: distance {:?}, density {:?}",
+        with.iter()
+            .zip(&without)
+            .map(|(a, b)| b.0 - a.0)
+            .collect::<Vec<_>>(),
+        with.iter()
+            .zip(&without)
+            .map(|(a, b)| a.1 - b.1)
+            .collect::<Vec<_>>()
     );
 }
 

@@ -11,19 +11,19 @@ use sprawl::sim::{MODEL_VERSION, headless_app, step, world_digest};
 /// Ticks each level runs before its digest is taken.
 const TICKS: u32 = 400;
 
-/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 4.
+/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 5.
 const GOLDEN: [(&str, u64); 5] = [
-    ("levels/default.ron", 0xd399d2638def16d1),
+    ("levels/default.ron", 0x5450a25eafeb9e7d),
     ("levels/grid.ron", 0xeff08f28047f1fd3),
-    ("levels/heightmap.ron", 0x92fda018187714d4),
-    ("levels/lax.ron", 0xd989d0d8f5ade433),
-    ("levels/mixed.ron", 0x8223f2d516247f77),
+    ("levels/heightmap.ron", 0x38d3619ff20ad689),
+    ("levels/lax.ron", 0xc26e142253a86fef),
+    ("levels/mixed.ron", 0x7ae5713c74376445),
 ];
 
 #[test]
 fn shipped_levels_grow_exactly_the_pinned_worlds() {
     assert_eq!(
-        MODEL_VERSION, 4,
+        MODEL_VERSION, 5,
         "the model version changed: re-pin the digests below for the new version"
     );
     let mut wrong = Vec::new();

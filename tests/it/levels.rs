@@ -281,3 +281,33 @@ fn a_level_asking_for_a_billion_steps_is_refused() {
         "steps.ron: invalid level: params.extender_steps = 1000000000 is out of range (expected 1 to 20)"
     );
 }
+
+#[test]
+fn the_old_slope_field_is_migrated_to_a_grade_with_a_note() {
+    let level = Level::parse(
+        "(params: (max_road_slope: 2.0))",
+        std::path::Path::new("old.ron"),
+    )
+    .unwrap();
+    assert_eq!(level.params.max_road_grade, 20.0);
+    assert_eq!(level.params.legacy_max_road_slope, None);
+    assert_eq!(level.notes.len(), 1);
+    assert!(
+        level.notes[0].contains("max_road_grade 20 %"),
+        "{:?}",
+        level.notes
+    );
+    // Written back, only the new field appears.
+    let text = ron::to_string(&level.params).unwrap();
+    assert!(
+        text.contains("max_road_grade:20") && !text.contains("max_road_slope"),
+        "{text}"
+    );
+    // Today's field needs no note.
+    let level = Level::parse(
+        "(params: (max_road_grade: 12.0))",
+        std::path::Path::new("new.ron"),
+    )
+    .unwrap();
+    assert!(level.notes.is_empty());
+}

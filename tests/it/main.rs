@@ -14,10 +14,12 @@ mod golden;
 #[cfg(feature = "gui")]
 mod input;
 mod levels;
+mod metrics;
 #[cfg(feature = "gui")]
 mod render;
 mod roads;
 mod saves;
+mod streets;
 #[cfg(feature = "gui")]
 mod view;
 #[cfg(feature = "gui")]

@@ -250,3 +250,53 @@ fn bridges_cross_narrow_rivers_straight() {
     assert!(east_built > 100, "the city crossed the river: {east_built}");
     assert_eq!(network_shape(g).components, 1);
 }
+
+/// Dead ends that end at most `spacing` patches past a junction.
+fn stubs(g: &sprawl::sim::grid::PatchGrid, spacing: usize) -> usize {
+    use bevy::math::IVec2;
+    use sprawl::sim::grid::ORTHOGONAL;
+    let mut n = 0;
+    for &i in &g.road_patches {
+        let p = g.position(i as usize);
+        if g.road_neighbours(p) != 1 {
+            continue;
+        }
+        let (mut prev, mut cur) = (p, p);
+        for _ in 0..spacing {
+            let next: Vec<IVec2> = ORTHOGONAL
+                .iter()
+                .map(|d| cur + *d)
+                .filter(|q| *q != prev && g.is_road_at(*q))
+                .collect();
+            if next.len() != 1 {
+                break;
+            }
+            (prev, cur) = (cur, next[0]);
+            if g.road_neighbours(cur) >= 3 {
+                n += 1;
+                break;
+            }
+        }
+    }
+    n
+}
+
+#[test]
+fn no_stub_is_left_past_a_junction() {
+    for seed in [5, 6] {
+        let mut level = small_level();
+        level.seed = seed;
+        let on = grow(&level, 1500);
+        level.params.stubs_pruned = false;
+        let off = grow(&level, 1500);
+        let (a, b) = (stubs(grid(&on), 2), stubs(grid(&off), 2));
+        let dead = |app: &bevy::prelude::App| network_shape(grid(app)).dead_ends;
+        println!(
+            "seed {seed}: stubs {a} with pruning, {b} without; dead ends {} and {}",
+            dead(&on),
+            dead(&off)
+        );
+        assert_eq!(a, 0, "seed {seed}");
+        assert!(b >= 10, "seed {seed}: the rule has work to do ({b})");
+    }
+}

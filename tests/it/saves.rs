@@ -439,12 +439,25 @@ fn a_version_1_file_written_by_the_old_build_loads_exactly_and_runs_on() {
         let path = Path::new("tests/data").join(name);
         let mut app = headless_app(Some(1));
         let notes = sprawl::io::save::load_world(app.world_mut(), &path).unwrap();
-        assert_eq!(notes.len(), 2, "the format and model notes only: {notes:?}");
+        assert_eq!(
+            notes.len(),
+            3,
+            "the format, slope and model notes only: {notes:?}"
+        );
         assert!(notes[0].contains("version 1 world file"), "{notes:?}");
         assert!(
-            notes[1].contains("model version 1") && notes[1].contains("does not continue exactly"),
+            notes
+                .iter()
+                .any(|n| n.contains("model version 1") && n.contains("does not continue exactly")),
             "says the rules changed: {notes:?}"
         );
+        // The old slope limit, 3 m a patch, is the same rise per run in percent.
+        assert!(
+            notes.iter().any(|n| n.contains("max_road_grade 30 %")),
+            "{notes:?}"
+        );
+        let params = app.world().resource::<sprawl::sim::params::SimParams>();
+        assert_eq!(params.max_road_grade, 30.0);
         // The derived layers recomputed on load matched the ones the old
         // build stored (no note says otherwise), and the totals matched.
         let before = app.world().resource::<CityStats>().clone();

@@ -1,0 +1,163 @@
+//! `metrics.json`: the street-network and density figures of a city
+//! ([`CityMetrics`]), written atomically and read back by `sprawl batch`.
+//! Its schema is `docs/metrics.schema.json`.
+
+use std::path::{Path, PathBuf};
+
+use bevy::prelude::World;
+use thiserror::Error;
+
+use crate::io::atomic::{WriteError, write_atomic};
+use crate::sim::city_metrics::{CityMetrics, measure};
+use crate::sim::grid::PatchGrid;
+use crate::sim::schedule::SimClock;
+use crate::sim::streets::{StreetGraph, refresh};
+
+/// Why `metrics.json` could not be read.
+#[derive(Debug, Error)]
+pub enum MetricsError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The file is not a metrics file.
+    #[error("{path}:{line}:{column}: {message}")]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// Line, from 1.
+        line: usize,
+        /// Column, from 1.
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Measures the city in `world` (bringing its street graph up to date first).
+pub fn city_metrics(world: &mut World) -> Option<CityMetrics> {
+    world.get_resource::<PatchGrid>()?;
+    refresh(world);
+    let tick = world.get_resource::<SimClock>().map_or(0, |c| c.tick);
+    Some(measure(
+        world.resource::<PatchGrid>(),
+        world.resource::<StreetGraph>(),
+        tick,
+    ))
+}
+
+/// The metrics as pretty-printed JSON text.
+pub fn to_json(metrics: &CityMetrics) -> String {
+    let mut text = serde_json::to_string_pretty(metrics).expect("metrics serialise");
+    text.push('\n');
+    text
+}
+
+/// Writes `metrics` to `path` (a temporary file renamed into place).
+pub fn write_metrics(path: &Path, metrics: &CityMetrics) -> Result<(), WriteError> {
+    write_atomic(path, to_json(metrics).as_bytes())
+}
+
+/// Reads a `metrics.json`.
+pub fn read_metrics(path: &Path) -> Result<CityMetrics, MetricsError> {
+    let text = std::fs::read_to_string(path).map_err(|source| MetricsError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| MetricsError::Syntax {
+        path: path.to_path_buf(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })
+}
+
+/// A plain-text table of the figures, for `sprawl metrics`.
+pub fn to_text(m: &CityMetrics) -> String {
+    let s = &m.streets;
+    let b = &m.blocks;
+    let d = &m.density;
+    let opt =
+        |v: Option<f64>, digits: usize| v.map_or("n/a".to_string(), |v| format!("{v:.digits$}"));
+    let mut out = String::new();
+    let mut line = |name: &str, value: String| out.push_str(&format!("{name:<44} {value}\n"));
+    line("model version", m.model_version.to_string());
+    line("tick", m.tick.to_string());
+    line("nodes", s.nodes.to_string());
+    line("edges", s.edges.to_string());
+    line(
+        "streets per node (mean)",
+        format!("{:.3}", s.streets_per_node_mean),
+    );
+    line(
+        "dead ends (share of nodes)",
+        format!("{:.3}", s.dead_end_share),
+    );
+    line("junctions (3+ streets)", s.junctions.to_string());
+    line(
+        "  3-way (share of junctions)",
+        format!("{:.3}", s.junction_3way_share),
+    );
+    line(
+        "  4-way (share of junctions)",
+        format!("{:.3}", s.junction_4way_share),
+    );
+    line(
+        "junctions per km² of built footprint",
+        format!("{:.1}", s.junctions_per_km2),
+    );
+    line(
+        "street length, tertiary (km)",
+        format!("{:.2}", s.length_km.tertiary),
+    );
+    line(
+        "street length, primary (km)",
+        format!("{:.2}", s.length_km.primary),
+    );
+    line(
+        "mean edge length (m)",
+        format!("{:.1}", s.mean_edge_length_m),
+    );
+    line("edge circuity", format!("{:.4}", s.edge_circuity));
+    line(
+        "trip circuity",
+        format!(
+            "{} ({} pairs at least 500 m apart)",
+            opt(s.trip_circuity, 4),
+            s.trip_pairs
+        ),
+    );
+    line(
+        "street length in the largest network (share)",
+        format!("{:.3}", s.largest_network_share),
+    );
+    line(
+        "built footprint (km²)",
+        format!("{:.3}", s.built_footprint_km2),
+    );
+    line("blocks", b.count.to_string());
+    line("  median block area (m²)", opt(b.median_area_m2, 0));
+    line("closed faces of the street graph", b.faces.to_string());
+    line("  median face area (m²)", opt(b.face_median_area_m2, 0));
+    line("net density: patches", d.patches.to_string());
+    line("  R, 95 % of them within (m)", format!("{:.0}", d.r_m));
+    line(
+        "  mean within 0.2 R / at 0.8 R and beyond",
+        opt(d.centre_to_edge, 3),
+    );
+    for r in &d.rings {
+        let name = match r.to_r {
+            Some(to) => format!("  ring {:.1} to {:.1} R", r.from_r, to),
+            None => "  ring beyond R".to_string(),
+        };
+        line(
+            &name,
+            format!("{} ({} patches)", opt(r.mean_density, 2), r.patches),
+        );
+    }
+    out
+}

@@ -1,0 +1,622 @@
+//! The figures urban studies report for real street networks, measured on
+//! a grown city: `sprawl metrics` prints them and `sprawl run` writes them
+//! as `metrics.json` (schema: `docs/metrics.schema.json`).
+//!
+//! The street figures follow OSMnx's definitions (Boeing 2017, `osmnx.stats`)
+//! on the [`StreetGraph`]: a node's street count is its undirected degree,
+//! a loop counted twice. Distances are metres ([`METRES_PER_PATCH`]).
+//!
+//! These scan the whole map and graph, so they are for reports and the end
+//! of a run, never for the tick.
+
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap, VecDeque};
+
+use bevy::math::Vec2;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, RoadClass};
+use crate::sim::streets::{StreetGraph, VertexKey};
+use crate::sim::units::{METRES_PER_PATCH, square_metres};
+
+/// Node pairs drawn for the trip circuity.
+pub const TRIP_PAIRS: usize = 2000;
+/// Shortest straight distance between the two nodes of a trip, metres.
+pub const TRIP_MIN_DISTANCE: f32 = 500.0;
+/// Seed of the trip sample (fixed, so the same city gives the same figure).
+pub const TRIP_SEED: u64 = 0x7219_0500;
+/// Rings of the density gradient inside R (each 0.1 R wide), plus one beyond.
+pub const DENSITY_RINGS: usize = 10;
+
+/// Every figure of `metrics.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CityMetrics {
+    /// The model version that grew the city ([`crate::sim::MODEL_VERSION`]).
+    pub model_version: u32,
+    /// The tick the city was measured at.
+    pub tick: u32,
+    /// Metres one patch spans.
+    pub metres_per_patch: f32,
+    /// The street network.
+    pub streets: StreetFigures,
+    /// Blocks of land between the streets.
+    pub blocks: BlockFigures,
+    /// Net density by distance from the centre.
+    pub density: DensityFigures,
+}
+
+/// Street-network figures (OSMnx's definitions).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StreetFigures {
+    /// Nodes: junctions, dead ends, changes of class, loop anchors.
+    pub nodes: u32,
+    /// Edges (streets between nodes).
+    pub edges: u32,
+    /// Mean streets per node (undirected degree, a loop counted twice).
+    pub streets_per_node_mean: f64,
+    /// Share of all nodes that are dead ends (one street).
+    pub dead_end_share: f64,
+    /// Nodes of three or more streets.
+    pub junctions: u32,
+    /// Share of junctions with exactly three streets.
+    pub junction_3way_share: f64,
+    /// Share of junctions with exactly four streets.
+    pub junction_4way_share: f64,
+    /// Junctions per km² of built footprint.
+    pub junctions_per_km2: f64,
+    /// Street length per class, km.
+    pub length_km: LengthByClass,
+    /// Mean edge length, m.
+    pub mean_edge_length_m: f64,
+    /// Sum of edge lengths over the sum of the straight distances between
+    /// their ends (OSMnx's `circuity_avg`; loops add length and no distance).
+    pub edge_circuity: f64,
+    /// Over node pairs of the largest network at least
+    /// [`TRIP_MIN_DISTANCE`] apart, the sum of their shortest network
+    /// distances over the sum of their straight distances (the ratio of sums,
+    /// as OSMnx's `circuity_avg` and Giacomin and Levinson 2015 average
+    /// circuity); `None` when no such pair exists.
+    pub trip_circuity: Option<f64>,
+    /// Node pairs the trip circuity is the mean of (at most [`TRIP_PAIRS`]).
+    pub trip_pairs: u32,
+    /// Share of street length in the largest connected network.
+    pub largest_network_share: f64,
+    /// Built footprint: patches built on or carrying a road, km².
+    pub built_footprint_km2: f64,
+}
+
+/// Street length by road class, km.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LengthByClass {
+    /// Tertiary streets.
+    pub tertiary: f64,
+    /// Primary roads.
+    pub primary: f64,
+    /// Every class.
+    pub total: f64,
+}
+
+/// Blocks: land the streets enclose.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BlockFigures {
+    /// 4-connected areas of land (neither road nor water) that do not touch the map's edge.
+    pub count: u32,
+    /// Their median area, m².
+    pub median_area_m2: Option<f64>,
+    /// Closed faces of the street graph (bounded faces of its plane drawing).
+    pub faces: u32,
+    /// Their median area, m² (between street centrelines).
+    pub face_median_area_m2: Option<f64>,
+}
+
+/// Net density by distance from the density-weighted centre, over built
+/// patches whose use has a density (residential, commercial).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DensityFigures {
+    /// Patches counted.
+    pub patches: u32,
+    /// The density-weighted centre, metres.
+    pub centre_m: [f32; 2],
+    /// R: the radius holding 95 % of the patches, metres.
+    pub r_m: f32,
+    /// Mean density in rings 0.1 R wide from the centre out to R, then beyond R.
+    pub rings: Vec<DensityRing>,
+    /// Mean density within 0.2 R over the mean at 0.8 R and beyond.
+    pub centre_to_edge: Option<f64>,
+}
+
+/// One ring of the density gradient.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DensityRing {
+    /// Inner radius, in units of R.
+    pub from_r: f32,
+    /// Outer radius, in units of R (`None`: beyond R, unbounded).
+    pub to_r: Option<f32>,
+    /// Patches in the ring.
+    pub patches: u32,
+    /// Their mean density (`None` when empty).
+    pub mean_density: Option<f64>,
+}
+
+impl CityMetrics {
+    /// The scalar figures by name (`streets.nodes`, ...), in a fixed order,
+    /// `NaN` where a figure has no value: the columns `sprawl batch` adds.
+    pub fn figures(&self) -> Vec<(&'static str, f64)> {
+        let s = &self.streets;
+        let b = &self.blocks;
+        let d = &self.density;
+        let opt = |v: Option<f64>| v.unwrap_or(f64::NAN);
+        vec![
+            ("streets.nodes", s.nodes as f64),
+            ("streets.edges", s.edges as f64),
+            ("streets.streets_per_node_mean", s.streets_per_node_mean),
+            ("streets.dead_end_share", s.dead_end_share),
+            ("streets.junctions", s.junctions as f64),
+            ("streets.junction_3way_share", s.junction_3way_share),
+            ("streets.junction_4way_share", s.junction_4way_share),
+            ("streets.junctions_per_km2", s.junctions_per_km2),
+            ("streets.length_km.total", s.length_km.total),
+            ("streets.mean_edge_length_m", s.mean_edge_length_m),
+            ("streets.edge_circuity", s.edge_circuity),
+            ("streets.trip_circuity", opt(s.trip_circuity)),
+            ("streets.largest_network_share", s.largest_network_share),
+            ("streets.built_footprint_km2", s.built_footprint_km2),
+            ("blocks.count", b.count as f64),
+            ("blocks.median_area_m2", opt(b.median_area_m2)),
+            ("blocks.faces", b.faces as f64),
+            ("blocks.face_median_area_m2", opt(b.face_median_area_m2)),
+            ("density.r_m", d.r_m as f64),
+            ("density.centre_to_edge", opt(d.centre_to_edge)),
+        ]
+    }
+
+    /// The figure names of [`CityMetrics::figures`], in order.
+    pub fn figure_names() -> Vec<&'static str> {
+        let empty = measure_parts(&PatchGrid::new(8, 8), &StreetGraph::default(), 0);
+        empty.figures().into_iter().map(|(n, _)| n).collect()
+    }
+}
+
+/// Measures a city: its grid, its street graph (up to date with the grid)
+/// and the tick.
+pub fn measure(grid: &PatchGrid, graph: &StreetGraph, tick: u32) -> CityMetrics {
+    measure_parts(grid, graph, tick)
+}
+
+fn measure_parts(grid: &PatchGrid, graph: &StreetGraph, tick: u32) -> CityMetrics {
+    CityMetrics {
+        model_version: crate::sim::MODEL_VERSION,
+        tick,
+        metres_per_patch: METRES_PER_PATCH,
+        streets: street_figures(grid, graph),
+        blocks: block_figures(grid, graph),
+        density: density_figures(grid),
+    }
+}
+
+fn share(part: usize, whole: usize) -> f64 {
+    if whole == 0 {
+        0.0
+    } else {
+        part as f64 / whole as f64
+    }
+}
+
+/// Patches built on or carrying a road.
+pub fn built_footprint_patches(grid: &PatchGrid) -> usize {
+    (0..grid.len())
+        .filter(|&i| grid.is_road(i) || grid.land_use[i] != LandUse::Empty)
+        .count()
+}
+
+fn street_figures(grid: &PatchGrid, graph: &StreetGraph) -> StreetFigures {
+    let degrees: Vec<usize> = graph.nodes().map(|(k, _)| graph.streets_at(k)).collect();
+    let nodes = degrees.len();
+    let junctions = degrees.iter().filter(|d| **d >= 3).count();
+    let three = degrees.iter().filter(|d| **d == 3).count();
+    let four = degrees.iter().filter(|d| **d == 4).count();
+    let dead = degrees.iter().filter(|d| **d == 1).count();
+    let mut length = LengthByClass::default();
+    let (mut total, mut straight) = (0f64, 0f64);
+    for e in graph.edges_in_order() {
+        let km = e.length as f64 / 1000.0;
+        match e.class {
+            RoadClass::Primary => length.primary += km,
+            _ => length.tertiary += km,
+        }
+        total += e.length as f64;
+        straight += e.straight() as f64;
+    }
+    length.total = length.tertiary + length.primary;
+    let footprint = square_metres(built_footprint_patches(grid) as f64) / 1e6;
+    let edges = graph.edge_count();
+    let components = components(graph);
+    let largest = components
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.len().cmp(&a.0.len())));
+    let largest_share = match largest {
+        Some((_, l)) if total > 0.0 => l / total,
+        _ => 0.0,
+    };
+    let (trip_circuity, trip_pairs) = largest
+        .map(|(nodes, _)| trip_circuity(graph, nodes))
+        .unwrap_or((None, 0));
+    StreetFigures {
+        nodes: nodes as u32,
+        edges: edges as u32,
+        streets_per_node_mean: share(degrees.iter().sum(), nodes),
+        dead_end_share: share(dead, nodes),
+        junctions: junctions as u32,
+        junction_3way_share: share(three, junctions),
+        junction_4way_share: share(four, junctions),
+        junctions_per_km2: if footprint > 0.0 {
+            junctions as f64 / footprint
+        } else {
+            0.0
+        },
+        length_km: length,
+        mean_edge_length_m: if edges == 0 {
+            0.0
+        } else {
+            total / edges as f64
+        },
+        edge_circuity: if straight > 0.0 {
+            total / straight
+        } else {
+            1.0
+        },
+        trip_circuity,
+        trip_pairs,
+        largest_network_share: largest_share,
+        built_footprint_km2: footprint,
+    }
+}
+
+/// Connected pieces of the graph: their nodes (sorted) and street length (m),
+/// in order of their lowest node.
+fn components(graph: &StreetGraph) -> Vec<(Vec<VertexKey>, f64)> {
+    let keys: Vec<VertexKey> = graph.nodes().map(|(k, _)| k).collect();
+    let rank = |k: VertexKey| keys.binary_search(&k).expect("a node");
+    let mut parent: Vec<usize> = (0..keys.len()).collect();
+    fn find(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for e in graph.edges_in_order() {
+        let (a, b) = (find(&mut parent, rank(e.a)), find(&mut parent, rank(e.b)));
+        if a != b {
+            parent[a.max(b)] = a.min(b);
+        }
+    }
+    let mut groups: BTreeMap<usize, (Vec<VertexKey>, f64)> = BTreeMap::new();
+    for (i, k) in keys.iter().enumerate() {
+        let r = find(&mut parent, i);
+        groups.entry(r).or_default().0.push(*k);
+    }
+    for e in graph.edges_in_order() {
+        let r = find(&mut parent, rank(e.a));
+        groups.get_mut(&r).expect("a component").1 += e.length as f64;
+    }
+    groups.into_values().collect()
+}
+
+/// Adjacency of the graph: per node rank, (neighbour rank, length m).
+fn adjacency(graph: &StreetGraph, keys: &[VertexKey]) -> Vec<Vec<(usize, f32)>> {
+    let rank = |k: VertexKey| keys.binary_search(&k).ok();
+    let mut adj = vec![Vec::new(); keys.len()];
+    for e in graph.edges_in_order() {
+        if let (Some(a), Some(b)) = (rank(e.a), rank(e.b))
+            && a != b
+        {
+            adj[a].push((b, e.length));
+            adj[b].push((a, e.length));
+        }
+    }
+    adj
+}
+
+/// Network distance from `from` to `to` over `adj` (Dijkstra, stopping at `to`).
+fn network_distance(
+    adj: &[Vec<(usize, f32)>],
+    from: usize,
+    to: usize,
+    dist: &mut [f32],
+) -> Option<f32> {
+    dist.iter_mut().for_each(|d| *d = f32::INFINITY);
+    let mut heap = BinaryHeap::new();
+    dist[from] = 0.0;
+    heap.push(Reverse((0u32, from)));
+    while let Some(Reverse((d_bits, u))) = heap.pop() {
+        let d = f32::from_bits(d_bits);
+        if u == to {
+            return Some(d);
+        }
+        if d > dist[u] {
+            continue;
+        }
+        for &(v, w) in &adj[u] {
+            let nd = d + w;
+            if nd < dist[v] {
+                dist[v] = nd;
+                // Non-negative floats order as their bits do.
+                heap.push(Reverse((nd.to_bits(), v)));
+            }
+        }
+    }
+    None
+}
+
+/// Summed network over summed straight distance for up to [`TRIP_PAIRS`]
+/// pairs of `nodes` at least [`TRIP_MIN_DISTANCE`] apart, drawn with [`TRIP_SEED`].
+fn trip_circuity(graph: &StreetGraph, nodes: &[VertexKey]) -> (Option<f64>, u32) {
+    if nodes.len() < 2 {
+        return (None, 0);
+    }
+    let adj = adjacency(graph, nodes);
+    let pos: Vec<Vec2> = nodes
+        .iter()
+        .map(|k| graph.node(*k).expect("a node").position)
+        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(TRIP_SEED);
+    let mut dist = vec![f32::INFINITY; nodes.len()];
+    let (mut network, mut crow, mut pairs) = (0f64, 0f64, 0u32);
+    // Draws are bounded, so a small city ends with fewer pairs, not a hang.
+    for _ in 0..TRIP_PAIRS * 50 {
+        if pairs as usize == TRIP_PAIRS {
+            break;
+        }
+        let (a, b) = (
+            rng.random_range(0..nodes.len()),
+            rng.random_range(0..nodes.len()),
+        );
+        let straight = (pos[a] - pos[b]).length();
+        if straight < TRIP_MIN_DISTANCE {
+            continue;
+        }
+        if let Some(d) = network_distance(&adj, a, b, &mut dist) {
+            network += d as f64;
+            crow += straight as f64;
+            pairs += 1;
+        }
+    }
+    ((pairs > 0).then(|| network / crow), pairs)
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    })
+}
+
+fn block_figures(grid: &PatchGrid, graph: &StreetGraph) -> BlockFigures {
+    let areas: Vec<f64> = block_areas(grid)
+        .into_iter()
+        .map(|a| square_metres(a as f64))
+        .collect();
+    let faces = face_areas(graph);
+    BlockFigures {
+        count: areas.len() as u32,
+        median_area_m2: median(areas),
+        faces: faces.len() as u32,
+        face_median_area_m2: median(faces),
+    }
+}
+
+/// Patches of each block: 4-connected areas of land (neither road nor
+/// water) that do not touch the map's edge, in scan order.
+pub fn block_areas(grid: &PatchGrid) -> Vec<u32> {
+    let (w, h) = (grid.width() as i32, grid.height() as i32);
+    let open = |i: usize| !grid.is_road(i) && !grid.water[i];
+    let mut seen = vec![false; grid.len()];
+    let mut out = Vec::new();
+    for start in 0..grid.len() {
+        if seen[start] || !open(start) {
+            continue;
+        }
+        let (mut area, mut edge) = (0u32, false);
+        let mut queue = VecDeque::from([start]);
+        seen[start] = true;
+        while let Some(i) = queue.pop_front() {
+            area += 1;
+            let p = grid.position(i);
+            edge |= p.x == 0 || p.y == 0 || p.x == w - 1 || p.y == h - 1;
+            for d in ORTHOGONAL {
+                if let Some(j) = grid.try_index(p + d)
+                    && !seen[j]
+                    && open(j)
+                {
+                    seen[j] = true;
+                    queue.push_back(j);
+                }
+            }
+        }
+        if !edge {
+            out.push(area);
+        }
+    }
+    out
+}
+
+/// Whether direction `a` comes before `b` counter-clockwise from +x
+/// (no trigonometry: half-plane, then cross product).
+fn angle_order(a: Vec2, b: Vec2) -> std::cmp::Ordering {
+    let half = |v: Vec2| u8::from(!(v.y > 0.0 || (v.y == 0.0 && v.x > 0.0)));
+    half(a)
+        .cmp(&half(b))
+        .then_with(|| 0f32.total_cmp(&a.perp_dot(b)))
+}
+
+/// Areas (m²) of the bounded faces of the graph's plane drawing: faces are
+/// traced with the face on the left of each directed edge; bounded faces run
+/// counter-clockwise (positive area), each piece's outer face clockwise.
+pub fn face_areas(graph: &StreetGraph) -> Vec<f64> {
+    // Darts: (edge, forward); dart 2e runs a to b, 2e + 1 runs b to a.
+    let edges = graph.edges_in_order();
+    let keys: Vec<VertexKey> = graph.nodes().map(|(k, _)| k).collect();
+    let rank = |k: VertexKey| keys.binary_search(&k).expect("a node");
+    let origin = |d: usize| {
+        if d.is_multiple_of(2) {
+            edges[d / 2].a
+        } else {
+            edges[d / 2].b
+        }
+    };
+    let head = |d: usize| {
+        if d.is_multiple_of(2) {
+            edges[d / 2].b
+        } else {
+            edges[d / 2].a
+        }
+    };
+    let direction = |d: usize| {
+        let p = &edges[d / 2].points;
+        let n = p.len();
+        if d.is_multiple_of(2) {
+            p[1] - p[0]
+        } else {
+            p[n - 2] - p[n - 1]
+        }
+    };
+    let mut around: Vec<Vec<usize>> = vec![Vec::new(); keys.len()];
+    for d in 0..edges.len() * 2 {
+        around[rank(origin(d))].push(d);
+    }
+    let mut slot = vec![0usize; edges.len() * 2];
+    for list in &mut around {
+        list.sort_by(|x, y| angle_order(direction(*x), direction(*y)).then(x.cmp(y)));
+        for (k, d) in list.iter().enumerate() {
+            slot[*d] = k;
+        }
+    }
+    let twin = |d: usize| d ^ 1;
+    // After arriving along d, leave by the dart just clockwise of the way back.
+    let next = |d: usize| {
+        let t = twin(d);
+        let list = &around[rank(head(d))];
+        list[(slot[t] + list.len() - 1) % list.len()]
+    };
+    let points = |d: usize| -> Vec<Vec2> {
+        let p = &edges[d / 2].points;
+        if d.is_multiple_of(2) {
+            p.clone()
+        } else {
+            p.iter().rev().copied().collect()
+        }
+    };
+    let mut used = vec![false; edges.len() * 2];
+    let mut out = Vec::new();
+    for start in 0..edges.len() * 2 {
+        if used[start] {
+            continue;
+        }
+        let mut area = 0f64;
+        let mut d = start;
+        let mut guard = 0;
+        loop {
+            used[d] = true;
+            let p = points(d);
+            for w in p.windows(2) {
+                area += (w[0].x as f64) * (w[1].y as f64) - (w[1].x as f64) * (w[0].y as f64);
+            }
+            d = next(d);
+            guard += 1;
+            if d == start || guard > edges.len() * 2 {
+                break;
+            }
+        }
+        let area = area / 2.0;
+        if area > 1e-6 {
+            out.push(area);
+        }
+    }
+    out
+}
+
+fn density_figures(grid: &PatchGrid) -> DensityFigures {
+    let m = METRES_PER_PATCH;
+    let built: Vec<(Vec2, f64)> = (0..grid.len())
+        .filter(|&i| matches!(grid.land_use[i], LandUse::Residential | LandUse::Commercial))
+        .map(|i| {
+            (
+                (grid.position(i).as_vec2() + 0.5) * m,
+                grid.density[i] as f64,
+            )
+        })
+        .collect();
+    let weight: f64 = built.iter().map(|b| b.1).sum();
+    let centre = if weight > 0.0 {
+        let (sx, sy) = built.iter().fold((0f64, 0f64), |(x, y), (p, d)| {
+            (x + p.x as f64 * d, y + p.y as f64 * d)
+        });
+        Vec2::new((sx / weight) as f32, (sy / weight) as f32)
+    } else {
+        Vec2::ZERO
+    };
+    let mut dists: Vec<f32> = built.iter().map(|(p, _)| (*p - centre).length()).collect();
+    dists.sort_by(f32::total_cmp);
+    let r = if dists.is_empty() {
+        0.0
+    } else {
+        let k = ((dists.len() as f64 * 0.95).ceil() as usize).clamp(1, dists.len());
+        dists[k - 1]
+    };
+    let mut sums = [(0u32, 0f64); DENSITY_RINGS + 1];
+    let (mut inner, mut outer) = ((0u32, 0f64), (0u32, 0f64));
+    for (p, d) in &built {
+        let x = if r > 0.0 {
+            (*p - centre).length() / r
+        } else {
+            0.0
+        };
+        let ring = ((x * DENSITY_RINGS as f32) as usize).min(DENSITY_RINGS);
+        // A patch exactly at R belongs to the last ring inside R.
+        let ring = if x <= 1.0 {
+            ring.min(DENSITY_RINGS - 1)
+        } else {
+            DENSITY_RINGS
+        };
+        sums[ring].0 += 1;
+        sums[ring].1 += d;
+        if x <= 0.2 {
+            inner.0 += 1;
+            inner.1 += d;
+        }
+        if x >= 0.8 {
+            outer.0 += 1;
+            outer.1 += d;
+        }
+    }
+    let mean = |(n, s): (u32, f64)| (n > 0).then(|| s / n as f64);
+    let rings = sums
+        .iter()
+        .enumerate()
+        .map(|(k, s)| DensityRing {
+            from_r: k as f32 / DENSITY_RINGS as f32,
+            to_r: (k < DENSITY_RINGS).then(|| (k + 1) as f32 / DENSITY_RINGS as f32),
+            patches: s.0,
+            mean_density: mean(*s),
+        })
+        .collect();
+    DensityFigures {
+        patches: built.len() as u32,
+        centre_m: [centre.x, centre.y],
+        r_m: r,
+        rings,
+        centre_to_edge: match (mean(inner), mean(outer)) {
+            (Some(a), Some(b)) if b > 0.0 => Some(a / b),
+            _ => None,
+        },
+    }
+}
