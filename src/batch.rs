@@ -205,10 +205,20 @@ pub fn batch(args: &BatchArgs) -> Result<(), CliError> {
     let mut rows = Vec::new();
     for &seed in &seeds {
         let dir = args.out.join(format!("seed-{seed}"));
-        if let (Ok(mut figures), Ok(metrics)) = (
-            last_row(&dir.join("stats.csv")),
-            read_metrics(&dir.join("metrics.json")),
-        ) {
+        let read = last_row(&dir.join("stats.csv")).and_then(|figures| {
+            read_metrics(&dir.join("metrics.json"))
+                .map(|m| (figures, m))
+                .map_err(|e| e.to_string())
+        });
+        if let Err(why) = &read
+            && !failed
+                .iter()
+                .any(|f: &String| f.starts_with(&format!("seed {seed}:")))
+        {
+            eprintln!("batch: seed {seed}: {why}");
+            failed.push(format!("seed {seed}: {why}"));
+        }
+        if let Ok((mut figures, metrics)) = read {
             figures.extend(metrics.figures().into_iter().map(|(_, v)| v));
             rows.push(SeedRow {
                 seed,
@@ -294,13 +304,19 @@ fn summary_csv(rows: &[SeedRow]) -> String {
     let stats: [(&str, Box<dyn Fn(&[f64]) -> f64>); 4] = [
         (
             "mean",
-            Box::new(|v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64),
+            Box::new(|v: &[f64]| {
+                if v.is_empty() {
+                    f64::NAN
+                } else {
+                    v.iter().sum::<f64>() / v.len() as f64
+                }
+            }),
         ),
         (
             "sd",
             Box::new(|v: &[f64]| {
                 if v.len() < 2 {
-                    return 0.0;
+                    return if v.is_empty() { f64::NAN } else { 0.0 };
                 }
                 let m = v.iter().sum::<f64>() / v.len() as f64;
                 (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()

@@ -62,6 +62,31 @@ pub struct MetricsArgs {
     /// Print metrics.json's text instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Also draw the street graph over the patches to this PNG.
+    #[arg(long, value_name = "FILE")]
+    pub graph_png: Option<PathBuf>,
+    /// Pixels per patch in the graph picture.
+    #[arg(long, value_name = "K", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=32))]
+    pub scale: u32,
+    /// Draw only this part of the map: X,Y,W,H in patches.
+    #[arg(long, value_name = "X,Y,W,H", value_parser = parse_crop)]
+    pub crop: Option<(i32, i32, i32, i32)>,
+}
+
+fn parse_crop(text: &str) -> Result<(i32, i32, i32, i32), String> {
+    let v: Vec<i32> = text
+        .split(',')
+        .map(|p| p.trim().parse::<i32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("expected X,Y,W,H in whole patches, got `{text}`"))?;
+    match v[..] {
+        [x, y, w, h] if x >= 0 && y >= 0 && w > 0 && h > 0 && w <= 4096 && h <= 4096 => {
+            Ok((x, y, w, h))
+        }
+        _ => Err(format!(
+            "expected X,Y,W,H with X, Y at least 0 and W, H from 1 to 4096, got `{text}`"
+        )),
+    }
 }
 
 /// Arguments of `sprawl shot`.
@@ -368,6 +393,9 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Largest street-graph picture `sprawl metrics --graph-png` draws, pixels.
+pub const MAX_PICTURE_PIXELS: u64 = 1 << 28;
+
 /// `sprawl metrics`: measures a saved world and prints the figures.
 pub fn metrics(args: &MetricsArgs) -> Result<(), CliError> {
     let save = crate::io::save::read_save(&args.load)?;
@@ -376,6 +404,35 @@ pub fn metrics(args: &MetricsArgs) -> Result<(), CliError> {
         eprintln!("note: {note}");
     }
     let metrics = city_metrics(app.world_mut()).expect("a world was loaded");
+    if let Some(path) = &args.graph_png {
+        let world = app.world();
+        let grid = world.resource::<crate::sim::grid::PatchGrid>();
+        let (w, h) = args
+            .crop
+            .map_or((grid.width() as u64, grid.height() as u64), |c| {
+                (
+                    c.2.min(grid.width() as i32) as u64,
+                    c.3.min(grid.height() as i32) as u64,
+                )
+            });
+        let pixels = w * h * (args.scale as u64).pow(2);
+        if pixels > MAX_PICTURE_PIXELS {
+            return Err(CliError::Unsupported(format!(
+                "--graph-png at --scale {} would be {pixels} pixels (at most {MAX_PICTURE_PIXELS}); lower --scale or give --crop",
+                args.scale
+            )));
+        }
+        let crop = args
+            .crop
+            .map(|(x, y, w, h)| (bevy::math::IVec2::new(x, y), bevy::math::IVec2::new(w, h)));
+        let img = crate::io::map::render_street_graph(
+            world.resource::<crate::sim::grid::PatchGrid>(),
+            world.resource::<crate::sim::streets::StreetGraph>(),
+            args.scale,
+            crop,
+        );
+        crate::io::atomic::write_atomic(path, &crate::io::map::encode_png(&img))?;
+    }
     if args.json {
         print!("{}", crate::io::metrics::to_json(&metrics));
     } else {

@@ -453,9 +453,14 @@ pub fn block_areas(grid: &PatchGrid) -> Vec<u32> {
 /// (no trigonometry: half-plane, then cross product).
 fn angle_order(a: Vec2, b: Vec2) -> std::cmp::Ordering {
     let half = |v: Vec2| u8::from(!(v.y > 0.0 || (v.y == 0.0 && v.x > 0.0)));
-    half(a)
-        .cmp(&half(b))
-        .then_with(|| 0f32.total_cmp(&a.perp_dot(b)))
+    let cross = a.perp_dot(b);
+    half(a).cmp(&half(b)).then(if cross > 0.0 {
+        std::cmp::Ordering::Less
+    } else if cross < 0.0 {
+        std::cmp::Ordering::Greater
+    } else {
+        std::cmp::Ordering::Equal
+    })
 }
 
 /// Areas (m²) of the bounded faces of the graph's plane drawing: faces are

@@ -491,9 +491,21 @@ impl SimParams {
         let mut notes = Vec::new();
         if let Some(slope) = self.legacy_max_road_slope.take() {
             let grade = slope * (100.0 / crate::sim::units::METRES_PER_PATCH);
-            self.max_road_grade = grade;
+            let (lo, hi, _) = Self::range_of("max_road_grade").expect("a parameter");
+            // Out-of-range or NaN slopes keep their number, so validation
+            // names the old field's value in the new one's terms.
+            self.max_road_grade = if grade.is_finite() {
+                grade.clamp(lo, hi)
+            } else {
+                grade
+            };
+            let clamped = if grade.is_finite() && self.max_road_grade != grade {
+                format!(" (clamped to {})", self.max_road_grade)
+            } else {
+                String::new()
+            };
             notes.push(format!(
-                "max_road_slope {slope} m a patch is now max_road_grade {grade} % (a grade measured over 30 m)"
+                "max_road_slope {slope} m a patch is now max_road_grade {grade} %{clamped} (a grade measured over 30 m); a max_road_grade given beside it is replaced"
             ));
         }
         notes

@@ -218,7 +218,7 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 if keeps_grade(&heights, self.max_grade) {
                     return Ok((path, join));
                 }
-                continue;
+                // Otherwise the search goes on from here, as from any patch.
             }
             let g = scratch.cost[l as usize];
             if scratch.steps[l as usize] >= self.max_len {

@@ -331,7 +331,11 @@ pub fn stubs_left(grid: &PatchGrid, path: &[IVec2], spacing: i32) -> Vec<IVec2> 
                     .collect();
                 match next.as_slice() {
                     [] => {
-                        // A dead end within reach: the whole run is a stub.
+                        // A dead end within reach: the whole run is a stub,
+                        // unless it is all of the segment just laid.
+                        if path.iter().all(|p| run.contains(p)) {
+                            break;
+                        }
                         for q in run.drain(..) {
                             if !out.contains(&q) {
                                 out.push(q);

@@ -702,8 +702,11 @@ impl<'a> Raster<'a> {
         self.squares_containing(p).next().is_some()
     }
 
-    /// Squares overlapping square `c`: side by side (sharing two patches),
-    /// or corner to corner (sharing one) where no square bridges the two.
+    /// Squares joined to square `c`: side by side (sharing two patches),
+    /// corner to corner (sharing one) where no square bridges the two, or
+    /// touching without overlap (a band that jogs by a patch: some patch of
+    /// one is 4-adjacent to a patch of the other) where no square overlaps
+    /// both.
     fn square_links(&self, c: IVec2) -> Vec<IVec2> {
         let mut out = Vec::new();
         for d in [IVec2::NEG_Y, IVec2::NEG_X, IVec2::X, IVec2::Y] {
@@ -722,6 +725,24 @@ impl<'a> Raster<'a> {
                 && !self.square(c + IVec2::new(0, d.y))
             {
                 out.push(c + d);
+            }
+        }
+        for dy in -2..=2i32 {
+            for dx in -2..=2i32 {
+                let d = IVec2::new(dx, dy);
+                // Offsets whose 2x2 blocks touch along a side without overlapping.
+                if d.abs().max_element() != 2 || d.abs().min_element() > 1 || !self.square(c + d) {
+                    continue;
+                }
+                let bridged = (-1..=1).any(|by| {
+                    (-1..=1).any(|bx| {
+                        let s = c + IVec2::new(bx, by);
+                        (s - (c + d)).abs().max_element() <= 1 && self.square(s)
+                    })
+                });
+                if !bridged {
+                    out.push(c + d);
+                }
             }
         }
         out

@@ -82,6 +82,15 @@ fn a_band_two_patches_wide_runs_along_its_centreline() {
 }
 
 #[test]
+fn a_band_that_jogs_by_a_patch_stays_one_street() {
+    // Two 2x2 squares a knight's move apart share no patch; the street
+    // still runs through.
+    let g = StreetGraph::build(&raster(&["......######", "....####....", "######......"]));
+    assert_eq!(degrees(&g), vec![1, 1], "{:?}", g.canonical());
+    assert_eq!(g.edge_count(), 1);
+}
+
+#[test]
 fn a_grid_of_three_by_three_blocks() {
     let line = "#############";
     let cross = "#...#...#...#";
@@ -206,6 +215,15 @@ fn the_incremental_graph_equals_a_rebuild_as_the_city_grows_and_loses_roads() {
                 let p = grid.position(grid.road_patches[k] as usize);
                 removed += remove_road(&mut grid, &layout, p) as u32;
             }
+            // The stamps and counts removal left equal those of the roads that remain.
+            let mut fresh = grid.clone();
+            fresh.rebuild_derived(
+                layout.stamp_radius,
+                layout.density_radius,
+                std::iter::empty(),
+            );
+            assert_eq!(fresh.road_distance, grid.road_distance);
+            assert_eq!(fresh.road_count, grid.road_count);
         }
         refresh(app.world_mut());
         let world = app.world();
