@@ -209,6 +209,19 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         "grid memory        {:.1} MiB",
         grid_bytes(grid) as f64 / (1024.0 * 1024.0)
     );
+    let graph = world.resource::<crate::sim::streets::StreetGraph>();
+    let t = Instant::now();
+    let rebuilt = crate::sim::streets::StreetGraph::build(grid);
+    let rebuild_ms = t.elapsed().as_secs_f64() * 1000.0;
+    println!(
+        "street graph       {} nodes, {} edges; {} updates took {:.0} ms ({:.1} % of the run, {:.0} us a tick); a full rebuild {rebuild_ms:.0} ms",
+        rebuilt.node_count(),
+        rebuilt.edge_count(),
+        graph.updates,
+        graph.update_seconds * 1000.0,
+        100.0 * graph.update_seconds / secs,
+        graph.update_seconds * 1e6 / args.ticks.max(1) as f64
+    );
 
     let t = Instant::now();
     let chunks = geometry::all_chunks(grid, max_density, water_level);

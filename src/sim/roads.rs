@@ -132,25 +132,51 @@ pub fn remove_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2) -> bool 
     grid.road[i] = RoadClass::None;
     grid.road_patches.retain(|r| *r as usize != i);
     grid.uncount_road_around(p, layout.density_radius);
-    // Every stamp this road could have made is taken again from the roads
-    // that remain within reach.
+    // Only a patch whose stamp this road could have made (its stamp equals
+    // its distance to it) can change; it takes the nearest road left.
     let r = layout.stamp_radius;
     let window: Vec<IVec2> = grid.window(p, r).collect();
-    for q in &window {
-        let j = grid.index(*q);
-        grid.road_distance[j] = UNSTAMPED;
-    }
-    let (w, h) = (grid.width(), grid.height());
-    let near: Vec<IVec2> = grid
-        .window(p, 2 * r)
-        .filter(|q| grid.is_road_at(*q))
-        .collect();
-    for q in near {
-        PatchGrid::stamp_distance(&mut grid.road_distance, w, h, q, r);
+    for q in window {
+        let d2 = (q - p).length_squared();
+        if d2 > r * r {
+            continue;
+        }
+        let j = grid.index(q);
+        if grid.road_distance[j] == (d2 as f32).sqrt().ceil() as u16 {
+            grid.road_distance[j] = nearest_road_stamp(grid, q, r);
+        }
     }
     grid.street_changes.push(i as u32);
     grid.mark_dirty(p);
     true
+}
+
+/// The road-distance stamp patch `q` takes from the roads within `radius`
+/// (as [`PatchGrid::stamp_distance`] makes them): the rounded-up distance to
+/// the nearest, searched ring by ring outwards, so a near road ends the search.
+fn nearest_road_stamp(grid: &PatchGrid, q: IVec2, radius: i32) -> u16 {
+    let mut best = UNSTAMPED;
+    for k in 0..=radius {
+        // Every road beyond this ring lies more than k away.
+        if (best as i32) <= k {
+            break;
+        }
+        let ring = (-k..=k).flat_map(|t| {
+            [
+                IVec2::new(t, -k),
+                IVec2::new(t, k),
+                IVec2::new(-k, t),
+                IVec2::new(k, t),
+            ]
+        });
+        for d in ring {
+            let d2 = d.length_squared();
+            if d2 <= radius * radius && grid.is_road_at(q + d) {
+                best = best.min((d2 as f32).sqrt().ceil() as u16);
+            }
+        }
+    }
+    best
 }
 
 /// Fraction of road patches in the density window around patch `i`.

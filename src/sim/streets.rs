@@ -163,6 +163,8 @@ pub struct StreetGraph {
     pub rebuilds: u32,
     /// Incremental updates applied.
     pub updates: u32,
+    /// Wall time spent in incremental updates, seconds (for `sprawl bench`).
+    pub update_seconds: f64,
 }
 
 /// The graph in a form that depends only on the raster: nodes sorted by key,
@@ -185,10 +187,12 @@ impl StreetGraph {
 
     /// Rebuilds the whole graph from `grid` and forgets its pending changes.
     pub fn rebuild(&mut self, grid: &PatchGrid) {
-        let (rebuilds, updates) = (self.rebuilds + 1, self.updates);
+        let (rebuilds, updates, update_seconds) =
+            (self.rebuilds + 1, self.updates, self.update_seconds);
         *self = Self {
             rebuilds,
             updates,
+            update_seconds,
             ..Self::default()
         };
         let mut raster = Raster::new(grid);
@@ -207,7 +211,13 @@ impl StreetGraph {
         if changed.is_empty() {
             return;
         }
+        let started = std::time::Instant::now();
+        self.apply(grid, changed);
         self.updates += 1;
+        self.update_seconds += started.elapsed().as_secs_f64();
+    }
+
+    fn apply(&mut self, grid: &PatchGrid, changed: &[u32]) {
         let mut near: BTreeSet<u32> = BTreeSet::new();
         for &c in changed {
             let p = grid.position(c as usize);
