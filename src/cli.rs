@@ -116,6 +116,9 @@ pub struct ShotArgs {
     /// Leave buildings and roads out (to read an overlay).
     #[arg(long)]
     pub hide_buildings: bool,
+    /// Draw the street graph over the city (as the game's Streets section does).
+    #[arg(long)]
+    pub street_graph: bool,
 }
 
 /// Overlays of `sprawl shot`.
@@ -287,6 +290,7 @@ pub fn shot(args: &ShotArgs) -> Result<(), CliError> {
                 OverlayArg::Zones => crate::scene::geometry::Overlay::Zones,
             },
             show_buildings: !args.hide_buildings,
+            show_street_graph: args.street_graph,
         })
         .map_err(CliError::from)
     }

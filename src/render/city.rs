@@ -49,6 +49,8 @@ pub struct ViewSettings {
     pub overlay: Overlay,
     /// Whether buildings and roads are drawn (hide them to read an overlay).
     pub show_buildings: bool,
+    /// Whether the street graph is drawn over the city.
+    pub show_street_graph: bool,
 }
 
 impl Default for ViewSettings {
@@ -56,6 +58,7 @@ impl Default for ViewSettings {
         Self {
             overlay: Overlay::None,
             show_buildings: true,
+            show_street_graph: false,
         }
     }
 }

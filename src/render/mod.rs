@@ -1,5 +1,6 @@
 //! The 3D view of the city: terrain mesh, water, road strips and extruded
-//! building blocks, rebuilt chunk by chunk as the simulation changes them.
+//! building blocks, rebuilt chunk by chunk as the simulation changes them,
+//! and the street graph drawn over them on demand.
 //!
 //! The vertex data comes from [`crate::scene`] (plain data, always
 //! compiled); everything here touches the GPU and needs the `gui` feature.
@@ -10,6 +11,8 @@ pub mod camera;
 pub mod city;
 #[cfg(feature = "gui")]
 pub mod screenshot;
+#[cfg(feature = "gui")]
+pub mod streets;
 
 #[cfg(feature = "gui")]
 pub use plugin::CityViewPlugin;
@@ -46,7 +49,7 @@ mod plugin {
 
     impl Plugin for CityViewPlugin {
         fn build(&self, app: &mut App) {
-            app.add_plugins(super::city::plugin);
+            app.add_plugins((super::city::plugin, super::streets::plugin));
         }
     }
 }

@@ -54,6 +54,8 @@ pub struct ShotRequest {
     pub overlay: crate::scene::geometry::Overlay,
     /// Whether buildings and roads are drawn.
     pub show_buildings: bool,
+    /// Whether the street graph is drawn over the city.
+    pub show_street_graph: bool,
 }
 
 /// Frames rendered before capturing: the first few come out black.
@@ -75,6 +77,7 @@ pub fn shot(req: &ShotRequest) -> Result<(), RenderError> {
     app.insert_resource(crate::render::city::ViewSettings {
         overlay: req.overlay,
         show_buildings: req.show_buildings,
+        show_street_graph: req.show_street_graph,
     });
     let image = render_view(&mut app, req.size, req.view)?;
     let rgb = image

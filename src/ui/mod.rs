@@ -156,7 +156,12 @@ pub struct UiState {
     pub autosave_keep: u32,
     /// Whether the F1 help is open.
     pub show_help: bool,
+    /// The street-network figures last measured from the Streets section.
+    pub street_metrics: MeasuredStreets,
 }
+
+/// The street figures last measured from the panel, and the tick they were measured at.
+pub type MeasuredStreets = Option<crate::sim::city_metrics::CityMetrics>;
 
 impl Default for UiState {
     fn default() -> Self {
@@ -180,6 +185,7 @@ impl Default for UiState {
             autosave_minutes: 5.0,
             autosave_keep: 3,
             show_help: false,
+            street_metrics: None,
         }
     }
 }

@@ -1,6 +1,6 @@
 //! The overseer's side panel: time, city (levels, new city, save/load,
 //! autosave), tools, overlays with legend, every model parameter with a
-//! reset, statistics plots and the inspector.
+//! reset, statistics plots, the street network's figures and the inspector.
 
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, EguiPrimaryContextPass, egui};
@@ -41,6 +41,7 @@ fn draw_panel(
     stats_history: Option<Res<StatsHistory>>,
     mut plot_cache: Local<PlotCache>,
     city_epoch: Option<Res<CityEpoch>>,
+    graph: Option<Res<crate::sim::streets::StreetGraph>>,
 ) -> Result {
     let epoch = city_epoch.map_or(0, |e| e.0);
     let ctx = contexts.ctx_mut()?;
@@ -87,6 +88,11 @@ fn draw_panel(
                         .show(ui, |ui| {
                             stats_section(ui, history, &mut plot_cache, epoch);
                         });
+                }
+                if let (Some(graph), Some(grid)) = (graph.as_deref(), grid.as_deref()) {
+                    egui::CollapsingHeader::new("Streets").show(ui, |ui| {
+                        streets_section(ui, graph, grid, &mut ui_state, &mut view);
+                    });
                 }
                 if let (Some(grid), Some(layout), Some(stats), Some(params)) = (
                     grid.as_deref(),
@@ -274,6 +280,76 @@ fn overlay_section(ui: &mut egui::Ui, view: &mut ViewSettings) {
                 .rect_filled(rect, 2.0, egui::Color32::from_rgb(rgb[0], rgb[1], rgb[2]));
             ui.label(meaning);
         });
+    }
+}
+
+/// The street network as `metrics.json` measures it: counts live, the
+/// costlier figures (circuity, blocks, density) on a button.
+fn streets_section(
+    ui: &mut egui::Ui,
+    graph: &crate::sim::streets::StreetGraph,
+    grid: &PatchGrid,
+    state: &mut UiState,
+    view: &mut ViewSettings,
+) {
+    ui.checkbox(&mut view.show_street_graph, "Draw the street graph");
+    let nodes = graph.node_count();
+    let degrees: Vec<usize> = graph.nodes().map(|(k, _)| graph.streets_at(k)).collect();
+    let junctions = degrees.iter().filter(|d| **d >= 3).count();
+    let share = |n: usize, of: usize| {
+        if of == 0 {
+            0.0
+        } else {
+            100.0 * n as f64 / of as f64
+        }
+    };
+    let km: f64 = graph.edges().map(|(_, e)| e.length as f64).sum::<f64>() / 1000.0;
+    ui.label(format!(
+        "{nodes} nodes, {} streets, {km:.1} km",
+        graph.edge_count()
+    ));
+    ui.label(format!(
+        "dead ends {:.0} % of nodes; junctions {:.0} % 3-way, {:.0} % 4-way",
+        share(degrees.iter().filter(|d| **d == 1).count(), nodes),
+        share(degrees.iter().filter(|d| **d == 3).count(), junctions),
+        share(degrees.iter().filter(|d| **d == 4).count(), junctions),
+    ));
+    ui.label(format!(
+        "streets per node {:.2}",
+        if nodes == 0 {
+            0.0
+        } else {
+            degrees.iter().sum::<usize>() as f64 / nodes as f64
+        }
+    ));
+    if ui
+        .button("Measure circuity, blocks and density now")
+        .on_hover_text("the figures of metrics.json (2,000 trips; takes a moment on a big city)")
+        .clicked()
+    {
+        state.street_metrics = Some(crate::sim::city_metrics::measure(grid, graph, 0));
+    }
+    if let Some(m) = &state.street_metrics {
+        let opt = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.0}"));
+        ui.label(format!(
+            "edge circuity {:.3}; trip circuity {}",
+            m.streets.edge_circuity,
+            m.streets
+                .trip_circuity
+                .map_or("n/a".into(), |t| format!("{t:.2}"))
+        ));
+        ui.label(format!(
+            "{} blocks, median {} m²; {:.0} junctions per km²",
+            m.blocks.count,
+            opt(m.blocks.median_area_m2),
+            m.streets.junctions_per_km2
+        ));
+        ui.label(format!(
+            "density within 0.2 R / beyond 0.8 R: {}",
+            m.density
+                .centre_to_edge
+                .map_or("n/a".into(), |r| format!("{r:.2}"))
+        ));
     }
 }
 

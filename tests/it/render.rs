@@ -106,3 +106,49 @@ fn shot_reports_bad_input_in_one_line() {
     assert_eq!(code, Some(1));
     assert!(err.contains("/no/such/dir"), "{err}");
 }
+
+#[test]
+fn shot_draws_the_street_graph_over_the_city_when_asked() {
+    let dir = std::env::temp_dir().join(format!("sprawl-graph-shot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let level = dir.join("dry.ron");
+    std::fs::write(
+        &level,
+        "(size: (96, 96), seed: 3, terrain: Generated((seed: 4, water_level: 0.0, relief: 20.0)))",
+    )
+    .unwrap();
+    // Dark blue pixels (the graph's streets) with the overlay and without.
+    let count = |graph: bool| {
+        let out = dir.join(format!("graph-{graph}.png"));
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_sprawl"));
+        cmd.args([
+            "shot", "--ticks", "800", "--size", "320x240", "--view", "overview",
+        ])
+        .args(["--hide-buildings", "--level"])
+        .arg(&level)
+        .arg("--out")
+        .arg(&out);
+        if graph {
+            cmd.arg("--street-graph");
+        }
+        let result = cmd.output().unwrap();
+        assert!(
+            result.status.success(),
+            "{}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+        let img = image::open(&out).expect("a PNG").to_rgb8();
+        img.pixels()
+            .filter(|p| {
+                let [r, g, b] = p.0.map(|v| v as i32);
+                b > r + 40 && b > g + 30 && r + g + b < 300
+            })
+            .count()
+    };
+    let (with, without) = (count(true), count(false));
+    println!("graph-blue pixels: {with} with the street graph, {without} without");
+    assert!(
+        with > 300 && with > 10 * without.max(1),
+        "{with} vs {without}"
+    );
+}
