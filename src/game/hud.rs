@@ -23,6 +23,7 @@ fn draw_status(
     mut contexts: EguiContexts,
     clock: Option<Res<SimClock>>,
     stats: Option<Res<CityStats>>,
+    params: Option<Res<crate::sim::params::SimParams>>,
     speed: Res<SimSpeed>,
     rate: Res<MeasuredRate>,
     scene: Res<CityScene>,
@@ -57,7 +58,10 @@ fn draw_status(
             ));
             if let Some(stats) = stats {
                 ui.separator();
-                ui.label(format!("Population {}", stats.total_population()));
+                let rates = params.as_deref().cloned().unwrap_or_default();
+                let (residents, jobs) =
+                    crate::sim::stats::residents_and_jobs(&stats.population, &rates);
+                ui.label(format!("{residents} residents, {jobs} jobs"));
                 ui.label(format!(
                     "Buildings {} residential, {} commercial",
                     stats.buildings[1], stats.buildings[2]

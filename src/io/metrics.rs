@@ -43,9 +43,14 @@ pub fn city_metrics(world: &mut World) -> Option<CityMetrics> {
     world.get_resource::<PatchGrid>()?;
     refresh(world);
     let tick = world.get_resource::<SimClock>().map_or(0, |c| c.tick);
+    let default_params = crate::sim::params::SimParams::default();
+    let params = world
+        .get_resource::<crate::sim::params::SimParams>()
+        .unwrap_or(&default_params);
     Some(measure(
         world.resource::<PatchGrid>(),
         world.resource::<StreetGraph>(),
+        params,
         tick,
     ))
 }
@@ -148,6 +153,21 @@ pub fn to_text(m: &CityMetrics) -> String {
     line(
         "  mean within 0.2 R / at 0.8 R and beyond",
         opt(d.centre_to_edge, 3),
+    );
+    let p = &m.people;
+    line("residents", p.residents.to_string());
+    line("jobs", p.jobs.to_string());
+    line(
+        "  residents per ha of residential land",
+        format!("{:.0}", p.residents_per_ha),
+    );
+    line(
+        "  jobs per ha of commercial land",
+        format!("{:.0}", p.jobs_per_ha),
+    );
+    line(
+        "  people per ha of built footprint",
+        format!("{:.0}", p.people_per_ha),
     );
     for r in &d.rings {
         let name = match r.to_r {

@@ -934,6 +934,15 @@ pub fn load_into(
     // Version 1 histories kept no sample count: every row was kept.
     save.history.samples = save.history.samples.max(save.history.rows.len() as u64);
     save.history.thin();
+    // Rows written before residents and jobs were counted get them from
+    // their population, at the world's rates.
+    for row in &mut save.history.rows {
+        if row.residents == 0 && row.jobs == 0 {
+            let population = [0, row.residential_population, row.commercial_population];
+            (row.residents, row.jobs) =
+                crate::sim::stats::residents_and_jobs(&population, &save.params);
+        }
+    }
     let old: Vec<Entity> = world
         .query_filtered::<Entity, With<AgentId>>()
         .iter(world)

@@ -18,6 +18,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, RoadClass};
+use crate::sim::params::SimParams;
 use crate::sim::streets::{StreetGraph, VertexKey};
 use crate::sim::units::{METRES_PER_PATCH, square_metres};
 
@@ -45,6 +46,35 @@ pub struct CityMetrics {
     pub blocks: BlockFigures,
     /// Net density by distance from the centre.
     pub density: DensityFigures,
+    /// Residents and jobs, and their densities per hectare.
+    pub people: PeopleFigures,
+}
+
+/// People: residents and jobs from the density of each use, at the rates
+/// `residents_per_density` and `jobs_per_density`; densities per hectare
+/// (100 patches), so a city sets beside a real one.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PeopleFigures {
+    /// Residents per density unit of a residential patch.
+    pub residents_per_density: f32,
+    /// Jobs per density unit of a commercial patch.
+    pub jobs_per_density: f32,
+    /// Residents.
+    pub residents: u64,
+    /// Jobs.
+    pub jobs: u64,
+    /// Residential land, hectares.
+    pub residential_ha: f64,
+    /// Commercial land, hectares.
+    pub commercial_ha: f64,
+    /// Built footprint (patches built on or carrying a road), hectares.
+    pub footprint_ha: f64,
+    /// Net residential density: residents per hectare of residential land.
+    pub residents_per_ha: f64,
+    /// Jobs per hectare of commercial land.
+    pub jobs_per_ha: f64,
+    /// Residents and jobs per hectare of built footprint.
+    pub people_per_ha: f64,
 }
 
 /// Street-network figures (OSMnx's definitions).
@@ -169,23 +199,34 @@ impl CityMetrics {
             ("blocks.face_median_area_m2", opt(b.face_median_area_m2)),
             ("density.r_m", d.r_m as f64),
             ("density.centre_to_edge", opt(d.centre_to_edge)),
+            ("people.residents", self.people.residents as f64),
+            ("people.jobs", self.people.jobs as f64),
+            ("people.residents_per_ha", self.people.residents_per_ha),
+            ("people.jobs_per_ha", self.people.jobs_per_ha),
+            ("people.people_per_ha", self.people.people_per_ha),
         ]
     }
 
     /// The figure names of [`CityMetrics::figures`], in order.
     pub fn figure_names() -> Vec<&'static str> {
-        let empty = measure_parts(&PatchGrid::new(8, 8), &StreetGraph::default(), 0);
+        let empty = measure(
+            &PatchGrid::new(8, 8),
+            &StreetGraph::default(),
+            &SimParams::default(),
+            0,
+        );
         empty.figures().into_iter().map(|(n, _)| n).collect()
     }
 }
 
-/// Measures a city: its grid, its street graph (up to date with the grid)
-/// and the tick.
-pub fn measure(grid: &PatchGrid, graph: &StreetGraph, tick: u32) -> CityMetrics {
-    measure_parts(grid, graph, tick)
-}
-
-fn measure_parts(grid: &PatchGrid, graph: &StreetGraph, tick: u32) -> CityMetrics {
+/// Measures a city: its grid, its street graph (up to date with the grid),
+/// its parameters (for the people rates) and the tick.
+pub fn measure(
+    grid: &PatchGrid,
+    graph: &StreetGraph,
+    params: &SimParams,
+    tick: u32,
+) -> CityMetrics {
     CityMetrics {
         model_version: crate::sim::MODEL_VERSION,
         tick,
@@ -193,6 +234,36 @@ fn measure_parts(grid: &PatchGrid, graph: &StreetGraph, tick: u32) -> CityMetric
         streets: street_figures(grid, graph),
         blocks: block_figures(grid, graph),
         density: density_figures(grid),
+        people: people_figures(grid, params),
+    }
+}
+
+fn people_figures(grid: &PatchGrid, params: &SimParams) -> PeopleFigures {
+    let mut population = [0u64; 3];
+    let mut patches = [0u64; 3];
+    for i in 0..grid.len() {
+        let k = grid.land_use[i] as usize;
+        population[k] += grid.density[i] as u64;
+        patches[k] += 1;
+    }
+    let (residents, jobs) = crate::sim::stats::residents_and_jobs(&population, params);
+    let ha = |n: f64| square_metres(n) / 10_000.0;
+    let (r, c) = (LandUse::Residential as usize, LandUse::Commercial as usize);
+    let residential_ha = ha(patches[r] as f64);
+    let commercial_ha = ha(patches[c] as f64);
+    let footprint_ha = ha(built_footprint_patches(grid) as f64);
+    let per = |n: u64, area: f64| if area > 0.0 { n as f64 / area } else { 0.0 };
+    PeopleFigures {
+        residents_per_density: params.residents_per_density,
+        jobs_per_density: params.jobs_per_density,
+        residents,
+        jobs,
+        residential_ha,
+        commercial_ha,
+        footprint_ha,
+        residents_per_ha: per(residents, residential_ha),
+        jobs_per_ha: per(jobs, commercial_ha),
+        people_per_ha: per(residents + jobs, footprint_ha),
     }
 }
 

@@ -197,6 +197,14 @@ pub struct SimParams {
     pub neighbourhood_radius: u32,
     /// Weights of the value functions.
     pub value: ValueWeights,
+    /// Residents per density unit of a residential patch. A density unit is
+    /// one storey over the building's footprint on its patch (about 58 m² of
+    /// floor: the patch less the gap round the block), and a resident takes
+    /// about 40 m² of floor, so 1.5. Statistics only. Default 1.5.
+    pub residents_per_density: f32,
+    /// Jobs per density unit of a commercial patch: about 58 m² of floor at
+    /// about 25 m² a job, so 2.3. Statistics only. Default 2.3.
+    pub jobs_per_density: f32,
 
     // Rules the paper does not state (see the README's table of departures).
     /// Ticks without building after which a developer moves to a road patch
@@ -270,6 +278,8 @@ impl Default for SimParams {
             max_density: 24,
             neighbourhood_radius: 2,
             value: ValueWeights::default(),
+            residents_per_density: 1.5,
+            jobs_per_density: 2.3,
             developer_restless_ticks: 25,
             developer_hop_candidates: 3,
             developer_relocate_candidates: 4,
@@ -309,6 +319,8 @@ pub enum ParamGroup {
     Value,
     /// Rules the paper does not state.
     Departures,
+    /// How density converts to people (statistics only; the tick never reads them).
+    People,
 }
 
 /// Where a parameter's value lives, by type.
@@ -467,6 +479,8 @@ impl SimParams {
             field!(Value, "value.density_demand", "density demand", F32, &mut v.density_demand, -10, 10),
             field!(Value, "value.zone", "painted zone bonus", F32, &mut v.zone, -10, 10),
             field!(Value, "value.honey", "honey pull", F32, &mut v.honey, -10, 10),
+            field!(People, "residents_per_density", "residents per density unit", F32, &mut self.residents_per_density, 0, 20),
+            field!(People, "jobs_per_density", "jobs per density unit", F32, &mut self.jobs_per_density, 0, 40),
             field!(Departures, "developer_restless_ticks", "developers move after idle ticks (0 never)", U32, &mut self.developer_restless_ticks, 0, 1000),
             field!(Departures, "developer_hop_candidates", "developer hop candidates", U32, &mut self.developer_hop_candidates, 1, 8),
             field!(Departures, "developer_relocate_candidates", "developer relocation candidates", U32, &mut self.developer_relocate_candidates, 1, 8),

@@ -107,6 +107,12 @@ pub struct StatsRow {
     pub residential_population: u64,
     /// Commercial population.
     pub commercial_population: u64,
+    /// Residents: residential population times `residents_per_density`.
+    #[serde(default)]
+    pub residents: u64,
+    /// Jobs: commercial population times `jobs_per_density`.
+    #[serde(default)]
+    pub jobs: u64,
     /// Mean current value of built land, over a seeded sample of plots
     /// ([`sampled_mean_value`]).
     pub mean_value: f32,
@@ -116,18 +122,20 @@ pub struct StatsRow {
 
 impl StatsRow {
     /// Column names matching [`StatsRow::csv`].
-    pub const CSV_HEADER: &'static str = "tick,road_patches,residential_buildings,commercial_buildings,residential_population,commercial_population,mean_value,extenders,connectors,residential_developers,commercial_developers";
+    pub const CSV_HEADER: &'static str = "tick,road_patches,residential_buildings,commercial_buildings,residential_population,commercial_population,residents,jobs,mean_value,extenders,connectors,residential_developers,commercial_developers";
 
     /// The row as one CSV line (no newline).
     pub fn csv(&self) -> String {
         format!(
-            "{},{},{},{},{},{},{:.4},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{:.4},{},{},{},{}",
             self.tick,
             self.road_patches,
             self.residential_buildings,
             self.commercial_buildings,
             self.residential_population,
             self.commercial_population,
+            self.residents,
+            self.jobs,
             self.mean_value,
             self.agents[0],
             self.agents[1],
@@ -253,15 +261,28 @@ pub fn sampled_mean_value(ctx: &ValueContext, built: u32, seed: u64) -> f32 {
     }
 }
 
+/// Residents and jobs of a population (density units per use), at the
+/// rates `params` gives, rounded to whole people.
+pub fn residents_and_jobs(population: &[u64; 3], params: &SimParams) -> (u64, u64) {
+    let r = population[LandUse::Residential as usize] as f64;
+    let c = population[LandUse::Commercial as usize] as f64;
+    (
+        (r * params.residents_per_density as f64).round() as u64,
+        (c * params.jobs_per_density as f64).round() as u64,
+    )
+}
+
 /// Builds the row for the current state, with its estimated mean value.
 pub fn current_row(
     tick: u32,
     stats: &CityStats,
     agents: &AgentCounts,
+    params: &SimParams,
     mean_value: f32,
 ) -> StatsRow {
     let r = LandUse::Residential as usize;
     let c = LandUse::Commercial as usize;
+    let (residents, jobs) = residents_and_jobs(&stats.population, params);
     StatsRow {
         tick,
         road_patches: stats.road_patches,
@@ -269,6 +290,8 @@ pub fn current_row(
         commercial_buildings: stats.buildings[c],
         residential_population: stats.population[r],
         commercial_population: stats.population[c],
+        residents,
+        jobs,
         mean_value,
         agents: agents.0,
     }
@@ -303,7 +326,8 @@ pub fn row_now(world: &World) -> Option<StatsRow> {
         world.get_resource::<AgentRegistry>()?.seed,
     );
     let agents = world.get_resource::<AgentCounts>()?;
-    Some(current_row(clock.tick, stats, agents, mean))
+    let params = world.get_resource::<SimParams>()?;
+    Some(current_row(clock.tick, stats, agents, params, mean))
 }
 
 /// Samples a history row every `every` ticks.
@@ -320,6 +344,6 @@ pub fn record_history(
     let every = history.every.max(1);
     if clock.tick == 1 || clock.tick.is_multiple_of(every) {
         let mean = mean_value_now(&grid, &params, &layout, &stats, registry.seed);
-        history.push(current_row(clock.tick, &stats, &agents, mean));
+        history.push(current_row(clock.tick, &stats, &agents, &params, mean));
     }
 }

@@ -89,9 +89,11 @@ fn draw_panel(
                             stats_section(ui, history, &mut plot_cache, epoch);
                         });
                 }
-                if let (Some(graph), Some(grid)) = (graph.as_deref(), grid.as_deref()) {
+                if let (Some(graph), Some(grid), Some(params)) =
+                    (graph.as_deref(), grid.as_deref(), params.as_deref())
+                {
                     egui::CollapsingHeader::new("Streets").show(ui, |ui| {
-                        streets_section(ui, graph, grid, &mut ui_state, &mut view);
+                        streets_section(ui, graph, grid, params, &mut ui_state, &mut view);
                     });
                 }
                 if let (Some(grid), Some(layout), Some(stats), Some(params)) = (
@@ -289,6 +291,7 @@ fn streets_section(
     ui: &mut egui::Ui,
     graph: &crate::sim::streets::StreetGraph,
     grid: &PatchGrid,
+    params: &SimParams,
     state: &mut UiState,
     view: &mut ViewSettings,
 ) {
@@ -327,7 +330,7 @@ fn streets_section(
         .on_hover_text("the figures of metrics.json (2,000 trips; takes a moment on a big city)")
         .clicked()
     {
-        state.street_metrics = Some(crate::sim::city_metrics::measure(grid, graph, 0));
+        state.street_metrics = Some(crate::sim::city_metrics::measure(grid, graph, params, 0));
     }
     if let Some(m) = &state.street_metrics {
         let opt = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.0}"));
@@ -365,6 +368,7 @@ fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams, st
         (ParamGroup::Developers, "Developers"),
         (ParamGroup::Value, "Value weights"),
         (ParamGroup::Departures, "Rules beyond the paper"),
+        (ParamGroup::People, "People (statistics)"),
     ] {
         ui.strong(title);
         for f in fields.iter_mut().filter(|f| f.group == group) {
@@ -422,8 +426,8 @@ struct PlotCache {
 
 /// The figures plotted, read from a history row.
 const SERIES: [fn(&StatsRow) -> f64; 6] = [
-    |r| r.residential_population as f64,
-    |r| r.commercial_population as f64,
+    |r| r.residents as f64,
+    |r| r.jobs as f64,
     |r| r.residential_buildings as f64,
     |r| r.commercial_buildings as f64,
     |r| r.road_patches as f64,
@@ -457,17 +461,15 @@ impl PlotCache {
 fn stats_section(ui: &mut egui::Ui, history: &StatsHistory, cache: &mut PlotCache, epoch: u64) {
     cache.refresh(history, epoch);
     let series = |k: usize| cache.points(k);
-    ui.label("Population");
+    ui.label("People");
     Plot::new("population")
         .height(110.0)
         .legend(Legend::default())
         .show(ui, |plot| {
             plot.line(
-                Line::new("residential", series(0)).color(egui::Color32::from_rgb(200, 60, 60)),
+                Line::new("residents", series(0)).color(egui::Color32::from_rgb(200, 60, 60)),
             );
-            plot.line(
-                Line::new("commercial", series(1)).color(egui::Color32::from_rgb(70, 110, 230)),
-            );
+            plot.line(Line::new("jobs", series(1)).color(egui::Color32::from_rgb(70, 110, 230)));
         });
     ui.label("Buildings and road length (km)");
     Plot::new("buildings")
@@ -525,6 +527,19 @@ fn inspector_section(
         );
         row("land use", format!("{:?}", r.land_use));
         row("density", r.density.to_string());
+        let people = match r.land_use {
+            LandUse::Residential => {
+                format!(
+                    "{:.1} residents",
+                    r.density as f32 * params.residents_per_density
+                )
+            }
+            LandUse::Commercial => {
+                format!("{:.1} jobs", r.density as f32 * params.jobs_per_density)
+            }
+            _ => "none".into(),
+        };
+        row("people on the patch", people);
         row("value now", format!("{:.3}", r.value));
         row(
             "road",

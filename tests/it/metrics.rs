@@ -9,7 +9,7 @@ use sprawl::sim::streets::StreetGraph;
 use crate::streets::raster;
 
 fn metrics_of(grid: &PatchGrid) -> CityMetrics {
-    measure(grid, &StreetGraph::build(grid), 0)
+    measure(grid, &StreetGraph::build(grid), &Default::default(), 0)
 }
 
 fn close(a: f64, b: f64) -> bool {
@@ -279,7 +279,7 @@ fn metrics_json_follows_its_schema() {
             .unwrap();
     let city = crate::common::small_city();
     let graph = StreetGraph::build(&city.grid);
-    let metrics = measure(&city.grid, &graph, 1500);
+    let metrics = measure(&city.grid, &graph, &Default::default(), 1500);
     let value: serde_json::Value =
         serde_json::from_str(&sprawl::io::metrics::to_json(&metrics)).unwrap();
     let mut errors = Vec::new();
@@ -296,4 +296,48 @@ fn metrics_json_follows_its_schema() {
     // And it reads back as written.
     let back: CityMetrics = serde_json::from_value(value).unwrap();
     assert_eq!(back, metrics);
+}
+
+#[test]
+fn people_are_counted_from_density_at_the_documented_rates() {
+    // 100 residential patches at density 4 and 50 commercial at density 10,
+    // beside a road of 50 patches.
+    let mut grid = PatchGrid::new(40, 40);
+    for y in 0..10 {
+        for x in 0..10 {
+            with_density(&mut grid, IVec2::new(x, y), 4);
+        }
+    }
+    for y in 10..15 {
+        for x in 0..10 {
+            let i = grid.index(IVec2::new(x, y));
+            grid.land_use[i] = LandUse::Commercial;
+            grid.density[i] = 10;
+        }
+    }
+    for x in 0..50 {
+        let i = grid.index(IVec2::new(x % 40, 20 + x / 40));
+        grid.road[i] = RoadClass::Tertiary;
+        grid.road_patches.push(i as u32);
+    }
+    let params = sprawl::sim::params::SimParams::default();
+    let p = measure(&grid, &StreetGraph::build(&grid), &params, 0).people;
+    assert_eq!(
+        p.residents,
+        (400.0 * params.residents_per_density as f64).round() as u64
+    );
+    assert_eq!(
+        p.jobs,
+        (500.0 * params.jobs_per_density as f64).round() as u64
+    );
+    // One hectare of housing, half a hectare of commerce, two hectares built.
+    assert!(
+        close(p.residential_ha, 1.0) && close(p.commercial_ha, 0.5) && close(p.footprint_ha, 2.0)
+    );
+    assert!(close(p.residents_per_ha, p.residents as f64));
+    assert!(close(p.jobs_per_ha, p.jobs as f64 * 2.0));
+    assert!(close(p.people_per_ha, (p.residents + p.jobs) as f64 / 2.0));
+    // The statistics count the same people from the running totals.
+    let (r, j) = sprawl::sim::stats::residents_and_jobs(&[0, 400, 500], &params);
+    assert_eq!((r, j), (p.residents, p.jobs));
 }

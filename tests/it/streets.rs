@@ -237,8 +237,8 @@ fn the_incremental_graph_equals_a_rebuild_as_the_city_grows_and_loses_roads() {
         );
         let grid = world.resource::<PatchGrid>();
         assert_eq!(
-            sprawl::sim::city_metrics::measure(grid, graph, 0),
-            sprawl::sim::city_metrics::measure(grid, &rebuilt, 0),
+            sprawl::sim::city_metrics::measure(grid, graph, &Default::default(), 0),
+            sprawl::sim::city_metrics::measure(grid, &rebuilt, &Default::default(), 0),
             "the figures do not depend on the order of updates"
         );
         let share = check_lengths(graph);
