@@ -155,6 +155,62 @@ pub struct DensityFigures {
     pub rings: Vec<DensityRing>,
     /// Mean density within 0.2 R over the mean at 0.8 R and beyond.
     pub centre_to_edge: Option<f64>,
+    /// Clark's law fitted to the same patches: density falling exponentially
+    /// with distance from the centre; `None` with fewer than 3 patches or
+    /// all at one distance.
+    pub clark: Option<ClarkFit>,
+}
+
+/// Clark's law, `D(x) = D0 e^(-b x)`, fitted by least squares to the natural
+/// log of every counted patch's density against its distance from the
+/// density-weighted centre (Clark 1951, "Urban population densities").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClarkFit {
+    /// D0: the fitted density at the centre.
+    pub density_at_centre: f64,
+    /// b: the density gradient, per km (positive: density falls outwards).
+    pub gradient_per_km: f64,
+    /// R² of the fit, in log space.
+    pub r2: f64,
+}
+
+/// Least-squares fit of `ln d = ln D0 - b x` over (x km, d) points with d > 0.
+pub fn clark_fit(points: &[(f64, f64)]) -> Option<ClarkFit> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(_, d)| *d > 0.0)
+        .map(|(x, d)| (*x, libm::log(*d)))
+        .collect();
+    if pts.len() < 3 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = pts
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x / n, b + y / n));
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (x, y) in &pts {
+        sxx += (x - mx) * (x - mx);
+        sxy += (x - mx) * (y - my);
+        syy += (y - my) * (y - my);
+    }
+    if sxx <= 0.0 {
+        return None;
+    }
+    let slope = sxy / sxx;
+    let intercept = my - slope * mx;
+    let residual: f64 = pts
+        .iter()
+        .map(|(x, y)| {
+            let e = y - (intercept + slope * x);
+            e * e
+        })
+        .sum();
+    Some(ClarkFit {
+        density_at_centre: libm::exp(intercept),
+        gradient_per_km: -slope,
+        r2: if syy > 0.0 { 1.0 - residual / syy } else { 1.0 },
+    })
 }
 
 /// One ring of the density gradient.
@@ -199,6 +255,11 @@ impl CityMetrics {
             ("blocks.face_median_area_m2", opt(b.face_median_area_m2)),
             ("density.r_m", d.r_m as f64),
             ("density.centre_to_edge", opt(d.centre_to_edge)),
+            (
+                "density.clark.gradient_per_km",
+                opt(d.clark.as_ref().map(|c| c.gradient_per_km)),
+            ),
+            ("density.clark.r2", opt(d.clark.as_ref().map(|c| c.r2))),
             ("people.residents", self.people.residents as f64),
             ("people.jobs", self.people.jobs as f64),
             ("people.residents_per_ha", self.people.residents_per_ha),
@@ -620,7 +681,10 @@ pub fn face_areas(graph: &StreetGraph) -> Vec<f64> {
     out
 }
 
-fn density_figures(grid: &PatchGrid) -> DensityFigures {
+/// Net density by distance from the centre (the `density` section of
+/// `metrics.json`): a scan of the map, cheap enough for a panel to redraw
+/// now and then, never for the tick.
+pub fn density_figures(grid: &PatchGrid) -> DensityFigures {
     let m = METRES_PER_PATCH;
     let built: Vec<(Vec2, f64)> = (0..grid.len())
         .filter(|&i| matches!(grid.land_use[i], LandUse::Residential | LandUse::Commercial))
@@ -694,5 +758,11 @@ fn density_figures(grid: &PatchGrid) -> DensityFigures {
             (Some(a), Some(b)) if b > 0.0 => Some(a / b),
             _ => None,
         },
+        clark: clark_fit(
+            &built
+                .iter()
+                .map(|(p, d)| (((*p - centre).length() / 1000.0) as f64, *d))
+                .collect::<Vec<_>>(),
+        ),
     }
 }

@@ -86,7 +86,7 @@ fn draw_panel(
                     egui::CollapsingHeader::new("Statistics")
                         .default_open(true)
                         .show(ui, |ui| {
-                            stats_section(ui, history, &mut plot_cache, epoch);
+                            stats_section(ui, history, grid.as_deref(), &mut plot_cache, epoch);
                         });
                 }
                 if let (Some(graph), Some(grid), Some(params)) =
@@ -422,6 +422,11 @@ struct PlotCache {
     built_from: Option<(u64, u64, usize)>,
     /// One series per plotted figure, in [`SERIES`] order.
     series: Vec<Vec<PlotPoint>>,
+    /// The density profile: (ring middle m, mean density), then Clark's
+    /// curve, and the fit's text; redrawn at most once a second.
+    profile: (Vec<PlotPoint>, Vec<PlotPoint>, String),
+    /// (city epoch, samples) and when the profile was last measured.
+    profile_from: Option<((u64, u64), std::time::Instant)>,
 }
 
 /// The figures plotted, read from a history row.
@@ -458,7 +463,58 @@ impl PlotCache {
     }
 }
 
-fn stats_section(ui: &mut egui::Ui, history: &StatsHistory, cache: &mut PlotCache, epoch: u64) {
+impl PlotCache {
+    /// Measures the density profile again when the city moved on and a
+    /// second has passed (a scan of the map, never per tick).
+    fn refresh_profile(&mut self, grid: &PatchGrid, history: &StatsHistory, epoch: u64) {
+        let key = (epoch, history.samples);
+        let now = std::time::Instant::now();
+        if let Some((k, at)) = self.profile_from
+            && (k == key || now.duration_since(at).as_secs_f32() < 1.0)
+        {
+            return;
+        }
+        self.profile_from = Some((key, now));
+        let d = crate::sim::city_metrics::density_figures(grid);
+        let r = d.r_m as f64;
+        let rings: Vec<PlotPoint> = d
+            .rings
+            .iter()
+            .filter(|ring| ring.to_r.is_some())
+            .filter_map(|ring| {
+                let mid = (ring.from_r as f64 + 0.05) * r;
+                ring.mean_density.map(|m| PlotPoint::new(mid, m))
+            })
+            .collect();
+        let (curve, text) = match &d.clark {
+            Some(c) => (
+                (0..=20)
+                    .map(|k| {
+                        let x = r * k as f64 / 20.0;
+                        PlotPoint::new(
+                            x,
+                            c.density_at_centre * (-c.gradient_per_km * x / 1000.0).exp(),
+                        )
+                    })
+                    .collect(),
+                format!(
+                    "Clark's law: {:.1} at the centre, falling {:.2} per km (R² {:.2}); R {:.0} m",
+                    c.density_at_centre, c.gradient_per_km, c.r2, r
+                ),
+            ),
+            None => (Vec::new(), "too few buildings to fit".into()),
+        };
+        self.profile = (rings, curve, text);
+    }
+}
+
+fn stats_section(
+    ui: &mut egui::Ui,
+    history: &StatsHistory,
+    grid: Option<&PatchGrid>,
+    cache: &mut PlotCache,
+    epoch: u64,
+) {
     cache.refresh(history, epoch);
     let series = |k: usize| cache.points(k);
     ui.label("People");
@@ -488,6 +544,25 @@ fn stats_section(ui: &mut egui::Ui, history: &StatsHistory, cache: &mut PlotCach
     Plot::new("value").height(90.0).show(ui, |plot| {
         plot.line(Line::new("value", series(5)).color(egui::Color32::from_rgb(220, 200, 60)));
     });
+    if let Some(grid) = grid {
+        cache.refresh_profile(grid, history, epoch);
+        ui.label("Net density by distance from the centre (m)");
+        let (rings, curve, text) = &cache.profile;
+        Plot::new("density_profile")
+            .height(100.0)
+            .legend(Legend::default())
+            .show(ui, |plot| {
+                plot.line(
+                    Line::new("mean density", PlotPoints::Borrowed(rings))
+                        .color(egui::Color32::from_rgb(200, 120, 60)),
+                );
+                plot.line(
+                    Line::new("Clark's law", PlotPoints::Borrowed(curve))
+                        .color(egui::Color32::LIGHT_GRAY),
+                );
+            });
+        ui.small(text.as_str());
+    }
 }
 
 fn inspector_section(

@@ -341,3 +341,32 @@ fn people_are_counted_from_density_at_the_documented_rates() {
     let (r, j) = sprawl::sim::stats::residents_and_jobs(&[0, 400, 500], &params);
     assert_eq!((r, j), (p.residents, p.jobs));
 }
+
+#[test]
+fn clarks_law_recovers_an_exponential_gradient() {
+    use sprawl::sim::city_metrics::clark_fit;
+    // D(x) = 20 e^(-1.5 x), x in km.
+    let points: Vec<(f64, f64)> = (0..50)
+        .map(|k| {
+            let x = k as f64 * 0.05;
+            (x, 20.0 * (-1.5 * x).exp())
+        })
+        .collect();
+    let fit = clark_fit(&points).unwrap();
+    assert!((fit.gradient_per_km - 1.5).abs() < 1e-9, "{fit:?}");
+    assert!((fit.density_at_centre - 20.0).abs() < 1e-9, "{fit:?}");
+    assert!((fit.r2 - 1.0).abs() < 1e-12);
+    // A flat town has no gradient; too few points, no fit.
+    let flat = clark_fit(&[(0.0, 5.0), (0.5, 5.0), (1.0, 5.0)]).unwrap();
+    assert!(flat.gradient_per_km.abs() < 1e-12);
+    assert!(clark_fit(&[(0.0, 1.0), (1.0, 2.0)]).is_none());
+    // The grown city's fit is reported with the rings.
+    let city = crate::common::small_city();
+    let d = sprawl::sim::city_metrics::density_figures(&city.grid);
+    let c = d.clark.expect("a fit");
+    println!(
+        "small city: D0 {:.2}, b {:.3} per km, R² {:.3}",
+        c.density_at_centre, c.gradient_per_km, c.r2
+    );
+    assert!(c.r2 >= 0.0 && c.r2 <= 1.0 && c.density_at_centre > 0.0);
+}
