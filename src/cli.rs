@@ -51,6 +51,57 @@ pub enum Command {
     Batch(crate::batch::BatchArgs),
     /// Print the street-network and density figures of a saved world (as in metrics.json).
     Metrics(MetricsArgs),
+    /// Write the city for other tools: GeoJSON for GIS.
+    Export(ExportArgs),
+}
+
+/// Arguments of `sprawl export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The saved world (a world.ron) to export.
+    #[arg(
+        long,
+        value_name = "WORLD",
+        required_unless_present = "level",
+        conflicts_with = "level"
+    )]
+    pub load: Option<PathBuf>,
+    /// Or grow a city from this level first.
+    #[arg(long, value_name = "FILE", requires = "ticks")]
+    pub level: Option<PathBuf>,
+    /// Ticks to grow the level's city.
+    #[arg(long, value_name = "N")]
+    pub ticks: Option<u32>,
+    /// Seed of the agents' random streams; overrides the level's seed.
+    #[arg(long, value_name = "S", requires = "level")]
+    pub seed: Option<u64>,
+    /// Write a GeoJSON FeatureCollection (RFC 7946) here: buildings, streets, water.
+    #[arg(long, value_name = "FILE")]
+    pub geojson: PathBuf,
+    /// Longitude and latitude (degrees, WGS84) of the map's south-west corner.
+    #[arg(long, value_name = "LON,LAT", value_parser = parse_origin, default_value = "0,0")]
+    pub origin: (f64, f64),
+    /// Write metres east and north of the map's south-west corner instead of
+    /// longitude and latitude (not standard GeoJSON).
+    #[arg(long)]
+    pub local_metres: bool,
+}
+
+fn parse_origin(text: &str) -> Result<(f64, f64), String> {
+    let bad = || {
+        format!(
+            "expected LON,LAT in degrees, longitude -180 to 180 and latitude -85 to 85, got `{text}`"
+        )
+    };
+    let (lon, lat) = text.split_once(',').ok_or_else(bad)?;
+    let (lon, lat) = (
+        lon.trim().parse::<f64>().map_err(|_| bad())?,
+        lat.trim().parse::<f64>().map_err(|_| bad())?,
+    );
+    if !(-180.0..=180.0).contains(&lon) || !(-85.0..=85.0).contains(&lat) {
+        return Err(bad());
+    }
+    Ok((lon, lat))
 }
 
 /// Arguments of `sprawl metrics`.
@@ -394,6 +445,42 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         let out = args.out.display();
         eprintln!("wrote {out}/map.png, {out}/stats.csv, {out}/metrics.json and {out}/world.ron");
     }
+    Ok(())
+}
+
+/// `sprawl export`: grows or loads a city and writes it for other tools.
+pub fn export(args: &ExportArgs) -> Result<(), CliError> {
+    let mut app = match (&args.load, &args.level) {
+        (Some(world), _) => {
+            let save = crate::io::save::read_save(world)?;
+            let mut app = headless_app(None);
+            for note in crate::io::save::load_into(app.world_mut(), save, world)? {
+                eprintln!("note: {note}");
+            }
+            app
+        }
+        (None, Some(level)) => {
+            let mut app = city_app(level, args.seed, None)?;
+            let ticks = args.ticks.unwrap_or(0);
+            eprintln!("export: growing {} for {ticks} ticks", level.display());
+            step(&mut app, ticks);
+            app
+        }
+        (None, None) => unreachable!("clap requires --load or --level"),
+    };
+    crate::sim::streets::refresh(app.world_mut());
+    let world = app.world();
+    let place = crate::io::geojson::Placement {
+        origin: args.origin,
+        local_metres: args.local_metres,
+    };
+    crate::io::geojson::write_geojson(
+        &args.geojson,
+        world.resource::<crate::sim::grid::PatchGrid>(),
+        world.resource::<crate::sim::streets::StreetGraph>(),
+        &place,
+    )?;
+    eprintln!("export: wrote {}", args.geojson.display());
     Ok(())
 }
 

@@ -1,7 +1,7 @@
 //! The `sprawl` binary: parses the command line and reports errors as one line.
 
 use clap::Parser;
-use sprawl::cli::{Cli, CliError, Command, metrics, run, shot};
+use sprawl::cli::{Cli, CliError, Command, export, metrics, run, shot};
 
 fn main() {
     let cli = Cli::parse();
@@ -11,6 +11,7 @@ fn main() {
         Some(Command::Bench(args)) => sprawl::bench::bench(args),
         Some(Command::Batch(args)) => sprawl::batch::batch(args),
         Some(Command::Metrics(args)) => metrics(args),
+        Some(Command::Export(args)) => export(args),
         None => open_game(&cli),
     };
     if let Err(e) = result {

@@ -1,7 +1,8 @@
 //! Files in and out: level files, atomic writes, the map image, the stats
-//! CSV and `metrics.json`.
+//! CSV, `metrics.json` and the GeoJSON export.
 
 pub mod atomic;
+pub mod geojson;
 pub mod level;
 pub mod map;
 pub mod metrics;

@@ -158,6 +158,10 @@ pub struct UiState {
     pub show_help: bool,
     /// The street-network figures last measured from the Streets section.
     pub street_metrics: MeasuredStreets,
+    /// Where the City panel's GeoJSON export goes.
+    pub export_path: String,
+    /// Longitude and latitude of the map's south-west corner in the export.
+    pub export_origin: (f64, f64),
 }
 
 /// The street figures last measured from the panel, and the tick they were measured at.
@@ -186,6 +190,8 @@ impl Default for UiState {
             autosave_keep: 3,
             show_help: false,
             street_metrics: None,
+            export_path: "exports/city.geojson".into(),
+            export_origin: crate::io::geojson::DEFAULT_ORIGIN,
         }
     }
 }

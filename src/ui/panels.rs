@@ -208,6 +208,31 @@ fn city_section(ui: &mut egui::Ui, state: &mut UiState, requests: &mut WorldRequ
                 .push(WorldRequest::Load(state.save_path.clone().into()));
         }
     });
+    ui.separator();
+    ui.label("Export for GIS (GeoJSON: buildings, streets, water)");
+    ui.text_edit_singleline(&mut state.export_path);
+    ui.horizontal(|ui| {
+        ui.add(
+            egui::DragValue::new(&mut state.export_origin.0)
+                .range(-180.0..=180.0)
+                .speed(0.01)
+                .prefix("lon "),
+        );
+        ui.add(
+            egui::DragValue::new(&mut state.export_origin.1)
+                .range(-85.0..=85.0)
+                .speed(0.01)
+                .prefix("lat "),
+        );
+    })
+    .response
+    .on_hover_text("where the map's south-west corner lies, degrees WGS84");
+    if ui.button("Export GeoJSON").clicked() {
+        requests.0.push(WorldRequest::ExportGeoJson(
+            state.export_path.clone().into(),
+            state.export_origin,
+        ));
+    }
     ui.add(
         egui::Slider::new(&mut state.autosave_minutes, 0.0..=30.0)
             .text("autosave every (min, 0 off)"),

@@ -23,6 +23,9 @@ pub enum WorldRequest {
     Load(PathBuf),
     /// Place an extra city seed.
     Seed(IVec2),
+    /// Write the city as GeoJSON (buildings, streets, water) to a file,
+    /// with the map's south-west corner at (longitude, latitude).
+    ExportGeoJson(PathBuf, (f64, f64)),
 }
 
 /// Requests waiting for the next frame.
@@ -73,6 +76,23 @@ fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
                 news.push_str(&note);
             }
             Ok(news)
+        }
+        WorldRequest::ExportGeoJson(path, origin) => {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            crate::sim::streets::refresh(world);
+            let grid = world
+                .get_resource::<crate::sim::grid::PatchGrid>()
+                .ok_or("no city to export")?;
+            let graph = world.resource::<crate::sim::streets::StreetGraph>();
+            let place = crate::io::geojson::Placement {
+                origin,
+                local_metres: false,
+            };
+            crate::io::geojson::write_geojson(&path, grid, graph, &place)
+                .map_err(|e| e.to_string())?;
+            Ok(format!("exported {}", path.display()))
         }
         WorldRequest::Seed(p) => {
             let born =

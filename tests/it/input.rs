@@ -304,3 +304,23 @@ fn a_click_with_the_seed_tool_places_a_city_seed() {
     let (news, error) = game.ui().message.clone().unwrap();
     assert!(!error && news.contains("agents moved in"), "{news}");
 }
+
+#[test]
+fn the_city_panel_exports_geojson() {
+    let mut game = Game::new();
+    let path = std::env::temp_dir().join(format!("sprawl-ui-export-{}/city.geojson", std::process::id()));
+    game.app
+        .world_mut()
+        .resource_mut::<sprawl::ui::requests::WorldRequests>()
+        .0
+        .push(sprawl::ui::requests::WorldRequest::ExportGeoJson(path.clone(), (4.9, 52.4)));
+    game.frames(2);
+    let text = std::fs::read_to_string(&path).expect("the export was written");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["type"], "FeatureCollection");
+    let message = game.app.world().resource::<UiState>().message.clone();
+    assert!(
+        message.as_ref().is_some_and(|(m, error)| !error && m.contains("exported")),
+        "{message:?}"
+    );
+}

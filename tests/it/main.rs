@@ -8,6 +8,7 @@ mod common;
 mod constraints;
 mod determinism;
 mod developers;
+mod export;
 mod fuzz;
 mod geometry;
 mod golden;

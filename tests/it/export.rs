@@ -1,0 +1,267 @@
+//! The GeoJSON export, read back as a GIS would (the `geojson` crate):
+//! counts, properties, closed rings wound as RFC 7946 asks, and the axes.
+
+use std::process::Command;
+
+use bevy::math::IVec2;
+use geojson::{GeoJson, Value as Geometry};
+use sprawl::io::geojson::{Placement, city_geojson, water_polygons};
+use sprawl::sim::grid::{LandUse, PatchGrid};
+use sprawl::sim::streets::StreetGraph;
+
+fn signed_area(ring: &[Vec<f64>]) -> f64 {
+    ring.windows(2)
+        .map(|w| w[0][0] * w[1][1] - w[1][0] * w[0][1])
+        .sum::<f64>()
+        / 2.0
+}
+
+/// Parses the export back and checks every ring; returns (buildings, streets, water polygons, water area m², holes).
+fn read_back(text: &str) -> (usize, usize, usize, f64, usize, Vec<geojson::Feature>) {
+    let parsed: GeoJson = text.parse().expect("valid GeoJSON");
+    let GeoJson::FeatureCollection(fc) = parsed else {
+        panic!("a FeatureCollection");
+    };
+    let (mut b, mut s, mut w, mut area, mut holes) = (0, 0, 0, 0.0, 0);
+    for f in &fc.features {
+        let kind = f
+            .property("kind")
+            .and_then(|k| k.as_str())
+            .expect("a kind")
+            .to_string();
+        match (
+            kind.as_str(),
+            &f.geometry.as_ref().expect("a geometry").value,
+        ) {
+            ("building" | "water", Geometry::Polygon(rings)) => {
+                for (k, ring) in rings.iter().enumerate() {
+                    assert!(ring.len() >= 4, "a ring of at least 3 corners, closed");
+                    assert_eq!(ring.first(), ring.last(), "closed");
+                    let a = signed_area(ring);
+                    if k == 0 {
+                        assert!(a > 0.0, "exterior counter-clockwise: {a}");
+                    } else {
+                        assert!(a < 0.0, "holes clockwise: {a}");
+                    }
+                }
+                if kind == "building" {
+                    b += 1;
+                    for p in ["use", "density", "storeys", "height_m", "built_tick"] {
+                        assert!(f.property(p).is_some(), "building {p}");
+                    }
+                } else {
+                    w += 1;
+                    holes += rings.len() - 1;
+                    area += f.property("area_m2").and_then(|a| a.as_f64()).unwrap();
+                }
+            }
+            ("street", Geometry::LineString(line)) => {
+                assert!(line.len() >= 2);
+                for p in ["class", "width_m", "length_m"] {
+                    assert!(f.property(p).is_some(), "street {p}");
+                }
+                s += 1;
+            }
+            (k, g) => panic!("unexpected {k} geometry {g:?}"),
+        }
+    }
+    (b, s, w, area, holes, fc.features)
+}
+
+#[test]
+fn a_grown_city_exports_every_building_street_and_body_of_water() {
+    let city = crate::common::small_city();
+    let graph = StreetGraph::build(&city.grid);
+    let place = Placement {
+        origin: (-3.7, 40.4),
+        local_metres: false,
+    };
+    let text = city_geojson(&city.grid, &graph, &place).to_string();
+    let (b, s, w, area, _, features) = read_back(&text);
+    let plots = city
+        .grid
+        .plots
+        .iter()
+        .filter(|p| p.land_use != LandUse::Empty)
+        .count();
+    assert_eq!(b, plots);
+    assert_eq!(s, graph.edge_count());
+    let water = city.grid.water.iter().filter(|w| **w).count() as f64;
+    assert!(w >= 1, "the test level has water");
+    assert!(
+        (area - water * 100.0).abs() < 1e-6,
+        "{area} vs {water} patches"
+    );
+    // Every coordinate lies within the map's extent east and north of the origin.
+    let (lon_span, lat_span) = (
+        1280.0 / (111_195.0 * 40.4f64.to_radians().cos()),
+        1280.0 / 111_195.0,
+    );
+    for f in &features {
+        let coords: Vec<Vec<f64>> = match &f.geometry.as_ref().unwrap().value {
+            Geometry::Polygon(r) => r.concat(),
+            Geometry::LineString(l) => l.clone(),
+            _ => vec![],
+        };
+        for c in coords {
+            assert!(
+                c[0] >= -3.7 - 1e-9 && c[0] <= -3.7 + lon_span + 1e-6,
+                "{c:?}"
+            );
+            assert!(
+                c[1] >= 40.4 - 1e-9 && c[1] <= 40.4 + lat_span + 1e-6,
+                "{c:?}"
+            );
+        }
+    }
+    println!("exported {b} buildings, {s} streets, {w} bodies of water ({area} m²)");
+}
+
+#[test]
+fn local_metres_put_the_south_west_corner_at_zero_and_north_up() {
+    let mut grid = PatchGrid::new(20, 10);
+    // A one-patch building in the top row (row 0 is the north edge).
+    let id = grid.add_plot(sprawl::sim::grid::Plot {
+        min: IVec2::new(3, 0),
+        size: IVec2::ONE,
+        land_use: LandUse::Residential,
+    });
+    let i = grid.index(IVec2::new(3, 0));
+    grid.land_use[i] = LandUse::Residential;
+    grid.density[i] = 2;
+    grid.plot_id[i] = id;
+    let place = Placement {
+        origin: (0.0, 0.0),
+        local_metres: true,
+    };
+    let text = city_geojson(&grid, &StreetGraph::build(&grid), &place).to_string();
+    let (b, ..) = read_back(&text);
+    assert_eq!(b, 1);
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let ring = &v["features"][0]["geometry"]["coordinates"][0];
+    let xs: Vec<f64> = (0..5).map(|k| ring[k][0].as_f64().unwrap()).collect();
+    let ys: Vec<f64> = (0..5).map(|k| ring[k][1].as_f64().unwrap()).collect();
+    assert_eq!(xs.iter().cloned().fold(f64::MAX, f64::min), 30.0);
+    assert_eq!(xs.iter().cloned().fold(f64::MIN, f64::max), 40.0);
+    // The top row spans 90 to 100 m north of the southern edge.
+    assert_eq!(ys.iter().cloned().fold(f64::MAX, f64::min), 90.0);
+    assert_eq!(ys.iter().cloned().fold(f64::MIN, f64::max), 100.0);
+}
+
+#[test]
+fn water_outlines_keep_islands_as_holes_and_diagonal_ponds_apart() {
+    let mut grid = PatchGrid::new(16, 16);
+    let mut wet = |x: i32, y: i32| {
+        let i = grid.index(IVec2::new(x, y));
+        grid.water[i] = true;
+    };
+    // A 5x5 lake with a 1x1 island in its middle.
+    for y in 2..7 {
+        for x in 2..7 {
+            if (x, y) != (4, 4) {
+                wet(x, y);
+            }
+        }
+    }
+    // Two ponds touching only at a corner.
+    wet(10, 10);
+    wet(11, 11);
+    let polygons = water_polygons(&grid);
+    assert_eq!(polygons.len(), 3, "{polygons:?}");
+    let lake = polygons.iter().find(|p| p.2 > 1000.0).expect("the lake");
+    assert_eq!(lake.1.len(), 1, "one island");
+    assert!((lake.2 - 24.0 * 100.0).abs() < 1e-9, "{}", lake.2);
+    assert_eq!(
+        lake.0.len(),
+        4,
+        "a square outline keeps its four corners: {:?}",
+        lake.0
+    );
+    let text = city_geojson(&grid, &StreetGraph::build(&grid), &Placement::default()).to_string();
+    let (_, _, w, area, holes, _) = read_back(&text);
+    assert_eq!((w, holes), (3, 1));
+    assert!((area - 2600.0).abs() < 1e-9);
+}
+
+#[test]
+fn export_writes_from_the_command_line_and_refuses_bad_input_in_one_line() {
+    let dir = std::env::temp_dir().join(format!("sprawl-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let level = dir.join("town.ron");
+    std::fs::write(
+        &level,
+        "(size: (64, 64), city_seeds: [(32, 32)], terrain: Generated((water_level: 0.2)))",
+    )
+    .unwrap();
+    let out = dir.join("town.geojson");
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_sprawl"))
+            .arg("export")
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let l = level.to_str().unwrap();
+    let ok = run(&[
+        "--level",
+        l,
+        "--ticks",
+        "300",
+        "--origin",
+        "13.4,52.5",
+        "--geojson",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let (b, s, ..) = read_back(&std::fs::read_to_string(&out).unwrap());
+    assert!(b > 10 && s > 3, "{b} buildings, {s} streets");
+    for (args, needle) in [
+        (
+            vec![
+                "--level",
+                l,
+                "--ticks",
+                "10",
+                "--origin",
+                "200,0",
+                "--geojson",
+                "x.geojson",
+            ],
+            "LON,LAT",
+        ),
+        (
+            vec![
+                "--level",
+                l,
+                "--ticks",
+                "10",
+                "--geojson",
+                "/nonexistent-dir/x.geojson",
+            ],
+            "nonexistent-dir",
+        ),
+        (
+            vec!["--load", "/nonexistent.ron", "--geojson", "x.geojson"],
+            "nonexistent.ron",
+        ),
+    ] {
+        let r = run(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{args:?}");
+        // One line says what is wrong (clap adds its hint to try --help).
+        let lines: Vec<&str> = err
+            .lines()
+            .filter(|l| !l.starts_with("export:") && !l.is_empty() && !l.contains("try '--help'"))
+            .collect();
+        assert_eq!(lines.len(), 1, "one line: {err}");
+        assert!(
+            lines[0].contains(needle) && !err.contains("panicked"),
+            "{err}"
+        );
+    }
+    assert!(!std::path::Path::new("x.geojson").exists());
+}
