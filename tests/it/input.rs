@@ -308,19 +308,27 @@ fn a_click_with_the_seed_tool_places_a_city_seed() {
 #[test]
 fn the_city_panel_exports_geojson() {
     let mut game = Game::new();
-    let path = std::env::temp_dir().join(format!("sprawl-ui-export-{}/city.geojson", std::process::id()));
+    let path = std::env::temp_dir().join(format!(
+        "sprawl-ui-export-{}/city.geojson",
+        std::process::id()
+    ));
     game.app
         .world_mut()
         .resource_mut::<sprawl::ui::requests::WorldRequests>()
         .0
-        .push(sprawl::ui::requests::WorldRequest::ExportGeoJson(path.clone(), (4.9, 52.4)));
+        .push(sprawl::ui::requests::WorldRequest::ExportGeoJson(
+            path.clone(),
+            (4.9, 52.4),
+        ));
     game.frames(2);
     let text = std::fs::read_to_string(&path).expect("the export was written");
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(v["type"], "FeatureCollection");
     let message = game.app.world().resource::<UiState>().message.clone();
     assert!(
-        message.as_ref().is_some_and(|(m, error)| !error && m.contains("exported")),
+        message
+            .as_ref()
+            .is_some_and(|(m, error)| !error && m.contains("exported")),
         "{message:?}"
     );
 }
