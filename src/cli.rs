@@ -51,7 +51,7 @@ pub enum Command {
     Batch(crate::batch::BatchArgs),
     /// Print the street-network and density figures of a saved world (as in metrics.json).
     Metrics(MetricsArgs),
-    /// Write the city for other tools: GeoJSON for GIS.
+    /// Write the city for other tools: GeoJSON for GIS, glTF for 3D tools.
     Export(ExportArgs),
 }
 
@@ -76,8 +76,11 @@ pub struct ExportArgs {
     #[arg(long, value_name = "S", requires = "level")]
     pub seed: Option<u64>,
     /// Write a GeoJSON FeatureCollection (RFC 7946) here: buildings, streets, water.
+    #[arg(long, value_name = "FILE", required_unless_present = "gltf")]
+    pub geojson: Option<PathBuf>,
+    /// Write a glTF 2.0 binary (.glb) here: terrain, water, roads and buildings in metres, Y up.
     #[arg(long, value_name = "FILE")]
-    pub geojson: PathBuf,
+    pub gltf: Option<PathBuf>,
     /// Longitude and latitude (degrees, WGS84) of the map's south-west corner.
     #[arg(long, value_name = "LON,LAT", value_parser = parse_origin, default_value = "0,0")]
     pub origin: (f64, f64),
@@ -470,17 +473,34 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
     };
     crate::sim::streets::refresh(app.world_mut());
     let world = app.world();
-    let place = crate::io::geojson::Placement {
-        origin: args.origin,
-        local_metres: args.local_metres,
-    };
-    crate::io::geojson::write_geojson(
-        &args.geojson,
-        world.resource::<crate::sim::grid::PatchGrid>(),
-        world.resource::<crate::sim::streets::StreetGraph>(),
-        &place,
-    )?;
-    eprintln!("export: wrote {}", args.geojson.display());
+    let grid = world.resource::<crate::sim::grid::PatchGrid>();
+    if let Some(path) = &args.geojson {
+        let place = crate::io::geojson::Placement {
+            origin: args.origin,
+            local_metres: args.local_metres,
+        };
+        crate::io::geojson::write_geojson(
+            path,
+            grid,
+            world.resource::<crate::sim::streets::StreetGraph>(),
+            &place,
+        )?;
+        eprintln!("export: wrote {}", path.display());
+    }
+    if let Some(path) = &args.gltf {
+        let layout = world.resource::<CityLayout>();
+        let max_density = world.resource::<SimParams>().max_density;
+        let summary =
+            crate::io::gltf::write_glb(path, grid, layout.relief, layout.water_level, max_density)?;
+        eprintln!(
+            "export: wrote {} ({} nodes, {} vertices, {} triangles, {:.1} MiB)",
+            path.display(),
+            summary.nodes,
+            summary.vertices,
+            summary.triangles,
+            summary.bytes as f64 / (1024.0 * 1024.0)
+        );
+    }
     Ok(())
 }
 

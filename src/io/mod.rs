@@ -1,8 +1,9 @@
 //! Files in and out: level files, atomic writes, the map image, the stats
-//! CSV, `metrics.json` and the GeoJSON export.
+//! CSV, `metrics.json` and the GeoJSON and glTF exports.
 
 pub mod atomic;
 pub mod geojson;
+pub mod gltf;
 pub mod level;
 pub mod map;
 pub mod metrics;

@@ -222,6 +222,64 @@ pub fn chunk_mesh(
     mesh
 }
 
+/// A chunk's roads and buildings split by material, for exports that give
+/// each road class and land use its own material: roads by class
+/// (tertiary, primary), buildings by use (residential, commercial).
+#[derive(Clone, Debug, Default)]
+pub struct ChunkParts {
+    /// Road surfaces: tertiary, then primary.
+    pub roads: [MeshData; 2],
+    /// Building blocks: residential, then commercial.
+    pub buildings: [MeshData; 2],
+}
+
+/// The geometry of [`chunk_mesh`], split by material ([`ChunkParts`]).
+pub fn chunk_parts(
+    grid: &PatchGrid,
+    chunk: (u32, u32),
+    max_density: u16,
+    water_level: f32,
+) -> ChunkParts {
+    let deck = world_height(water_level);
+    let mut parts = ChunkParts::default();
+    let x0 = (chunk.0 * CHUNK_SIDE) as i32;
+    let y0 = (chunk.1 * CHUNK_SIDE) as i32;
+    let x1 = (x0 + CHUNK_SIDE as i32).min(grid.width() as i32);
+    let y1 = (y0 + CHUNK_SIDE as i32).min(grid.height() as i32);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let p = IVec2::new(x, y);
+            let i = grid.index(p);
+            match grid.road[i] {
+                RoadClass::None => {}
+                class => {
+                    let k = usize::from(class == RoadClass::Primary);
+                    road_quad(&mut parts.roads[k], grid, p, class, deck);
+                    continue;
+                }
+            }
+            let k = match grid.land_use[i] {
+                LandUse::Residential => 0,
+                LandUse::Commercial => 1,
+                LandUse::Empty => continue,
+            };
+            if let Some(plot) = grid.plot_at(i)
+                && plot.min == p
+            {
+                building_block(
+                    &mut parts.buildings[k],
+                    grid,
+                    i,
+                    plot.min,
+                    plot.size,
+                    max_density,
+                );
+            }
+        }
+    }
+    parts
+}
+
 fn road_quad(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, class: RoadClass, deck: f32) {
     let colour = linear(if class == RoadClass::Primary {
         PRIMARY_ROAD

@@ -209,7 +209,7 @@ fn city_section(ui: &mut egui::Ui, state: &mut UiState, requests: &mut WorldRequ
         }
     });
     ui.separator();
-    ui.label("Export for GIS (GeoJSON: buildings, streets, water)");
+    ui.label("Export (GeoJSON for GIS; glTF for Blender and game engines)");
     ui.text_edit_singleline(&mut state.export_path);
     ui.horizontal(|ui| {
         ui.add(
@@ -227,12 +227,22 @@ fn city_section(ui: &mut egui::Ui, state: &mut UiState, requests: &mut WorldRequ
     })
     .response
     .on_hover_text("where the map's south-west corner lies, degrees WGS84");
-    if ui.button("Export GeoJSON").clicked() {
-        requests.0.push(WorldRequest::ExportGeoJson(
-            state.export_path.clone().into(),
-            state.export_origin,
-        ));
-    }
+    ui.horizontal(|ui| {
+        if ui.button("Export GeoJSON").clicked() {
+            requests.0.push(WorldRequest::ExportGeoJson(
+                state.export_path.clone().into(),
+                state.export_origin,
+            ));
+        }
+        if ui
+            .button("Export glTF")
+            .on_hover_text("a .glb beside it: terrain, water, roads, buildings in metres")
+            .clicked()
+        {
+            let path = std::path::Path::new(&state.export_path).with_extension("glb");
+            requests.0.push(WorldRequest::ExportGltf(path));
+        }
+    });
     ui.add(
         egui::Slider::new(&mut state.autosave_minutes, 0.0..=30.0)
             .text("autosave every (min, 0 off)"),

@@ -26,6 +26,8 @@ pub enum WorldRequest {
     /// Write the city as GeoJSON (buildings, streets, water) to a file,
     /// with the map's south-west corner at (longitude, latitude).
     ExportGeoJson(PathBuf, (f64, f64)),
+    /// Write the city as a glTF binary (`.glb`) to a file.
+    ExportGltf(PathBuf),
 }
 
 /// Requests waiting for the next frame.
@@ -93,6 +95,31 @@ fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
             crate::io::geojson::write_geojson(&path, grid, graph, &place)
                 .map_err(|e| e.to_string())?;
             Ok(format!("exported {}", path.display()))
+        }
+        WorldRequest::ExportGltf(path) => {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            let grid = world
+                .get_resource::<crate::sim::grid::PatchGrid>()
+                .ok_or("no city to export")?;
+            let layout = world.resource::<crate::sim::setup::CityLayout>();
+            let max_density = world
+                .resource::<crate::sim::params::SimParams>()
+                .max_density;
+            let summary = crate::io::gltf::write_glb(
+                &path,
+                grid,
+                layout.relief,
+                layout.water_level,
+                max_density,
+            )
+            .map_err(|e| e.to_string())?;
+            Ok(format!(
+                "exported {} ({} triangles)",
+                path.display(),
+                summary.triangles
+            ))
         }
         WorldRequest::Seed(p) => {
             let born =

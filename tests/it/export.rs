@@ -219,6 +219,23 @@ fn export_writes_from_the_command_line_and_refuses_bad_input_in_one_line() {
     );
     let (b, s, ..) = read_back(&std::fs::read_to_string(&out).unwrap());
     assert!(b > 10 && s > 3, "{b} buildings, {s} streets");
+    // The same city as glTF, from the saved world of a run.
+    let glb = dir.join("town.glb");
+    let ok = run(&[
+        "--level",
+        l,
+        "--ticks",
+        "300",
+        "--gltf",
+        glb.to_str().unwrap(),
+    ]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(String::from_utf8_lossy(&ok.stderr).contains("triangles"));
+    assert!(validate(&glb).contains("0 errors, 0 warnings"));
     for (args, needle) in [
         (
             vec![
@@ -264,4 +281,109 @@ fn export_writes_from_the_command_line_and_refuses_bad_input_in_one_line() {
         );
     }
     assert!(!std::path::Path::new("x.geojson").exists());
+}
+
+/// The JSON chunk of a `.glb`, after checking its header and chunk layout.
+fn glb_json(bytes: &[u8]) -> serde_json::Value {
+    assert_eq!(&bytes[0..4], b"glTF");
+    assert_eq!(u32::from_le_bytes(bytes[4..8].try_into().unwrap()), 2);
+    assert_eq!(
+        u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize,
+        bytes.len()
+    );
+    let n = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    assert_eq!(&bytes[16..20], b"JSON");
+    assert!(n.is_multiple_of(4) && bytes.len().is_multiple_of(4));
+    serde_json::from_slice(&bytes[20..20 + n]).expect("the JSON chunk parses")
+}
+
+/// Runs the Khronos validator (installed by `.ci/run`) on `path`.
+fn validate(path: &std::path::Path) -> String {
+    let out = Command::new("node")
+        .arg("tools/validate-gltf.mjs")
+        .arg(path)
+        .output()
+        .expect("node runs (Node.js is needed for the glTF validator)");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.status.success(),
+        "the validator refused {} (install it with `npm install --prefix .ci/node gltf-validator`):\n{text}",
+        path.display()
+    );
+    text
+}
+
+#[test]
+fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
+    use sprawl::scene::geometry::{all_chunks, terrain_mesh};
+    let city = crate::common::small_city();
+    let level = crate::common::small_level();
+    let sprawl::io::level::TerrainSource::Generated(t) = &level.terrain else {
+        unreachable!()
+    };
+    let (relief, water_level) = (t.relief, t.water_level * t.relief);
+    let max_density = sprawl::sim::params::SimParams::default().max_density;
+    let (bytes, summary) = sprawl::io::gltf::city_glb(&city.grid, relief, water_level, max_density);
+    let doc = glb_json(&bytes);
+    // Every vertex and triangle of the view's geometry, plus the water surface.
+    let terrain = terrain_mesh(&city.grid, relief, water_level, 1);
+    let chunks = all_chunks(&city.grid, max_density, water_level);
+    let triangles: usize =
+        terrain.triangles() + 2 + chunks.iter().map(|(_, m)| m.triangles()).sum::<usize>();
+    assert_eq!(summary.triangles, triangles);
+    let names: Vec<&str> = doc["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(&names[..2], ["terrain", "water"]);
+    assert!(
+        names[2..].iter().all(|n| n.starts_with("chunk_")),
+        "{names:?}"
+    );
+    assert!(names.iter().any(|n| n.ends_with("_buildings_residential")));
+    assert!(names.iter().any(|n| n.ends_with("_buildings_commercial")));
+    let materials: Vec<&str> = doc["materials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap())
+        .collect();
+    assert!(
+        materials.contains(&"building_residential") && materials.contains(&"road_tertiary"),
+        "{materials:?}"
+    );
+    // Metres, Y up, no exaggeration: the terrain spans the map and its relief.
+    let terrain_pos = &doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+        .as_u64()
+        .unwrap() as usize];
+    let (lo, hi) = (&terrain_pos["min"], &terrain_pos["max"]);
+    assert_eq!(
+        (lo[0].as_f64().unwrap(), hi[0].as_f64().unwrap()),
+        (0.0, 1280.0)
+    );
+    assert_eq!(
+        (lo[2].as_f64().unwrap(), hi[2].as_f64().unwrap()),
+        (0.0, 1280.0)
+    );
+    assert!(hi[1].as_f64().unwrap() <= relief as f64 + 1e-3, "{hi}");
+    let dir = std::env::temp_dir().join(format!("sprawl-glb-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("city.glb");
+    std::fs::write(&path, &bytes).unwrap();
+    let report = validate(&path);
+    println!("{report}");
+    assert!(report.contains("0 errors, 0 warnings"), "{report}");
+    // A city with nothing built is still a valid, near-empty file.
+    let bare = PatchGrid::new(16, 16);
+    let (bytes, summary) = sprawl::io::gltf::city_glb(&bare, 10.0, 0.0, 24);
+    assert_eq!(summary.nodes, 2, "terrain and water only");
+    let path = dir.join("bare.glb");
+    std::fs::write(&path, &bytes).unwrap();
+    assert!(validate(&path).contains("0 errors, 0 warnings"));
 }

@@ -331,4 +331,13 @@ fn the_city_panel_exports_geojson() {
             .is_some_and(|(m, error)| !error && m.contains("exported")),
         "{message:?}"
     );
+    let glb = path.with_extension("glb");
+    game.app
+        .world_mut()
+        .resource_mut::<sprawl::ui::requests::WorldRequests>()
+        .0
+        .push(sprawl::ui::requests::WorldRequest::ExportGltf(glb.clone()));
+    game.frames(2);
+    let bytes = std::fs::read(&glb).expect("the glTF was written");
+    assert_eq!(&bytes[0..4], b"glTF");
 }

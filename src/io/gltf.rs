@@ -1,0 +1,291 @@
+//! glTF 2.0 binary export (`.glb`) of the city for Blender, Unreal, Godot
+//! and previs tools, written from the same plain scene geometry the 3D view
+//! builds from ([`crate::scene::geometry`]), never from render meshes.
+//!
+//! # Conventions
+//!
+//! Metres, Y up, no vertical exaggeration (the view draws heights 1.5
+//! times taller; the export undoes it). x grows to the east and z to the
+//! south (patch rows), so north is minus z, as the GeoJSON export's north
+//! is plus latitude. The map's north-west corner at ground level is the
+//! origin.
+//!
+//! # Structure
+//!
+//! One scene; a node `terrain` and a node `water` (the sea surface over the
+//! whole map, as in the view); per 32x32-patch chunk, one node per kind
+//! that the chunk holds, named `chunk_X_Y_roads_tertiary`,
+//! `chunk_X_Y_roads_primary`, `chunk_X_Y_buildings_residential` and
+//! `chunk_X_Y_buildings_commercial`. One material per kind (terrain, water,
+//! each road class, each land use), shared by every node of that kind;
+//! colours come from the one palette, as vertex colours over a white base
+//! (density shades the buildings). Meshes have positions, normals, vertex
+//! colours and 32-bit indices.
+
+use std::path::Path;
+
+use serde_json::{Value, json};
+
+use crate::io::atomic::{WriteError, write_atomic};
+use crate::scene::geometry::{
+    METRES_PER_PATCH, MeshData, VERTICAL_EXAGGERATION, chunk_parts, terrain_mesh, world_height,
+};
+use crate::sim::grid::PatchGrid;
+
+/// The materials, in their index order.
+const MATERIALS: [(&str, [f32; 4], f32); 6] = [
+    ("terrain", [1.0, 1.0, 1.0, 1.0], 0.95),
+    ("water", [0.13, 0.27, 0.55, 1.0], 0.1),
+    ("road_tertiary", [1.0, 1.0, 1.0, 1.0], 0.9),
+    ("road_primary", [1.0, 1.0, 1.0, 1.0], 0.9),
+    ("building_residential", [1.0, 1.0, 1.0, 1.0], 0.8),
+    ("building_commercial", [1.0, 1.0, 1.0, 1.0], 0.6),
+];
+
+/// Counts of what a `.glb` holds, for reports and tests.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GlbSummary {
+    /// Nodes (each with one mesh).
+    pub nodes: usize,
+    /// Vertices over every mesh.
+    pub vertices: usize,
+    /// Triangles over every mesh.
+    pub triangles: usize,
+    /// Bytes of the whole file.
+    pub bytes: usize,
+}
+
+/// Builds the JSON and the binary buffer of a glTF scene, mesh by mesh.
+#[derive(Default)]
+struct Builder {
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+    meshes: Vec<Value>,
+    nodes: Vec<Value>,
+    vertices: usize,
+    triangles: usize,
+}
+
+impl Builder {
+    /// Appends `bytes` as a buffer view (4-byte aligned) and returns its index.
+    fn view(&mut self, bytes: &[u8], target: u32) -> usize {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let offset = self.bin.len();
+        self.bin.extend_from_slice(bytes);
+        self.views.push(json!({
+            "buffer": 0, "byteOffset": offset, "byteLength": bytes.len(), "target": target
+        }));
+        self.views.len() - 1
+    }
+
+    fn accessor(&mut self, value: Value) -> usize {
+        self.accessors.push(value);
+        self.accessors.len() - 1
+    }
+
+    /// Adds `mesh` (scene units) as a node named `name` with `material`.
+    fn add(&mut self, name: &str, mesh: &MeshData, material: usize) {
+        if mesh.is_empty() {
+            return;
+        }
+        // Scene units to metres: one unit is a patch across, and heights
+        // lose the view's exaggeration; normals take the inverse transpose.
+        let (sx, sy) = (METRES_PER_PATCH, METRES_PER_PATCH / VERTICAL_EXAGGERATION);
+        let positions: Vec<[f32; 3]> = mesh
+            .positions
+            .iter()
+            .map(|p| [p[0] * sx, p[1] * sy, p[2] * sx])
+            .collect();
+        let normals: Vec<[f32; 3]> = mesh
+            .normals
+            .iter()
+            .map(|n| {
+                let v = bevy::math::Vec3::new(n[0] / sx, n[1] / sy, n[2] / sx)
+                    .normalize_or(bevy::math::Vec3::Y);
+                v.to_array()
+            })
+            .collect();
+        let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+        for p in &positions {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let floats = |v: &[[f32; 3]]| -> Vec<u8> {
+            v.iter().flatten().flat_map(|f| f.to_le_bytes()).collect()
+        };
+        let colours: Vec<u8> = mesh
+            .colors
+            .iter()
+            .flatten()
+            .flat_map(|f| f.to_le_bytes())
+            .collect();
+        let indices: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+        let n = positions.len();
+        let pv = self.view(&floats(&positions), 34962);
+        let nv = self.view(&floats(&normals), 34962);
+        let cv = self.view(&colours, 34962);
+        let iv = self.view(&indices, 34963);
+        let pa = self.accessor(json!({
+            "bufferView": pv, "componentType": 5126, "count": n, "type": "VEC3",
+            "min": lo, "max": hi
+        }));
+        let na = self.accessor(
+            json!({ "bufferView": nv, "componentType": 5126, "count": n, "type": "VEC3" }),
+        );
+        let ca = self.accessor(
+            json!({ "bufferView": cv, "componentType": 5126, "count": n, "type": "VEC4" }),
+        );
+        let ia = self.accessor(json!({
+            "bufferView": iv, "componentType": 5125, "count": mesh.indices.len(), "type": "SCALAR"
+        }));
+        self.meshes.push(json!({
+            "name": name,
+            "primitives": [{
+                "attributes": { "POSITION": pa, "NORMAL": na, "COLOR_0": ca },
+                "indices": ia,
+                "material": material,
+                "mode": 4
+            }]
+        }));
+        self.nodes
+            .push(json!({ "name": name, "mesh": self.meshes.len() - 1 }));
+        self.vertices += n;
+        self.triangles += mesh.triangles();
+    }
+
+    /// The `.glb` bytes: a 12-byte header, the JSON chunk, the BIN chunk.
+    fn finish(mut self) -> (Vec<u8>, GlbSummary) {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        // Only the materials some mesh uses, renumbered in their order.
+        let mut used: Vec<usize> = self
+            .meshes
+            .iter()
+            .filter_map(|m| m["primitives"][0]["material"].as_u64().map(|k| k as usize))
+            .collect();
+        used.sort_unstable();
+        used.dedup();
+        for m in &mut self.meshes {
+            let old = m["primitives"][0]["material"].as_u64().unwrap_or(0) as usize;
+            m["primitives"][0]["material"] = json!(used.binary_search(&old).unwrap_or(0));
+        }
+        let materials: Vec<Value> = used
+            .iter()
+            .map(|k| &MATERIALS[*k])
+            .map(|(name, colour, rough)| {
+                json!({
+                    "name": name,
+                    "pbrMetallicRoughness": {
+                        "baseColorFactor": colour, "metallicFactor": 0.0, "roughnessFactor": rough
+                    },
+                    "doubleSided": false
+                })
+            })
+            .collect();
+        let nodes = self.nodes.len();
+        let mut doc = json!({
+            "asset": { "version": "2.0", "generator": concat!("Sprawl ", env!("CARGO_PKG_VERSION")) },
+            "scene": 0,
+            "scenes": [{ "name": "city", "nodes": (0..nodes).collect::<Vec<_>>() }],
+            "nodes": self.nodes,
+            "meshes": self.meshes,
+            "materials": materials,
+            "accessors": self.accessors,
+            "bufferViews": self.views,
+            "buffers": [{ "byteLength": self.bin.len() }],
+        });
+        if nodes == 0 {
+            // An empty scene still validates: no meshes, no buffer.
+            let obj = doc.as_object_mut().expect("an object");
+            for key in ["meshes", "accessors", "bufferViews", "buffers", "materials"] {
+                obj.remove(key);
+            }
+            obj.insert("scenes".into(), json!([{ "name": "city" }]));
+            obj.remove("nodes");
+        }
+        let mut json_bytes = serde_json::to_vec(&doc).expect("glTF JSON serialises");
+        while !json_bytes.len().is_multiple_of(4) {
+            json_bytes.push(b' ');
+        }
+        let with_bin = nodes > 0;
+        let total = 12 + 8 + json_bytes.len() + if with_bin { 8 + self.bin.len() } else { 0 };
+        let mut out = Vec::with_capacity(total);
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(json_bytes.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&json_bytes);
+        if with_bin {
+            out.extend_from_slice(&(self.bin.len() as u32).to_le_bytes());
+            out.extend_from_slice(b"BIN\0");
+            out.extend_from_slice(&self.bin);
+        }
+        let summary = GlbSummary {
+            nodes,
+            vertices: self.vertices,
+            triangles: self.triangles,
+            bytes: out.len(),
+        };
+        (out, summary)
+    }
+}
+
+/// The water surface over the whole map at `water_level` metres, as the view draws it.
+fn water_surface(grid: &PatchGrid, water_level: f32) -> MeshData {
+    let y = world_height(water_level);
+    let (w, h) = (grid.width() as f32, grid.height() as f32);
+    MeshData {
+        positions: vec![[0.0, y, 0.0], [w, y, 0.0], [w, y, h], [0.0, y, h]],
+        normals: vec![[0.0, 1.0, 0.0]; 4],
+        colors: vec![[1.0, 1.0, 1.0, 1.0]; 4],
+        indices: vec![0, 2, 1, 0, 3, 2],
+    }
+}
+
+/// The city as `.glb` bytes (see the module docs), with what it holds.
+pub fn city_glb(
+    grid: &PatchGrid,
+    relief: f32,
+    water_level: f32,
+    max_density: u16,
+) -> (Vec<u8>, GlbSummary) {
+    let mut b = Builder::default();
+    b.add("terrain", &terrain_mesh(grid, relief, water_level, 1), 0);
+    b.add("water", &water_surface(grid, water_level), 1);
+    let (cw, ch) = grid.chunk_counts();
+    for cy in 0..ch {
+        for cx in 0..cw {
+            let parts = chunk_parts(grid, (cx, cy), max_density, water_level);
+            let kinds = [
+                ("roads_tertiary", &parts.roads[0], 2),
+                ("roads_primary", &parts.roads[1], 3),
+                ("buildings_residential", &parts.buildings[0], 4),
+                ("buildings_commercial", &parts.buildings[1], 5),
+            ];
+            for (kind, mesh, material) in kinds {
+                b.add(&format!("chunk_{cx}_{cy}_{kind}"), mesh, material);
+            }
+        }
+    }
+    b.finish()
+}
+
+/// Writes the city's `.glb` to `path` (a temporary file renamed into place).
+pub fn write_glb(
+    path: &Path,
+    grid: &PatchGrid,
+    relief: f32,
+    water_level: f32,
+    max_density: u16,
+) -> Result<GlbSummary, WriteError> {
+    let (bytes, summary) = city_glb(grid, relief, water_level, max_density);
+    write_atomic(path, &bytes)?;
+    Ok(summary)
+}
