@@ -21,6 +21,16 @@
 //! colours come from the one palette, as vertex colours over a white base
 //! (density shades the buildings). Meshes have positions, normals, vertex
 //! colours and 32-bit indices.
+//!
+//! # Buildings as features
+//!
+//! Every building vertex carries a feature id (`_FEATURE_ID_0`, through
+//! `EXT_mesh_features`) indexing one property table (`EXT_structural_metadata`)
+//! with a row per building: `land_use` (an enum), `storeys`, `height_m`,
+//! `density` and `built_tick`. Both extensions are listed in
+//! `extensionsUsed`, never `extensionsRequired`, so a viewer that knows
+//! neither still opens the file; one that knows them can pick, hide or
+//! animate each building.
 
 use std::path::Path;
 
@@ -28,9 +38,10 @@ use serde_json::{Value, json};
 
 use crate::io::atomic::{WriteError, write_atomic};
 use crate::scene::geometry::{
-    METRES_PER_PATCH, MeshData, VERTICAL_EXAGGERATION, chunk_parts, terrain_mesh, world_height,
+    METRES_PER_PATCH, MeshData, VERTICAL_EXAGGERATION, building_height, chunk_parts, terrain_mesh,
+    world_height,
 };
-use crate::sim::grid::PatchGrid;
+use crate::sim::grid::{LandUse, PatchGrid};
 
 /// The materials, in their index order.
 const MATERIALS: [(&str, [f32; 4], f32); 6] = [
@@ -55,6 +66,16 @@ pub struct GlbSummary {
     pub bytes: usize,
 }
 
+/// One building of the property table.
+#[derive(Clone, Copy, Debug)]
+struct Building {
+    land_use: u8,
+    storeys: u16,
+    height_m: f32,
+    density: u16,
+    built_tick: u32,
+}
+
 /// Builds the JSON and the binary buffer of a glTF scene, mesh by mesh.
 #[derive(Default)]
 struct Builder {
@@ -65,19 +86,26 @@ struct Builder {
     nodes: Vec<Value>,
     vertices: usize,
     triangles: usize,
+    /// The property table's rows, in feature-id order.
+    buildings: Vec<Building>,
+    /// Feature id of each plot id already in the table.
+    feature_of: std::collections::HashMap<u32, u32>,
 }
 
 impl Builder {
-    /// Appends `bytes` as a buffer view (4-byte aligned) and returns its index.
+    /// Appends `bytes` as a buffer view (8-byte aligned, as property tables
+    /// need) and returns its index; `target` 0 gives the view none.
     fn view(&mut self, bytes: &[u8], target: u32) -> usize {
-        while !self.bin.len().is_multiple_of(4) {
+        while !self.bin.len().is_multiple_of(8) {
             self.bin.push(0);
         }
         let offset = self.bin.len();
         self.bin.extend_from_slice(bytes);
-        self.views.push(json!({
-            "buffer": 0, "byteOffset": offset, "byteLength": bytes.len(), "target": target
-        }));
+        let mut view = json!({ "buffer": 0, "byteOffset": offset, "byteLength": bytes.len() });
+        if target != 0 {
+            view["target"] = json!(target);
+        }
+        self.views.push(view);
         self.views.len() - 1
     }
 
@@ -86,8 +114,16 @@ impl Builder {
         self.accessors.len() - 1
     }
 
-    /// Adds `mesh` (scene units) as a node named `name` with `material`.
-    fn add(&mut self, name: &str, mesh: &MeshData, material: usize) {
+    /// Adds `mesh` (scene units) as a node named `name` with `material`;
+    /// with `features`, each vertex's building (by plot id, looked up in
+    /// `table`) becomes its feature id.
+    fn add(
+        &mut self,
+        name: &str,
+        mesh: &MeshData,
+        material: usize,
+        features: Option<(&[u32], &dyn Fn(u32) -> Building)>,
+    ) {
         if mesh.is_empty() {
             return;
         }
@@ -143,19 +179,107 @@ impl Builder {
         let ia = self.accessor(json!({
             "bufferView": iv, "componentType": 5125, "count": mesh.indices.len(), "type": "SCALAR"
         }));
-        self.meshes.push(json!({
-            "name": name,
-            "primitives": [{
-                "attributes": { "POSITION": pa, "NORMAL": na, "COLOR_0": ca },
-                "indices": ia,
-                "material": material,
-                "mode": 4
-            }]
-        }));
+        let mut primitive = json!({
+            "attributes": { "POSITION": pa, "NORMAL": na, "COLOR_0": ca },
+            "indices": ia,
+            "material": material,
+            "mode": 4
+        });
+        if let Some((plots, table)) = features {
+            let mut ids: Vec<f32> = Vec::with_capacity(plots.len());
+            let mut distinct = std::collections::BTreeSet::new();
+            for &plot in plots {
+                let id = match self.feature_of.get(&plot) {
+                    Some(id) => *id,
+                    None => {
+                        let id = self.buildings.len() as u32;
+                        self.buildings.push(table(plot));
+                        self.feature_of.insert(plot, id);
+                        id
+                    }
+                };
+                distinct.insert(id);
+                ids.push(id as f32);
+            }
+            let bytes: Vec<u8> = ids.iter().flat_map(|f| f.to_le_bytes()).collect();
+            let fv = self.view(&bytes, 34962);
+            let fa = self.accessor(json!({
+                "bufferView": fv, "componentType": 5126, "count": ids.len(), "type": "SCALAR"
+            }));
+            primitive["attributes"]["_FEATURE_ID_0"] = json!(fa);
+            primitive["extensions"] = json!({
+                "EXT_mesh_features": {
+                    "featureIds": [{
+                        "featureCount": distinct.len(), "attribute": 0, "propertyTable": 0,
+                        "label": "building"
+                    }]
+                }
+            });
+        }
+        self.meshes
+            .push(json!({ "name": name, "primitives": [primitive] }));
         self.nodes
             .push(json!({ "name": name, "mesh": self.meshes.len() - 1 }));
         self.vertices += n;
         self.triangles += mesh.triangles();
+    }
+
+    /// The `EXT_structural_metadata` of the buildings: the schema (a class
+    /// `building` and the enum `landUse`) and one property table with a row
+    /// per feature id; `None` without buildings.
+    fn property_table(&mut self) -> Option<Value> {
+        if self.buildings.is_empty() {
+            return None;
+        }
+        let rows = self.buildings.clone();
+        let column =
+            |f: &dyn Fn(&Building) -> Vec<u8>| -> Vec<u8> { rows.iter().flat_map(f).collect() };
+        let land_use = self.view(&column(&|b| vec![b.land_use]), 0);
+        let storeys = self.view(&column(&|b| b.storeys.to_le_bytes().to_vec()), 0);
+        let height = self.view(&column(&|b| b.height_m.to_le_bytes().to_vec()), 0);
+        let density = self.view(&column(&|b| b.density.to_le_bytes().to_vec()), 0);
+        let built = self.view(&column(&|b| b.built_tick.to_le_bytes().to_vec()), 0);
+        Some(json!({
+            "schema": {
+                "id": "sprawl_city",
+                "enums": {
+                    "landUse": {
+                        "valueType": "UINT8",
+                        "values": [
+                            { "name": "residential", "value": LandUse::Residential as u8 },
+                            { "name": "commercial", "value": LandUse::Commercial as u8 }
+                        ]
+                    }
+                },
+                "classes": {
+                    "building": {
+                        "description": "A building of the grown city, one plot.",
+                        "properties": {
+                            "land_use": { "type": "ENUM", "enumType": "landUse", "required": true },
+                            "storeys": { "type": "SCALAR", "componentType": "UINT16", "required": true },
+                            "height_m": { "type": "SCALAR", "componentType": "FLOAT32", "required": true },
+                            "density": { "type": "SCALAR", "componentType": "UINT16", "required": true },
+                            "built_tick": {
+                                "type": "SCALAR", "componentType": "UINT32", "required": true,
+                                "description": "The tick the building was last built or raised."
+                            }
+                        }
+                    }
+                }
+            },
+            "propertyTables": [{
+                "name": "buildings",
+                "class": "building",
+                "count": rows.len(),
+                "properties": {
+                    "land_use": { "values": land_use },
+                    "storeys": { "values": storeys },
+                    "height_m": { "values": height },
+                    "density": { "values": density },
+                    "built_tick": { "values": built }
+                }
+            }]
+        }))
     }
 
     /// The `.glb` bytes: a 12-byte header, the JSON chunk, the BIN chunk.
@@ -189,6 +313,7 @@ impl Builder {
             })
             .collect();
         let nodes = self.nodes.len();
+        let metadata = self.property_table();
         let mut doc = json!({
             "asset": { "version": "2.0", "generator": concat!("Sprawl ", env!("CARGO_PKG_VERSION")) },
             "scene": 0,
@@ -200,6 +325,12 @@ impl Builder {
             "bufferViews": self.views,
             "buffers": [{ "byteLength": self.bin.len() }],
         });
+        if let Some(metadata) = metadata {
+            // Listed as used, never required, so every viewer opens the file.
+            doc["extensionsUsed"] = json!(["EXT_mesh_features", "EXT_structural_metadata"]);
+            doc["extensions"] = json!({ "EXT_structural_metadata": metadata });
+            doc["buffers"][0]["byteLength"] = json!(self.bin.len());
+        }
         if nodes == 0 {
             // An empty scene still validates: no meshes, no buffer.
             let obj = doc.as_object_mut().expect("an object");
@@ -249,6 +380,24 @@ fn water_surface(grid: &PatchGrid, water_level: f32) -> MeshData {
     }
 }
 
+/// The property-table row of the building on plot `plot_id`.
+fn building_of(grid: &PatchGrid, plot_id: u32) -> Building {
+    let plot = grid.plots[plot_id as usize - 1];
+    let (mut density, mut built) = (0u16, 0u32);
+    for q in plot.patches() {
+        let i = grid.index(q);
+        density = density.max(grid.density[i]);
+        built = built.max(grid.tick_built[i]);
+    }
+    Building {
+        land_use: plot.land_use as u8,
+        storeys: density,
+        height_m: building_height(density) / VERTICAL_EXAGGERATION * METRES_PER_PATCH,
+        density,
+        built_tick: built,
+    }
+}
+
 /// The city as `.glb` bytes (see the module docs), with what it holds.
 pub fn city_glb(
     grid: &PatchGrid,
@@ -257,20 +406,37 @@ pub fn city_glb(
     max_density: u16,
 ) -> (Vec<u8>, GlbSummary) {
     let mut b = Builder::default();
-    b.add("terrain", &terrain_mesh(grid, relief, water_level, 1), 0);
-    b.add("water", &water_surface(grid, water_level), 1);
+    b.add(
+        "terrain",
+        &terrain_mesh(grid, relief, water_level, 1),
+        0,
+        None,
+    );
+    b.add("water", &water_surface(grid, water_level), 1, None);
+    let table = |plot_id: u32| building_of(grid, plot_id);
     let (cw, ch) = grid.chunk_counts();
     for cy in 0..ch {
         for cx in 0..cw {
             let parts = chunk_parts(grid, (cx, cy), max_density, water_level);
-            let kinds = [
-                ("roads_tertiary", &parts.roads[0], 2),
-                ("roads_primary", &parts.roads[1], 3),
-                ("buildings_residential", &parts.buildings[0], 4),
-                ("buildings_commercial", &parts.buildings[1], 5),
-            ];
-            for (kind, mesh, material) in kinds {
-                b.add(&format!("chunk_{cx}_{cy}_{kind}"), mesh, material);
+            b.add(
+                &format!("chunk_{cx}_{cy}_roads_tertiary"),
+                &parts.roads[0],
+                2,
+                None,
+            );
+            b.add(
+                &format!("chunk_{cx}_{cy}_roads_primary"),
+                &parts.roads[1],
+                3,
+                None,
+            );
+            for (k, kind) in ["residential", "commercial"].iter().enumerate() {
+                b.add(
+                    &format!("chunk_{cx}_{cy}_buildings_{kind}"),
+                    &parts.buildings[k],
+                    4 + k,
+                    Some((&parts.building_plots[k], &table)),
+                );
             }
         }
     }

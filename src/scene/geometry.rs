@@ -231,6 +231,8 @@ pub struct ChunkParts {
     pub roads: [MeshData; 2],
     /// Building blocks: residential, then commercial.
     pub buildings: [MeshData; 2],
+    /// For each vertex of `buildings`, the plot id of the building it belongs to.
+    pub building_plots: [Vec<u32>; 2],
 }
 
 /// The geometry of [`chunk_mesh`], split by material ([`ChunkParts`]).
@@ -274,6 +276,8 @@ pub fn chunk_parts(
                     plot.size,
                     max_density,
                 );
+                let added = parts.buildings[k].positions.len() - parts.building_plots[k].len();
+                parts.building_plots[k].extend(std::iter::repeat_n(grid.plot_id[i], added));
             }
         }
     }

@@ -5,6 +5,7 @@ use std::process::Command;
 
 use bevy::math::IVec2;
 use geojson::{GeoJson, Value as Geometry};
+use serde_json::Value;
 use sprawl::io::geojson::{Placement, city_geojson, water_polygons};
 use sprawl::sim::grid::{LandUse, PatchGrid};
 use sprawl::sim::streets::StreetGraph;
@@ -386,4 +387,107 @@ fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
     let path = dir.join("bare.glb");
     std::fs::write(&path, &bytes).unwrap();
     assert!(validate(&path).contains("0 errors, 0 warnings"));
+}
+
+/// The BIN chunk of a `.glb`.
+fn glb_bin(bytes: &[u8]) -> &[u8] {
+    let n = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let at = 20 + n;
+    let len = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    assert_eq!(&bytes[at + 4..at + 8], b"BIN\0");
+    &bytes[at + 8..at + 8 + len]
+}
+
+#[test]
+fn every_building_in_the_glb_is_a_feature_with_its_properties() {
+    let city = crate::common::small_city();
+    let grid = &city.grid;
+    let (bytes, _) = sprawl::io::gltf::city_glb(grid, 40.0, 10.0, 24);
+    // An importer reads it (the gltf crate checks the core structure).
+    let parsed = gltf::Gltf::from_slice(&bytes).expect("the gltf crate reads the file");
+    assert!(parsed.document.meshes().count() > 2);
+    let doc = glb_json(&bytes);
+    let bin = glb_bin(&bytes);
+    let used: Vec<&str> = doc["extensionsUsed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_str().unwrap())
+        .collect();
+    assert_eq!(used, ["EXT_mesh_features", "EXT_structural_metadata"]);
+    assert!(doc.get("extensionsRequired").is_none(), "never required");
+    let table = &doc["extensions"]["EXT_structural_metadata"]["propertyTables"][0];
+    let count = table["count"].as_u64().unwrap() as usize;
+    let plots = grid
+        .plots
+        .iter()
+        .filter(|p| p.land_use != LandUse::Empty)
+        .count();
+    assert_eq!(count, plots, "one row per standing building");
+    let view = |k: &Value| -> &[u8] {
+        let v = &doc["bufferViews"][k.as_u64().unwrap() as usize];
+        let (o, l) = (
+            v["byteOffset"].as_u64().unwrap() as usize,
+            v["byteLength"].as_u64().unwrap() as usize,
+        );
+        &bin[o..o + l]
+    };
+    let column = |name: &str| view(&table["properties"][name]["values"]);
+    let (uses, storeys) = (column("land_use"), column("storeys"));
+    assert_eq!(uses.len(), count);
+    assert_eq!(storeys.len(), 2 * count);
+    let accessor_floats = |a: u64| -> Vec<f32> {
+        let acc = &doc["accessors"][a as usize];
+        view(&acc["bufferView"])
+            .chunks(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    };
+    let accessor_vec3 = |a: u64| -> Vec<[f32; 3]> {
+        accessor_floats(a)
+            .chunks(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect()
+    };
+    let mut seen = std::collections::BTreeSet::new();
+    let mut checked = 0;
+    for mesh in doc["meshes"].as_array().unwrap() {
+        let prim = &mesh["primitives"][0];
+        let Some(fid) = prim["attributes"]["_FEATURE_ID_0"].as_u64() else {
+            continue;
+        };
+        let ids = accessor_floats(fid);
+        let positions = accessor_vec3(prim["attributes"]["POSITION"].as_u64().unwrap());
+        assert_eq!(ids.len(), positions.len(), "a feature id per vertex");
+        // Each feature's vertices stand on one plot of the world, whose use
+        // and density the table gives.
+        let mut bounds: std::collections::BTreeMap<u32, ([f32; 2], [f32; 2])> = Default::default();
+        for (id, p) in ids.iter().zip(&positions) {
+            let e = bounds
+                .entry(*id as u32)
+                .or_insert(([f32::MAX; 2], [f32::MIN; 2]));
+            e.0 = [e.0[0].min(p[0]), e.0[1].min(p[2])];
+            e.1 = [e.1[0].max(p[0]), e.1[1].max(p[2])];
+        }
+        for (id, (lo, hi)) in bounds {
+            seen.insert(id);
+            let centre = IVec2::new(
+                ((lo[0] + hi[0]) / 20.0) as i32,
+                ((lo[1] + hi[1]) / 20.0) as i32,
+            );
+            let i = grid.index(centre);
+            let plot = grid.plot_at(i).expect("a building stands there");
+            let density = plot
+                .patches()
+                .map(|q| grid.density[grid.index(q)])
+                .max()
+                .unwrap();
+            assert_eq!(uses[id as usize], plot.land_use as u8);
+            let s = u16::from_le_bytes([storeys[2 * id as usize], storeys[2 * id as usize + 1]]);
+            assert_eq!(s, density);
+            checked += 1;
+        }
+    }
+    assert_eq!(seen.len(), count, "every row is some building's");
+    println!("{checked} buildings checked against the world");
 }
