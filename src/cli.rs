@@ -76,7 +76,7 @@ pub struct ExportArgs {
     #[arg(long, value_name = "S", requires = "level")]
     pub seed: Option<u64>,
     /// Write a GeoJSON FeatureCollection (RFC 7946) here: buildings, streets, water.
-    #[arg(long, value_name = "FILE", required_unless_present = "gltf")]
+    #[arg(long, value_name = "FILE", required_unless_present_any = ["gltf", "map"])]
     pub geojson: Option<PathBuf>,
     /// Write a glTF 2.0 binary (.glb) here: terrain, water, roads and buildings in metres, Y up.
     #[arg(long, value_name = "FILE")]
@@ -88,6 +88,57 @@ pub struct ExportArgs {
     /// longitude and latitude (not standard GeoJSON).
     #[arg(long)]
     pub local_metres: bool,
+    /// Write a top-down map PNG here.
+    #[arg(long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
+    /// Pixels a patch in the map: 1/16 to 16, as a number or a fraction such as 1/4.
+    #[arg(long, value_name = "K", default_value = "2", value_parser = parse_scale, requires = "map")]
+    pub scale: f32,
+    /// What colours the map: land use (the paper's palette) or a data layer.
+    #[arg(long, value_name = "C", default_value = "landuse", requires = "map")]
+    pub map_colour: MapColour,
+}
+
+/// Colourings of `sprawl export --map`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MapColour {
+    /// Land use in the paper's palette, hills shaded.
+    Landuse,
+    /// Land value.
+    Value,
+    /// Distance to the nearest road.
+    RoadDistance,
+    /// Building density.
+    Density,
+    /// Elevation.
+    Elevation,
+    /// Painted zones and honey.
+    Zones,
+}
+
+fn parse_scale(text: &str) -> Result<f32, String> {
+    let bad = || {
+        format!(
+            "--scale {text} is out of range (1/16 to 16 pixels a patch, as a number or a fraction such as 1/4)"
+        )
+    };
+    let value = match text.split_once('/') {
+        Some((a, b)) => {
+            let (a, b) = (
+                a.trim().parse::<f32>().map_err(|_| bad())?,
+                b.trim().parse::<f32>().map_err(|_| bad())?,
+            );
+            if b == 0.0 {
+                return Err(bad());
+            }
+            a / b
+        }
+        None => text.trim().parse::<f32>().map_err(|_| bad())?,
+    };
+    if !(1.0 / 16.0..=16.0).contains(&value) {
+        return Err(bad());
+    }
+    Ok(value)
 }
 
 fn parse_origin(text: &str) -> Result<(f64, f64), String> {
@@ -487,6 +538,10 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
         )?;
         eprintln!("export: wrote {}", path.display());
     }
+    if let Some(path) = &args.map {
+        write_export_map(world, path, args.scale, args.map_colour)?;
+        eprintln!("export: wrote {}", path.display());
+    }
     if let Some(path) = &args.gltf {
         let layout = world.resource::<CityLayout>();
         let max_density = world.resource::<SimParams>().max_density;
@@ -501,6 +556,54 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
             summary.bytes as f64 / (1024.0 * 1024.0)
         );
     }
+    Ok(())
+}
+
+/// Writes `sprawl export --map`: the map at `scale` pixels a patch, coloured by `colour`.
+fn write_export_map(
+    world: &bevy::prelude::World,
+    path: &Path,
+    scale: f32,
+    colour: MapColour,
+) -> Result<(), CliError> {
+    use crate::scene::geometry::{Overlay, overlay_colour};
+    let grid = world.resource::<PatchGrid>();
+    let layout = world.resource::<CityLayout>();
+    let params = world.resource::<SimParams>();
+    let side = (grid.width().max(grid.height()) as f32 * scale).ceil() as u32;
+    if side > crate::io::map::MAX_MAP_SIDE {
+        return Err(CliError::Unsupported(format!(
+            "--map at --scale {scale} would be {side} pixels a side (at most {}); lower --scale",
+            crate::io::map::MAX_MAP_SIDE
+        )));
+    }
+    let overlay = match colour {
+        MapColour::Landuse => Overlay::None,
+        MapColour::Value => Overlay::LandValue,
+        MapColour::RoadDistance => Overlay::RoadDistance,
+        MapColour::Density => Overlay::Density,
+        MapColour::Elevation => Overlay::Elevation,
+        MapColour::Zones => Overlay::Zones,
+    };
+    let stats = world.resource::<CityStats>();
+    let ctx = crate::sim::value::ValueContext {
+        grid,
+        params,
+        layout,
+        city_elevation: stats.mean_built_elevation(layout.seed_elevation),
+    };
+    let img = crate::io::map::render_scaled(grid, scale, |i| {
+        overlay_colour(&ctx, overlay, i).unwrap_or_else(|| {
+            crate::scene::palette::patch_colour(
+                grid,
+                i,
+                layout.relief,
+                layout.water_level,
+                params.max_density,
+            )
+        })
+    });
+    crate::io::atomic::write_atomic(path, &crate::io::map::encode_png(&img))?;
     Ok(())
 }
 

@@ -156,3 +156,44 @@ pub fn render_street_graph(
     }
     img
 }
+
+/// Most pixels a side of an exported map may have.
+pub const MAX_MAP_SIDE: u32 = 16_384;
+
+/// Renders the map at `scale` pixels a patch (1/16 to 16; below 1 each
+/// pixel averages the patches it covers, above 1 each patch fills its
+/// pixels), colouring patch `i` by `colour(i)`.
+pub fn render_scaled(grid: &PatchGrid, scale: f32, colour: impl Fn(usize) -> [u8; 3]) -> RgbImage {
+    let (w, h) = (grid.width(), grid.height());
+    let (pw, ph) = (
+        ((w as f32 * scale).ceil() as u32).max(1),
+        ((h as f32 * scale).ceil() as u32).max(1),
+    );
+    let mut img = RgbImage::new(pw, ph);
+    for py in 0..ph {
+        for px in 0..pw {
+            let (x0, y0) = ((px as f32 / scale) as u32, (py as f32 / scale) as u32);
+            let (x1, y1) = (
+                (((px + 1) as f32 / scale).ceil() as u32).clamp(x0 + 1, w),
+                (((py + 1) as f32 / scale).ceil() as u32).clamp(y0 + 1, h),
+            );
+            let (mut sum, mut n) = ([0u32; 3], 0u32);
+            for y in y0.min(h - 1)..y1 {
+                for x in x0.min(w - 1)..x1 {
+                    let c = colour(grid.index(bevy::math::IVec2::new(x as i32, y as i32)));
+                    for k in 0..3 {
+                        sum[k] += c[k] as u32;
+                    }
+                    n += 1;
+                }
+            }
+            let n = n.max(1);
+            img.put_pixel(
+                px,
+                py,
+                Rgb([(sum[0] / n) as u8, (sum[1] / n) as u8, (sum[2] / n) as u8]),
+            );
+        }
+    }
+    img
+}

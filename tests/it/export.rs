@@ -237,6 +237,48 @@ fn export_writes_from_the_command_line_and_refuses_bad_input_in_one_line() {
     );
     assert!(String::from_utf8_lossy(&ok.stderr).contains("triangles"));
     assert!(validate(&glb).contains("0 errors, 0 warnings"));
+    // Maps at a quarter and at 16 pixels a patch, by land use and by density.
+    for (scale, colour, side) in [("1/4", "landuse", 16), ("16", "density", 1024)] {
+        let png = dir.join(format!("map-{colour}.png"));
+        let r = run(&[
+            "--level",
+            l,
+            "--ticks",
+            "100",
+            "--map",
+            png.to_str().unwrap(),
+            "--scale",
+            scale,
+            "--map-colour",
+            colour,
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let img = image::open(&png).unwrap();
+        assert_eq!((img.width(), img.height()), (side, side));
+    }
+    // A side above 16 384 pixels is refused before anything is drawn.
+    let big = dir.join("big.ron");
+    std::fs::write(
+        &big,
+        "(size: (1100, 1100), city_seeds: [(550, 550)], terrain: Generated((water_level: 0.1)))",
+    )
+    .unwrap();
+    let r = run(&[
+        "--level",
+        big.to_str().unwrap(),
+        "--ticks",
+        "0",
+        "--map",
+        dir.join("big.png").to_str().unwrap(),
+        "--scale",
+        "16",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("17600 pixels a side"),
+        "{err}"
+    );
+    assert!(!dir.join("big.png").exists());
     for (args, needle) in [
         (
             vec![
@@ -265,6 +307,12 @@ fn export_writes_from_the_command_line_and_refuses_bad_input_in_one_line() {
         (
             vec!["--load", "/nonexistent.ron", "--geojson", "x.geojson"],
             "nonexistent.ron",
+        ),
+        (
+            vec![
+                "--level", l, "--ticks", "10", "--map", "x.png", "--scale", "32",
+            ],
+            "1/16 to 16",
         ),
     ] {
         let r = run(&args);
