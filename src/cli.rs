@@ -88,6 +88,14 @@ pub struct ExportArgs {
     /// longitude and latitude (not standard GeoJSON).
     #[arg(long)]
     pub local_metres: bool,
+    /// Export only this part of the map: X0,Y0,X1,Y1 in patches (X1 and Y1
+    /// excluded), in the whole map's frame.
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = parse_region)]
+    pub region: Option<(i32, i32, i32, i32)>,
+    /// With --gltf: one .glb per 32x32-patch chunk (FILE_X_Y.glb) and an
+    /// index (FILE_index.json) instead of one file.
+    #[arg(long, requires = "gltf")]
+    pub per_chunk: bool,
     /// Write a top-down map PNG here.
     #[arg(long, value_name = "FILE")]
     pub map: Option<PathBuf>,
@@ -114,6 +122,20 @@ pub enum MapColour {
     Elevation,
     /// Painted zones and honey.
     Zones,
+}
+
+fn parse_region(text: &str) -> Result<(i32, i32, i32, i32), String> {
+    let bad =
+        || format!("expected X0,Y0,X1,Y1 in whole patches with X0 < X1 and Y0 < Y1, got `{text}`");
+    let v: Vec<i32> = text
+        .split(',')
+        .map(|p| p.trim().parse::<i32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad())?;
+    match v[..] {
+        [x0, y0, x1, y1] if x0 < x1 && y0 < y1 => Ok((x0, y0, x1, y1)),
+        _ => Err(bad()),
+    }
 }
 
 fn parse_scale(text: &str) -> Result<f32, String> {
@@ -525,16 +547,32 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
     crate::sim::streets::refresh(app.world_mut());
     let world = app.world();
     let grid = world.resource::<crate::sim::grid::PatchGrid>();
+    let (w, h) = (grid.width() as i32, grid.height() as i32);
+    let rect = match args.region {
+        None => crate::io::gltf::whole_map(grid),
+        Some((x0, y0, x1, y1)) => {
+            if x0 < 0 || y0 < 0 || x1 > w || y1 > h {
+                return Err(CliError::Unsupported(format!(
+                    "--region {x0},{y0},{x1},{y1} is off the {w}x{h} map (expected 0 <= X0 < X1 <= {w} and 0 <= Y0 < Y1 <= {h})"
+                )));
+            }
+            (
+                bevy::math::IVec2::new(x0, y0),
+                bevy::math::IVec2::new(x1, y1),
+            )
+        }
+    };
     if let Some(path) = &args.geojson {
         let place = crate::io::geojson::Placement {
             origin: args.origin,
             local_metres: args.local_metres,
         };
-        crate::io::geojson::write_geojson(
+        crate::io::geojson::write_rect_geojson(
             path,
             grid,
             world.resource::<crate::sim::streets::StreetGraph>(),
             &place,
+            rect,
         )?;
         eprintln!("export: wrote {}", path.display());
     }
@@ -545,16 +583,68 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
     if let Some(path) = &args.gltf {
         let layout = world.resource::<CityLayout>();
         let max_density = world.resource::<SimParams>().max_density;
-        let summary =
-            crate::io::gltf::write_glb(path, grid, layout.relief, layout.water_level, max_density)?;
-        eprintln!(
-            "export: wrote {} ({} nodes, {} vertices, {} triangles, {:.1} MiB)",
-            path.display(),
-            summary.nodes,
-            summary.vertices,
-            summary.triangles,
-            summary.bytes as f64 / (1024.0 * 1024.0)
-        );
+        if args.per_chunk {
+            let files = crate::io::gltf::chunk_glbs(
+                grid,
+                rect,
+                layout.relief,
+                layout.water_level,
+                max_density,
+                |k, n| {
+                    if k == n || k % 16 == 1 {
+                        eprintln!("export: chunk {k} of {n}");
+                    }
+                },
+            );
+            let stem = path.with_extension("");
+            let stem_name = stem
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let mut index = Vec::new();
+            for f in &files {
+                let name = format!("{stem_name}_{}_{}.glb", f.chunk.0, f.chunk.1);
+                crate::io::atomic::write_atomic(&stem.with_file_name(&name), &f.bytes)?;
+                let m = crate::sim::units::METRES_PER_PATCH;
+                index.push(serde_json::json!({
+                    "file": name,
+                    "chunk": [f.chunk.0, f.chunk.1],
+                    "patches": { "min": [f.rect.0.x, f.rect.0.y], "max": [f.rect.1.x, f.rect.1.y] },
+                    "metres": { "min_x": f.rect.0.x as f32 * m, "min_z": f.rect.0.y as f32 * m,
+                                "max_x": f.rect.1.x as f32 * m, "max_z": f.rect.1.y as f32 * m },
+                    "triangles": f.summary.triangles,
+                }));
+            }
+            let index_path = stem.with_file_name(format!("{stem_name}_index.json"));
+            let text = serde_json::to_string_pretty(&serde_json::json!({
+                "format": "sprawl-chunks", "units": "metres, Y up, x east, z south",
+                "chunks": index
+            }))
+            .expect("the index serialises");
+            crate::io::atomic::write_atomic(&index_path, text.as_bytes())?;
+            eprintln!(
+                "export: wrote {} chunk files and {}",
+                files.len(),
+                index_path.display()
+            );
+        } else {
+            let summary = crate::io::gltf::write_rect_glb(
+                path,
+                grid,
+                rect,
+                layout.relief,
+                layout.water_level,
+                max_density,
+            )?;
+            eprintln!(
+                "export: wrote {} ({} nodes, {} vertices, {} triangles, {:.1} MiB)",
+                path.display(),
+                summary.nodes,
+                summary.vertices,
+                summary.triangles,
+                summary.bytes as f64 / (1024.0 * 1024.0)
+            );
+        }
     }
     Ok(())
 }

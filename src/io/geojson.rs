@@ -131,8 +131,30 @@ pub fn road_width_m(class: RoadClass) -> f64 {
 
 /// The city as a GeoJSON FeatureCollection.
 pub fn city_geojson(grid: &PatchGrid, graph: &StreetGraph, place: &Placement) -> Value {
+    let whole = (
+        IVec2::ZERO,
+        IVec2::new(grid.width() as i32, grid.height() as i32),
+    );
+    rect_geojson(grid, graph, place, whole)
+}
+
+/// The part of the city from `lo` to `hi` (patches, exclusive) as GeoJSON:
+/// the buildings whose plot's lowest corner lies there, the streets with a
+/// point there, and the water there (outlined at the region's edge), in the
+/// whole map's frame.
+pub fn rect_geojson(
+    grid: &PatchGrid,
+    graph: &StreetGraph,
+    place: &Placement,
+    (lo_r, hi_r): (IVec2, IVec2),
+) -> Value {
+    let inside = |p: IVec2| p.x >= lo_r.x && p.y >= lo_r.y && p.x < hi_r.x && p.y < hi_r.y;
     let mut features = Vec::new();
-    for plot in grid.plots.iter().filter(|p| p.land_use != LandUse::Empty) {
+    for plot in grid
+        .plots
+        .iter()
+        .filter(|p| p.land_use != LandUse::Empty && inside(p.min))
+    {
         let (lo, hi) = (plot.min, plot.min + plot.size);
         let mut density = 0u16;
         let mut built = 0u32;
@@ -169,6 +191,13 @@ pub fn city_geojson(grid: &PatchGrid, graph: &StreetGraph, place: &Placement) ->
         }));
     }
     for edge in graph.edges_in_order() {
+        if !edge
+            .points
+            .iter()
+            .any(|m| inside((*m / METRES_PER_PATCH).floor().as_ivec2()))
+        {
+            continue;
+        }
         let line: Vec<[f64; 2]> = edge
             .points
             .iter()
@@ -188,7 +217,7 @@ pub fn city_geojson(grid: &PatchGrid, graph: &StreetGraph, place: &Placement) ->
             }
         }));
     }
-    for (outer, holes, area) in water_polygons(grid) {
+    for (outer, holes, area) in water_polygons_in(grid, (lo_r, hi_r)) {
         let ring = |r: &[IVec2], ccw: bool| {
             wound(
                 r.iter()
@@ -227,22 +256,49 @@ pub fn write_geojson(
     write_atomic(path, text.as_bytes())
 }
 
+/// Writes the part `rect` of the city's GeoJSON to `path` (see [`rect_geojson`]).
+pub fn write_rect_geojson(
+    path: &Path,
+    grid: &PatchGrid,
+    graph: &StreetGraph,
+    place: &Placement,
+    rect: (IVec2, IVec2),
+) -> Result<(), WriteError> {
+    let mut text =
+        serde_json::to_string(&rect_geojson(grid, graph, place, rect)).expect("GeoJSON serialises");
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}
+
 /// The water of the map as polygons: per 4-connected body of water, its
 /// outline and its islands' outlines (holes), as rings of patch corners
 /// (the model's coordinates, rows growing south), and its area in m².
 /// Straight runs keep only their end corners.
 pub fn water_polygons(grid: &PatchGrid) -> Vec<(Vec<IVec2>, Vec<Vec<IVec2>>, f64)> {
-    let water = |p: IVec2| grid.try_index(p).is_some_and(|i| grid.water[i]);
+    let whole = (
+        IVec2::ZERO,
+        IVec2::new(grid.width() as i32, grid.height() as i32),
+    );
+    water_polygons_in(grid, whole)
+}
+
+/// [`water_polygons`] of the patches from `lo` to `hi` (exclusive) only.
+pub fn water_polygons_in(
+    grid: &PatchGrid,
+    (lo, hi): (IVec2, IVec2),
+) -> Vec<(Vec<IVec2>, Vec<Vec<IVec2>>, f64)> {
+    let inside = |p: IVec2| p.x >= lo.x && p.y >= lo.y && p.x < hi.x && p.y < hi.y;
+    let water = |p: IVec2| inside(p) && grid.try_index(p).is_some_and(|i| grid.water[i]);
     // Directed boundary edges with water on their right in the model's
     // frame (rows growing south), which is water on the left once north is
     // up: from corner a to corner b, keyed by their start.
     let mut next: BTreeMap<(i32, i32), Vec<(i32, i32)>> = BTreeMap::new();
     let mut edges = 0usize;
     for i in 0..grid.len() {
-        if !grid.water[i] {
+        let p = grid.position(i);
+        if !water(p) {
             continue;
         }
-        let p = grid.position(i);
         let (x, y) = (p.x, p.y);
         // Corners: (x, y) top-left .. (x+1, y+1) bottom-right (y south).
         let sides = [

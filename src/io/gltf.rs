@@ -37,11 +37,13 @@ use std::path::Path;
 use serde_json::{Value, json};
 
 use crate::io::atomic::{WriteError, write_atomic};
+use bevy::math::IVec2;
+
 use crate::scene::geometry::{
-    METRES_PER_PATCH, MeshData, VERTICAL_EXAGGERATION, building_height, chunk_parts, terrain_mesh,
-    world_height,
+    METRES_PER_PATCH, MeshData, VERTICAL_EXAGGERATION, building_height, rect_parts,
+    terrain_mesh_rect, world_height,
 };
-use crate::sim::grid::{LandUse, PatchGrid};
+use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
 
 /// The materials, in their index order.
 const MATERIALS: [(&str, [f32; 4], f32); 6] = [
@@ -368,12 +370,13 @@ impl Builder {
     }
 }
 
-/// The water surface over the whole map at `water_level` metres, as the view draws it.
-fn water_surface(grid: &PatchGrid, water_level: f32) -> MeshData {
+/// The water surface over the patches from `lo` to `hi` at `water_level`
+/// metres, as the view draws it over the whole map.
+fn water_surface(lo: IVec2, hi: IVec2, water_level: f32) -> MeshData {
     let y = world_height(water_level);
-    let (w, h) = (grid.width() as f32, grid.height() as f32);
+    let (x0, z0, x1, z1) = (lo.x as f32, lo.y as f32, hi.x as f32, hi.y as f32);
     MeshData {
-        positions: vec![[0.0, y, 0.0], [w, y, 0.0], [w, y, h], [0.0, y, h]],
+        positions: vec![[x0, y, z0], [x1, y, z0], [x1, y, z1], [x0, y, z1]],
         normals: vec![[0.0, 1.0, 0.0]; 4],
         colors: vec![[1.0, 1.0, 1.0, 1.0]; 4],
         indices: vec![0, 2, 1, 0, 3, 2],
@@ -398,6 +401,18 @@ fn building_of(grid: &PatchGrid, plot_id: u32) -> Building {
     }
 }
 
+/// The part of the map from `lo` to `hi` (patches, exclusive): the whole
+/// map, a `--region`, or one chunk of `--per-chunk`.
+pub type Rect = (IVec2, IVec2);
+
+/// The whole map as a [`Rect`].
+pub fn whole_map(grid: &PatchGrid) -> Rect {
+    (
+        IVec2::ZERO,
+        IVec2::new(grid.width() as i32, grid.height() as i32),
+    )
+}
+
 /// The city as `.glb` bytes (see the module docs), with what it holds.
 pub fn city_glb(
     grid: &PatchGrid,
@@ -405,19 +420,39 @@ pub fn city_glb(
     water_level: f32,
     max_density: u16,
 ) -> (Vec<u8>, GlbSummary) {
+    rect_glb(grid, whole_map(grid), relief, water_level, max_density)
+}
+
+/// The part `rect` of the city as `.glb` bytes: its terrain and water, the
+/// roads on it and the buildings whose plot's lowest corner lies on it, in
+/// the whole map's frame (so the pieces of a map fit together as they lie).
+pub fn rect_glb(
+    grid: &PatchGrid,
+    rect: Rect,
+    relief: f32,
+    water_level: f32,
+    max_density: u16,
+) -> (Vec<u8>, GlbSummary) {
+    let (lo, hi) = rect;
     let mut b = Builder::default();
     b.add(
         "terrain",
-        &terrain_mesh(grid, relief, water_level, 1),
+        &terrain_mesh_rect(grid, lo, hi, relief, water_level, 1),
         0,
         None,
     );
-    b.add("water", &water_surface(grid, water_level), 1, None);
+    b.add("water", &water_surface(lo, hi, water_level), 1, None);
     let table = |plot_id: u32| building_of(grid, plot_id);
     let (cw, ch) = grid.chunk_counts();
-    for cy in 0..ch {
-        for cx in 0..cw {
-            let parts = chunk_parts(grid, (cx, cy), max_density, water_level);
+    let side = CHUNK_SIDE as i32;
+    for cy in 0..ch as i32 {
+        for cx in 0..cw as i32 {
+            let c_lo = IVec2::new(cx * side, cy * side).max(lo);
+            let c_hi = (IVec2::new(cx * side, cy * side) + side).min(hi);
+            if c_lo.x >= c_hi.x || c_lo.y >= c_hi.y {
+                continue;
+            }
+            let parts = rect_parts(grid, c_lo, c_hi, max_density, water_level);
             b.add(
                 &format!("chunk_{cx}_{cy}_roads_tertiary"),
                 &parts.roads[0],
@@ -443,6 +478,55 @@ pub fn city_glb(
     b.finish()
 }
 
+/// One file of a `--per-chunk` export.
+#[derive(Clone, Debug)]
+pub struct ChunkFile {
+    /// Chunk column and row.
+    pub chunk: (u32, u32),
+    /// The patches it covers.
+    pub rect: Rect,
+    /// The `.glb` bytes.
+    pub bytes: Vec<u8>,
+    /// What it holds.
+    pub summary: GlbSummary,
+}
+
+/// One `.glb` per chunk of `rect` (each chunk cut to it), in the map's frame.
+pub fn chunk_glbs(
+    grid: &PatchGrid,
+    rect: Rect,
+    relief: f32,
+    water_level: f32,
+    max_density: u16,
+    mut progress: impl FnMut(usize, usize),
+) -> Vec<ChunkFile> {
+    let (cw, ch) = grid.chunk_counts();
+    let side = CHUNK_SIDE as i32;
+    let chunks: Vec<((u32, u32), Rect)> = (0..ch)
+        .flat_map(|cy| (0..cw).map(move |cx| (cx, cy)))
+        .filter_map(|(cx, cy)| {
+            let o = IVec2::new(cx as i32 * side, cy as i32 * side);
+            let (c_lo, c_hi) = (o.max(rect.0), (o + side).min(rect.1));
+            (c_lo.x < c_hi.x && c_lo.y < c_hi.y).then_some(((cx, cy), (c_lo, c_hi)))
+        })
+        .collect();
+    let total = chunks.len();
+    chunks
+        .into_iter()
+        .enumerate()
+        .map(|(k, (chunk, r))| {
+            progress(k + 1, total);
+            let (bytes, summary) = rect_glb(grid, r, relief, water_level, max_density);
+            ChunkFile {
+                chunk,
+                rect: r,
+                bytes,
+                summary,
+            }
+        })
+        .collect()
+}
+
 /// Writes the city's `.glb` to `path` (a temporary file renamed into place).
 pub fn write_glb(
     path: &Path,
@@ -451,7 +535,26 @@ pub fn write_glb(
     water_level: f32,
     max_density: u16,
 ) -> Result<GlbSummary, WriteError> {
-    let (bytes, summary) = city_glb(grid, relief, water_level, max_density);
+    write_rect_glb(
+        path,
+        grid,
+        whole_map(grid),
+        relief,
+        water_level,
+        max_density,
+    )
+}
+
+/// Writes the part `rect` of the city's `.glb` to `path` (see [`rect_glb`]).
+pub fn write_rect_glb(
+    path: &Path,
+    grid: &PatchGrid,
+    rect: Rect,
+    relief: f32,
+    water_level: f32,
+    max_density: u16,
+) -> Result<GlbSummary, WriteError> {
+    let (bytes, summary) = rect_glb(grid, rect, relief, water_level, max_density);
     write_atomic(path, &bytes)?;
     Ok(summary)
 }

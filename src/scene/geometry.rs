@@ -131,16 +131,32 @@ pub fn corner_height(grid: &PatchGrid, cx: i32, cy: i32) -> f32 {
 
 /// The terrain surface, one vertex every `step` patch corners.
 pub fn terrain_mesh(grid: &PatchGrid, relief: f32, water_level: f32, step: u32) -> MeshData {
+    let size = IVec2::new(grid.width() as i32, grid.height() as i32);
+    terrain_mesh_rect(grid, IVec2::ZERO, size, relief, water_level, step)
+}
+
+/// The terrain surface over the patches from `lo` to `hi` (exclusive), one
+/// vertex every `step` patch corners, with the heights of the whole map, so
+/// neighbouring pieces meet without a seam.
+pub fn terrain_mesh_rect(
+    grid: &PatchGrid,
+    lo: IVec2,
+    hi: IVec2,
+    relief: f32,
+    water_level: f32,
+    step: u32,
+) -> MeshData {
     let step = step.max(1) as i32;
     let (w, h) = (grid.width() as i32, grid.height() as i32);
-    let cols = w / step + 1 + (w % step != 0) as i32;
-    let rows = h / step + 1 + (h % step != 0) as i32;
-    let coord = |k: i32, max: i32| (k * step).min(max);
+    let (span_x, span_y) = (hi.x - lo.x, hi.y - lo.y);
+    let cols = span_x / step + 1 + (span_x % step != 0) as i32;
+    let rows = span_y / step + 1 + (span_y % step != 0) as i32;
+    let coord = |k: i32, from: i32, to: i32| (from + k * step).min(to);
     let mut mesh = MeshData::default();
     let height_at = |x: i32, y: i32| corner_height(grid, x, y);
     for r in 0..rows {
         for c in 0..cols {
-            let (x, y) = (coord(c, w), coord(r, h));
+            let (x, y) = (coord(c, lo.x, hi.x), coord(r, lo.y, hi.y));
             let e = height_at(x, y);
             // Normal from central differences of neighbouring corners.
             let dx = height_at((x + step).min(w), y) - height_at((x - step).max(0), y);
@@ -242,12 +258,24 @@ pub fn chunk_parts(
     max_density: u16,
     water_level: f32,
 ) -> ChunkParts {
+    let lo = IVec2::new((chunk.0 * CHUNK_SIDE) as i32, (chunk.1 * CHUNK_SIDE) as i32);
+    let hi = (lo + IVec2::splat(CHUNK_SIDE as i32))
+        .min(IVec2::new(grid.width() as i32, grid.height() as i32));
+    rect_parts(grid, lo, hi, max_density, water_level)
+}
+
+/// The roads on the patches from `lo` to `hi` (exclusive) and the buildings
+/// whose plot's lowest corner lies there, split by material.
+pub fn rect_parts(
+    grid: &PatchGrid,
+    lo: IVec2,
+    hi: IVec2,
+    max_density: u16,
+    water_level: f32,
+) -> ChunkParts {
     let deck = world_height(water_level);
     let mut parts = ChunkParts::default();
-    let x0 = (chunk.0 * CHUNK_SIDE) as i32;
-    let y0 = (chunk.1 * CHUNK_SIDE) as i32;
-    let x1 = (x0 + CHUNK_SIDE as i32).min(grid.width() as i32);
-    let y1 = (y0 + CHUNK_SIDE as i32).min(grid.height() as i32);
+    let (x0, y0, x1, y1) = (lo.x, lo.y, hi.x, hi.y);
     for y in y0..y1 {
         for x in x0..x1 {
             let p = IVec2::new(x, y);

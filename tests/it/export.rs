@@ -256,6 +256,79 @@ fn export_writes_from_the_command_line_and_refuses_bad_input_in_one_line() {
         let img = image::open(&png).unwrap();
         assert_eq!((img.width(), img.height()), (side, side));
     }
+    // A region, and one file per chunk with an index, all in the map's frame.
+    let saved = dir.join("saved");
+    let r = Command::new(env!("CARGO_BIN_EXE_sprawl"))
+        .args(["run", "--quiet", "--level", l, "--ticks", "300", "--out"])
+        .arg(&saved)
+        .output()
+        .unwrap();
+    assert!(r.status.success());
+    let world = saved.join("world.ron");
+    let w = world.to_str().unwrap();
+    let part = dir.join("part.geojson");
+    let r = run(&[
+        "--load",
+        w,
+        "--region",
+        "16,16,48,48",
+        "--geojson",
+        part.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (b_part, ..) = read_back(&std::fs::read_to_string(&part).unwrap());
+    let all = dir.join("all.geojson");
+    assert!(
+        run(&["--load", w, "--geojson", all.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let (b_all, ..) = read_back(&std::fs::read_to_string(&all).unwrap());
+    assert!(
+        b_part > 0 && b_part < b_all,
+        "{b_part} of {b_all} buildings in the region"
+    );
+    let tiles = dir.join("tiles").join("town.glb");
+    std::fs::create_dir_all(tiles.parent().unwrap()).unwrap();
+    let r = run(&[
+        "--load",
+        w,
+        "--gltf",
+        tiles.to_str().unwrap(),
+        "--per-chunk",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let index: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("tiles/town_index.json")).unwrap())
+            .unwrap();
+    let chunks = index["chunks"].as_array().unwrap();
+    assert_eq!(chunks.len(), 4, "a 64x64 map is 2x2 chunks");
+    let mut features = 0;
+    for c in chunks {
+        let file = dir.join("tiles").join(c["file"].as_str().unwrap());
+        assert!(validate(&file).contains("0 errors, 0 warnings"));
+        let doc = glb_json(&std::fs::read(&file).unwrap());
+        features += doc["extensions"]["EXT_structural_metadata"]["propertyTables"][0]["count"]
+            .as_u64()
+            .unwrap_or(0);
+    }
+    assert_eq!(
+        features as usize, b_all,
+        "every building in exactly one chunk file"
+    );
+    let r = run(&[
+        "--load",
+        w,
+        "--region",
+        "0,0,65,10",
+        "--geojson",
+        part.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("off the 64x64 map"),
+        "{err}"
+    );
     // A side above 16 384 pixels is refused before anything is drawn.
     let big = dir.join("big.ron");
     std::fs::write(
