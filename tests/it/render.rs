@@ -152,3 +152,80 @@ fn shot_draws_the_street_graph_over_the_city_when_asked() {
         "{with} vs {without}"
     );
 }
+
+#[test]
+fn bevy_loads_the_exported_glb_with_every_mesh_and_material() {
+    use bevy::gltf::{Gltf, GltfMesh};
+    use bevy::prelude::*;
+    use bevy::window::ExitCondition;
+    let dir = std::env::temp_dir().join(format!("sprawl-bevy-glb-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let city = crate::common::small_city();
+    let (bytes, summary) = sprawl::io::gltf::city_glb(&city.grid, 40.0, 10.0, 24);
+    std::fs::write(dir.join("city.glb"), &bytes).unwrap();
+    let mut app = App::new();
+    app.add_plugins(
+        DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: None,
+                exit_condition: ExitCondition::DontExit,
+                ..default()
+            })
+            .set(AssetPlugin {
+                file_path: dir.to_string_lossy().into_owned(),
+                ..default()
+            })
+            .set(bevy::log::LogPlugin {
+                level: bevy::log::Level::ERROR,
+                ..default()
+            })
+            .disable::<bevy::winit::WinitPlugin>(),
+    );
+    app.finish();
+    app.cleanup();
+    let handle: Handle<Gltf> = app.world().resource::<AssetServer>().load("city.glb");
+    let mut loaded = false;
+    for _ in 0..1200 {
+        app.update();
+        let server = app.world().resource::<AssetServer>();
+        if server.is_loaded_with_dependencies(&handle) {
+            loaded = true;
+            break;
+        }
+        if let Some(bevy::asset::LoadState::Failed(e)) = server.get_load_state(&handle) {
+            panic!("Bevy could not load the export: {e}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(loaded, "the export loaded within 12 s");
+    let world = app.world();
+    let gltf = world.resource::<Assets<Gltf>>().get(&handle).unwrap();
+    let meshes = world.resource::<Assets<GltfMesh>>();
+    let mesh_assets = world.resource::<Assets<Mesh>>();
+    let mut vertices = 0;
+    for m in &gltf.meshes {
+        for p in &meshes.get(m).unwrap().primitives {
+            vertices += mesh_assets.get(&p.mesh).unwrap().count_vertices();
+        }
+    }
+    let doc = {
+        let n = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+        serde_json::from_slice::<serde_json::Value>(&bytes[20..20 + n]).unwrap()
+    };
+    println!(
+        "Bevy loaded {} meshes, {} materials, {vertices} vertices",
+        gltf.meshes.len(),
+        gltf.materials.len()
+    );
+    assert_eq!(gltf.meshes.len(), summary.nodes);
+    assert_eq!(
+        gltf.materials.len(),
+        doc["materials"].as_array().unwrap().len()
+    );
+    assert_eq!(vertices, summary.vertices);
+    assert_eq!(
+        gltf.named_nodes.len(),
+        summary.nodes,
+        "every node keeps its name"
+    );
+}
