@@ -40,8 +40,8 @@ use crate::io::atomic::{WriteError, write_atomic};
 use bevy::math::IVec2;
 
 use crate::scene::geometry::{
-    METRES_PER_PATCH, MeshData, VERTICAL_EXAGGERATION, building_height, rect_parts,
-    terrain_mesh_rect, world_height,
+    METRES_PER_PATCH, MeshData, VERTICAL_EXAGGERATION, building_height, rect_parts, terrain_piece,
+    world_height,
 };
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
 
@@ -401,6 +401,54 @@ fn building_of(grid: &PatchGrid, plot_id: u32) -> Building {
     }
 }
 
+/// The terrain step (patch corners between vertices) of a chunk this many
+/// chunks (Chebyshev) from the nearest chunk with a road or a building: full
+/// detail on and next to the city, coarser with distance.
+pub fn terrain_step(chunks_from_city: u32) -> u32 {
+    match chunks_from_city {
+        0..=1 => 1,
+        2..=3 => 2,
+        4..=6 => 4,
+        _ => 8,
+    }
+}
+
+/// The terrain of `rect`, chunk by chunk, each at the step its distance from
+/// the city gives ([`terrain_step`]), with skirts where steps meet.
+pub fn decimated_terrain(grid: &PatchGrid, rect: Rect, relief: f32, water_level: f32) -> MeshData {
+    let (cw, ch) = grid.chunk_counts();
+    let side = CHUNK_SIDE as i32;
+    let mut developed = vec![false; (cw * ch) as usize];
+    for i in 0..grid.len() {
+        if grid.is_road(i) || grid.land_use[i] != LandUse::Empty {
+            let p = grid.position(i);
+            developed[(p.y / side) as usize * cw as usize + (p.x / side) as usize] = true;
+        }
+    }
+    let city: Vec<(i32, i32)> = (0..ch as i32)
+        .flat_map(|cy| (0..cw as i32).map(move |cx| (cx, cy)))
+        .filter(|(cx, cy)| developed[*cy as usize * cw as usize + *cx as usize])
+        .collect();
+    let mut mesh = MeshData::default();
+    for cy in 0..ch as i32 {
+        for cx in 0..cw as i32 {
+            let o = IVec2::new(cx * side, cy * side);
+            let (c_lo, c_hi) = (o.max(rect.0), (o + side).min(rect.1));
+            if c_lo.x >= c_hi.x || c_lo.y >= c_hi.y {
+                continue;
+            }
+            let from_city = city
+                .iter()
+                .map(|(x, y)| (x - cx).abs().max((y - cy).abs()) as u32)
+                .min()
+                .unwrap_or(u32::MAX);
+            let step = terrain_step(from_city);
+            mesh.append(&terrain_piece(grid, c_lo, c_hi, relief, water_level, step));
+        }
+    }
+    mesh
+}
+
 /// The part of the map from `lo` to `hi` (patches, exclusive): the whole
 /// map, a `--region`, or one chunk of `--per-chunk`.
 pub type Rect = (IVec2, IVec2);
@@ -437,7 +485,7 @@ pub fn rect_glb(
     let mut b = Builder::default();
     b.add(
         "terrain",
-        &terrain_mesh_rect(grid, lo, hi, relief, water_level, 1),
+        &decimated_terrain(grid, rect, relief, water_level),
         0,
         None,
     );

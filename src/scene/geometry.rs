@@ -135,6 +135,78 @@ pub fn terrain_mesh(grid: &PatchGrid, relief: f32, water_level: f32, step: u32) 
     terrain_mesh_rect(grid, IVec2::ZERO, size, relief, water_level, step)
 }
 
+/// How far (world units) the skirts of a decimated terrain piece hang down,
+/// hiding the gaps where it meets a finer neighbour.
+const SKIRT_DEPTH: f32 = 1.5;
+
+/// The terrain of the patches from `lo` to `hi` at `step`, with a skirt
+/// hanging [`SKIRT_DEPTH`] down from each edge, so pieces of different
+/// steps meet without visible gaps (the way tiled terrain is decimated).
+pub fn terrain_piece(
+    grid: &PatchGrid,
+    lo: IVec2,
+    hi: IVec2,
+    relief: f32,
+    water_level: f32,
+    step: u32,
+) -> MeshData {
+    let mut mesh = terrain_mesh_rect(grid, lo, hi, relief, water_level, step);
+    let s = step.max(1) as i32;
+    let (span_x, span_y) = (hi.x - lo.x, hi.y - lo.y);
+    let cols = (span_x / s + 1 + (span_x % s != 0) as i32) as usize;
+    let rows = (span_y / s + 1 + (span_y % s != 0) as i32) as usize;
+    let at = |r: usize, c: usize| r * cols + c;
+    // The border, clockwise seen from above (x east, z south): top row, right column, bottom row, left column.
+    let mut ring: Vec<usize> = (0..cols).map(|c| at(0, c)).collect();
+    ring.extend((1..rows).map(|r| at(r, cols - 1)));
+    ring.extend((0..cols - 1).rev().map(|c| at(rows - 1, c)));
+    ring.extend((1..rows - 1).rev().map(|r| at(r, 0)));
+    let centre = Vec3::new((lo.x + hi.x) as f32 / 2.0, 0.0, (lo.y + hi.y) as f32 / 2.0);
+    for k in 0..ring.len() {
+        let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
+        let (pa, pb) = (Vec3::from(mesh.positions[a]), Vec3::from(mesh.positions[b]));
+        if pa.x == pb.x && pa.z == pb.z {
+            continue;
+        }
+        let (ca, cb) = (mesh.colors[a], mesh.colors[b]);
+        let mid = (pa + pb) / 2.0;
+        let out = Vec3::new(mid.x - centre.x, 0.0, mid.z - centre.z);
+        let normal = if (pb - pa).x != 0.0 {
+            Vec3::new(0.0, 0.0, out.z.signum())
+        } else {
+            Vec3::new(out.x.signum(), 0.0, 0.0)
+        };
+        let down = Vec3::new(0.0, SKIRT_DEPTH, 0.0);
+        let base = mesh.positions.len() as u32;
+        for (p, c) in [(pa, ca), (pb, cb), (pb - down, cb), (pa - down, ca)] {
+            mesh.positions.push(p.to_array());
+            mesh.normals.push(normal.to_array());
+            mesh.colors.push(c);
+        }
+        // Wound to face outwards.
+        let faces_out = (pb - pa).cross(-down).dot(normal) > 0.0;
+        if faces_out {
+            mesh.indices
+                .extend_from_slice(&[base, base + 3, base + 2, base, base + 2, base + 1]);
+        } else {
+            mesh.indices
+                .extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+        }
+    }
+    mesh
+}
+
+impl MeshData {
+    /// Appends `other`'s vertices and triangles.
+    pub fn append(&mut self, other: &MeshData) {
+        let base = self.positions.len() as u32;
+        self.positions.extend_from_slice(&other.positions);
+        self.normals.extend_from_slice(&other.normals);
+        self.colors.extend_from_slice(&other.colors);
+        self.indices.extend(other.indices.iter().map(|i| i + base));
+    }
+}
+
 /// The terrain surface over the patches from `lo` to `hi` (exclusive), one
 /// vertex every `step` patch corners, with the heights of the whole map, so
 /// neighbouring pieces meet without a seam.

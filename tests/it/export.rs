@@ -441,7 +441,7 @@ fn validate(path: &std::path::Path) -> String {
 
 #[test]
 fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
-    use sprawl::scene::geometry::{all_chunks, terrain_mesh};
+    use sprawl::scene::geometry::all_chunks;
     let city = crate::common::small_city();
     let level = crate::common::small_level();
     let sprawl::io::level::TerrainSource::Generated(t) = &level.terrain else {
@@ -452,7 +452,8 @@ fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
     let (bytes, summary) = sprawl::io::gltf::city_glb(&city.grid, relief, water_level, max_density);
     let doc = glb_json(&bytes);
     // Every vertex and triangle of the view's geometry, plus the water surface.
-    let terrain = terrain_mesh(&city.grid, relief, water_level, 1);
+    let whole = sprawl::io::gltf::whole_map(&city.grid);
+    let terrain = sprawl::io::gltf::decimated_terrain(&city.grid, whole, relief, water_level);
     let chunks = all_chunks(&city.grid, max_density, water_level);
     let triangles: usize =
         terrain.triangles() + 2 + chunks.iter().map(|(_, m)| m.triangles()).sum::<usize>();
@@ -611,4 +612,47 @@ fn every_building_in_the_glb_is_a_feature_with_its_properties() {
     }
     assert_eq!(seen.len(), count, "every row is some building's");
     println!("{checked} buildings checked against the world");
+}
+
+#[test]
+fn terrain_far_from_the_city_is_exported_coarser() {
+    use sprawl::io::gltf::{decimated_terrain, terrain_step, whole_map};
+    use sprawl::scene::geometry::{corner_height, terrain_mesh};
+    // A 256x256 map with a village in its north-west corner.
+    let mut level = crate::common::small_level();
+    level.size = (256, 256);
+    level.city_seeds = vec![(20, 20)];
+    let app = crate::common::grow(&level, 200);
+    let grid = crate::common::grid(&app);
+    let full = terrain_mesh(grid, 40.0, 10.0, 1);
+    let coarse = decimated_terrain(grid, whole_map(grid), 40.0, 10.0);
+    println!(
+        "terrain: {} triangles at full detail, {} decimated (with skirts)",
+        full.triangles(),
+        coarse.triangles()
+    );
+    assert!(
+        coarse.triangles() * 3 < full.triangles(),
+        "{} vs {}",
+        coarse.triangles(),
+        full.triangles()
+    );
+    assert_eq!(
+        (
+            terrain_step(0),
+            terrain_step(1),
+            terrain_step(3),
+            terrain_step(9)
+        ),
+        (1, 1, 2, 8)
+    );
+    // Near the village the ground keeps every corner's height.
+    for (x, z) in [(16, 16), (20, 24), (31, 5)] {
+        let want = corner_height(grid, x, z);
+        let found = coarse
+            .positions
+            .iter()
+            .any(|p| p[0] == x as f32 && p[2] == z as f32 && (p[1] - want).abs() < 1e-6);
+        assert!(found, "corner ({x}, {z}) at {want}");
+    }
 }
