@@ -131,10 +131,7 @@ pub fn road_width_m(class: RoadClass) -> f64 {
 
 /// The city as a GeoJSON FeatureCollection.
 pub fn city_geojson(grid: &PatchGrid, graph: &StreetGraph, place: &Placement) -> Value {
-    let whole = (
-        IVec2::ZERO,
-        IVec2::new(grid.width() as i32, grid.height() as i32),
-    );
+    let whole = crate::io::gltf::whole_map(grid);
     rect_geojson(grid, graph, place, whole)
 }
 
@@ -250,10 +247,8 @@ pub fn write_geojson(
     graph: &StreetGraph,
     place: &Placement,
 ) -> Result<(), WriteError> {
-    let mut text =
-        serde_json::to_string(&city_geojson(grid, graph, place)).expect("GeoJSON serialises");
-    text.push('\n');
-    write_atomic(path, text.as_bytes())
+    let whole = crate::io::gltf::whole_map(grid);
+    write_rect_geojson(path, grid, graph, place, whole)
 }
 
 /// Writes the part `rect` of the city's GeoJSON to `path` (see [`rect_geojson`]).
@@ -275,10 +270,7 @@ pub fn write_rect_geojson(
 /// (the model's coordinates, rows growing south), and its area in m².
 /// Straight runs keep only their end corners.
 pub fn water_polygons(grid: &PatchGrid) -> Vec<(Vec<IVec2>, Vec<Vec<IVec2>>, f64)> {
-    let whole = (
-        IVec2::ZERO,
-        IVec2::new(grid.width() as i32, grid.height() as i32),
-    );
+    let whole = crate::io::gltf::whole_map(grid);
     water_polygons_in(grid, whole)
 }
 

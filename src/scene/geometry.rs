@@ -280,32 +280,10 @@ pub fn chunk_mesh(
     max_density: u16,
     water_level: f32,
 ) -> MeshData {
-    let deck = world_height(water_level);
+    let parts = chunk_parts(grid, chunk, max_density, water_level);
     let mut mesh = MeshData::default();
-    let x0 = (chunk.0 * CHUNK_SIDE) as i32;
-    let y0 = (chunk.1 * CHUNK_SIDE) as i32;
-    let x1 = (x0 + CHUNK_SIDE as i32).min(grid.width() as i32);
-    let y1 = (y0 + CHUNK_SIDE as i32).min(grid.height() as i32);
-    for y in y0..y1 {
-        for x in x0..x1 {
-            let p = IVec2::new(x, y);
-            let i = grid.index(p);
-            match grid.road[i] {
-                RoadClass::None => {}
-                class => {
-                    road_quad(&mut mesh, grid, p, class, deck);
-                    continue;
-                }
-            }
-            if grid.land_use[i] == LandUse::Empty {
-                continue;
-            }
-            if let Some(plot) = grid.plot_at(i)
-                && plot.min == p
-            {
-                building_block(&mut mesh, grid, i, plot.min, plot.size, max_density);
-            }
-        }
+    for part in parts.roads.iter().chain(&parts.buildings) {
+        mesh.append(part);
     }
     mesh
 }

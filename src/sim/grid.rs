@@ -440,27 +440,23 @@ impl PatchGrid {
     /// Adds one to the road count of every patch in the window of half-size
     /// `radius` around the new road patch `p`.
     pub fn count_road_around(&mut self, p: IVec2, radius: i32) {
-        let w = self.width as usize;
-        let lo = self.clamp(p - IVec2::splat(radius));
-        let hi = self.clamp(p + IVec2::splat(radius));
-        for y in lo.y..=hi.y {
-            let row = y as usize * w;
-            for x in lo.x..=hi.x {
-                self.road_count[row + x as usize] += 1;
-            }
-        }
+        self.change_road_count(p, radius, |c| *c += 1);
     }
 
     /// Takes one from the road count of every patch in the window of
     /// half-size `radius` around `p`, a road patch being removed.
     pub fn uncount_road_around(&mut self, p: IVec2, radius: i32) {
+        self.change_road_count(p, radius, |c| *c -= 1);
+    }
+
+    fn change_road_count(&mut self, p: IVec2, radius: i32, change: impl Fn(&mut u16)) {
         let w = self.width as usize;
         let lo = self.clamp(p - IVec2::splat(radius));
         let hi = self.clamp(p + IVec2::splat(radius));
         for y in lo.y..=hi.y {
             let row = y as usize * w;
             for x in lo.x..=hi.x {
-                self.road_count[row + x as usize] -= 1;
+                change(&mut self.road_count[row + x as usize]);
             }
         }
     }
