@@ -8,8 +8,9 @@ use bevy::prelude::World;
 use thiserror::Error;
 
 use crate::io::atomic::{WriteError, write_atomic};
-use crate::sim::city_metrics::{CityMetrics, measure};
+use crate::sim::city_metrics::{CityMetrics, measure_with};
 use crate::sim::grid::PatchGrid;
+use crate::sim::primaries::PrimaryNetwork;
 use crate::sim::schedule::SimClock;
 use crate::sim::streets::{StreetGraph, refresh};
 
@@ -47,9 +48,16 @@ pub fn city_metrics(world: &mut World) -> Option<CityMetrics> {
     let params = world
         .get_resource::<crate::sim::params::SimParams>()
         .unwrap_or(&default_params);
-    Some(measure(
+    let seeds = world
+        .get_resource::<crate::sim::setup::CityLayout>()
+        .map(|l| l.spawn_points.clone())
+        .unwrap_or_default();
+    let empty = PrimaryNetwork::default();
+    Some(measure_with(
         world.resource::<PatchGrid>(),
         world.resource::<StreetGraph>(),
+        world.get_resource::<PrimaryNetwork>().unwrap_or(&empty),
+        &seeds,
         params,
         tick,
     ))
@@ -169,6 +177,21 @@ pub fn to_text(m: &CityMetrics) -> String {
         "  people per ha of built footprint",
         format!("{:.0}", p.people_per_ha),
     );
+    let q = &m.primaries;
+    line("primary routes", q.routes.to_string());
+    line("  share of road patches", format!("{:.3}", q.patch_share));
+    line("  share of street length", format!("{:.3}", q.length_share));
+    line(
+        "  built patches within primary_spacing",
+        format!("{:.3}", q.built_within_spacing_share),
+    );
+    line("  farthest built patch (m)", opt(q.farthest_built_m, 0));
+    line("  networks the seeds lie on", q.seed_networks.to_string());
+    line(
+        "  stations steeper than the limit",
+        q.steep_stations.to_string(),
+    );
+    line("  routes given up", q.failed_routes.to_string());
     for r in &d.rings {
         let name = match r.to_r {
             Some(to) => format!("  ring {:.1} to {:.1} R", r.from_r, to),

@@ -31,6 +31,7 @@ use crate::sim::agents::{
 };
 use crate::sim::grid::{LandUse, MAX_GRID_SIDE, PatchGrid, Plot, RoadClass, Zone};
 use crate::sim::params::{MAX_DENSITY_CAP, SimParams, check_coordinate};
+use crate::sim::primaries::{PrimaryBuilder, PrimaryNetwork};
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::{CityEpoch, CityLayout};
 use crate::sim::stats::HISTORY_CAP;
@@ -113,6 +114,9 @@ pub struct AgentSave {
     pub rng: rand_chacha::ChaCha8Rng,
     /// Developer idle ticks, or connector misses (0 for extenders).
     pub idle_ticks: u32,
+    /// A primary builder's route in progress.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub job: Option<crate::sim::primaries::PrimaryJob>,
 }
 
 /// A whole world as stored in a file.
@@ -148,6 +152,10 @@ pub struct WorldSave {
     pub agents: Vec<AgentSave>,
     /// Grid layers, base64 of little-endian values, by name.
     pub layers: Layers,
+    /// Primary roads and their builders' plan (none in files from before
+    /// model version 6).
+    #[serde(default)]
+    pub primaries: PrimaryNetwork,
     /// What loading found worth saying (an old version, recomputed layers); not stored.
     #[serde(skip)]
     pub notes: Vec<String>,
@@ -295,16 +303,18 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
             Option<&Developer>,
             Option<&Extender>,
             Option<&Connector>,
+            Option<&PrimaryBuilder>,
         )>()
         .ok_or(SaveError::NoCity)?;
-    for (id, pos, rng, dev, ext, con) in world_agents.iter(world) {
-        let kind = kind_of(dev, ext);
+    for (id, pos, rng, dev, ext, con, builder) in world_agents.iter(world) {
+        let kind = kind_of(dev, ext, builder);
         agents.push(AgentSave {
             id: id.0,
             kind,
             position: (pos.0.x, pos.0.y),
             rng: rng.0.clone(),
             idle_ticks: dev.map_or(con.map_or(0, |c| c.misses), |d| d.idle_ticks),
+            job: builder.and_then(|b| b.job.clone()),
         });
     }
     agents.sort_by_key(|a| a.id);
@@ -344,6 +354,10 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
             .unwrap_or_default(),
         agents,
         layers,
+        primaries: world
+            .get_resource::<PrimaryNetwork>()
+            .cloned()
+            .unwrap_or_default(),
         notes: Vec::new(),
     })
 }
@@ -749,7 +763,7 @@ fn check_save(save: &WorldSave) -> Result<(), String> {
             save.registry.next_id
         ));
     }
-    let mut per_kind = [0u32; 4];
+    let mut per_kind = [0u32; 5];
     let mut ids: Vec<u64> = Vec::with_capacity(save.agents.len());
     let limit: u32 = AgentKind::ALL.iter().map(|k| kind_limit(*k)).sum();
     if save.agents.len() > limit as usize {
@@ -903,9 +917,16 @@ pub fn load_into(
     mut save: WorldSave,
     path: &Path,
 ) -> Result<Vec<String>, SaveError> {
-    let (grid, notes) = check_save(&save)
+    let (mut grid, notes) = check_save(&save)
         .and_then(|()| grid_from(&save))
         .and_then(|(grid, notes)| check_totals(&grid, &save.stats).map(|()| (grid, notes)))
+        .map_err(|message| SaveError::Corrupt {
+            path: path.to_path_buf(),
+            message,
+        })?;
+    let mut network = std::mem::take(&mut save.primaries);
+    network
+        .rebuild(&mut grid, &save.params)
         .map_err(|message| SaveError::Corrupt {
             path: path.to_path_buf(),
             message,
@@ -965,6 +986,9 @@ pub fn load_into(
                     misses: a.idle_ticks,
                 });
             }
+            AgentKind::Primary => {
+                e.insert(PrimaryBuilder { job: a.job });
+            }
             AgentKind::Residential | AgentKind::Commercial => {
                 let kind = if a.kind == AgentKind::Commercial {
                     LandUse::Commercial
@@ -978,7 +1002,10 @@ pub fn load_into(
             }
         }
     }
-    world.insert_resource(crate::sim::streets::StreetGraph::build(&grid));
+    world.insert_resource(crate::sim::streets::StreetGraph::build_with(
+        &grid, &network,
+    ));
+    world.insert_resource(network);
     world.insert_resource(grid);
     world.insert_resource(save.params);
     world.insert_resource(save.layout);

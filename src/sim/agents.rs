@@ -15,6 +15,7 @@ use bevy::ecs::system::SystemState;
 
 use crate::sim::grid::{LandUse, PatchGrid};
 use crate::sim::params::SimParams;
+use crate::sim::primaries::PrimaryBuilder;
 use crate::sim::setup::CityLayout;
 
 /// A road extender: roams unserviced land and builds roads back to the network.
@@ -51,7 +52,7 @@ pub struct Position(pub IVec2);
 #[derive(Component, Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AgentRng(pub ChaCha8Rng);
 
-/// The four agent kinds, for counting and spawning.
+/// The agent kinds, for counting and spawning.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum AgentKind {
     /// [`Extender`].
@@ -62,15 +63,18 @@ pub enum AgentKind {
     Residential,
     /// [`Developer`] of commercial land.
     Commercial,
+    /// [`PrimaryBuilder`](crate::sim::primaries::PrimaryBuilder).
+    Primary,
 }
 
 impl AgentKind {
     /// Every kind, in a stable order.
-    pub const ALL: [AgentKind; 4] = [
+    pub const ALL: [AgentKind; 5] = [
         AgentKind::Extender,
         AgentKind::Connector,
         AgentKind::Residential,
         AgentKind::Commercial,
+        AgentKind::Primary,
     ];
 
     /// Lower-case name for files and the UI.
@@ -80,6 +84,7 @@ impl AgentKind {
             AgentKind::Connector => "connectors",
             AgentKind::Residential => "residential_developers",
             AgentKind::Commercial => "commercial_developers",
+            AgentKind::Primary => "primary_builders",
         }
     }
 
@@ -90,6 +95,7 @@ impl AgentKind {
             AgentKind::Connector => params.connectors,
             AgentKind::Residential => params.residential_developers,
             AgentKind::Commercial => params.commercial_developers,
+            AgentKind::Primary => params.primary_builders,
         }
     }
 }
@@ -119,7 +125,7 @@ impl AgentRegistry {
 
 /// Current count of agents per kind, refreshed every tick.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct AgentCounts(pub [u32; 4]);
+pub struct AgentCounts(pub [u32; 5]);
 
 impl AgentCounts {
     /// Count of one kind.
@@ -161,25 +167,34 @@ pub fn sync_agent_population(
 }
 
 /// What tells the agent kinds apart, for queries over every agent.
-pub type AgentKindQuery = (Option<&'static Developer>, Option<&'static Extender>);
+pub type AgentKindQuery = (
+    Option<&'static Developer>,
+    Option<&'static Extender>,
+    Option<&'static PrimaryBuilder>,
+);
 
 /// The kind of an agent from its components.
-pub fn kind_of(dev: Option<&Developer>, ext: Option<&Extender>) -> AgentKind {
-    match (dev, ext) {
-        (Some(d), _) if d.kind == LandUse::Commercial => AgentKind::Commercial,
-        (Some(_), _) => AgentKind::Residential,
-        (None, Some(_)) => AgentKind::Extender,
-        (None, None) => AgentKind::Connector,
+pub fn kind_of(
+    dev: Option<&Developer>,
+    ext: Option<&Extender>,
+    primary: Option<&PrimaryBuilder>,
+) -> AgentKind {
+    match (dev, ext, primary) {
+        (_, _, Some(_)) => AgentKind::Primary,
+        (Some(d), _, _) if d.kind == LandUse::Commercial => AgentKind::Commercial,
+        (Some(_), _, _) => AgentKind::Residential,
+        (None, Some(_), _) => AgentKind::Extender,
+        (None, None, None) => AgentKind::Connector,
     }
 }
 
 /// Every agent per kind, sorted by id.
 fn agents_by_kind(
     agents: &Query<(Entity, &AgentId, AgentKindQuery)>,
-) -> [Vec<(AgentId, Entity)>; 4] {
-    let mut by_kind: [Vec<(AgentId, Entity)>; 4] = Default::default();
-    for (e, id, (dev, ext)) in agents {
-        by_kind[kind_of(dev, ext) as usize].push((*id, e));
+) -> [Vec<(AgentId, Entity)>; 5] {
+    let mut by_kind: [Vec<(AgentId, Entity)>; 5] = Default::default();
+    for (e, id, (dev, ext, primary)) in agents {
+        by_kind[kind_of(dev, ext, primary) as usize].push((*id, e));
     }
     for list in &mut by_kind {
         list.sort_unstable();
@@ -217,11 +232,12 @@ fn spawn_agent(
             kind: LandUse::Commercial,
             idle_ticks: 0,
         }),
+        AgentKind::Primary => entity.insert(PrimaryBuilder::default()),
     };
 }
 
-/// Gives a newly placed city seed its share of every agent population: of
-/// each kind, the oldest `ceil(n / seeds)` agents retire and as many new
+/// Gives a newly placed city seed its share of every agent population but
+/// the primary builders (the builders' plan joins the seed): of each kind, the oldest `ceil(n / seeds)` agents retire and as many new
 /// ones are born at the seed (so the populations keep the sizes the
 /// parameters ask for). Returns how many agents were born.
 pub fn settle_new_seed(world: &mut World, seed: IVec2) -> u32 {
@@ -240,7 +256,11 @@ pub fn settle_new_seed(world: &mut World, seed: IVec2) -> u32 {
     let seeds = layout.spawn_points.len().max(1) as u32;
     let by_kind = agents_by_kind(&agents);
     let mut born = 0;
-    for kind in AgentKind::ALL {
+    // Primary builders serve the whole map (and may be mid-route): none moves.
+    for kind in AgentKind::ALL
+        .into_iter()
+        .filter(|k| *k != AgentKind::Primary)
+    {
         let list = &by_kind[kind as usize];
         let share = (kind.wanted(&params).div_ceil(seeds) as usize).min(list.len());
         for (_, e) in &list[..share] {

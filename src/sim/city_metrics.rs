@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, RoadClass};
 use crate::sim::params::SimParams;
+use crate::sim::primaries::PrimaryNetwork;
 use crate::sim::streets::{StreetGraph, VertexKey};
 use crate::sim::units::{METRES_PER_PATCH, square_metres};
 
@@ -48,6 +49,32 @@ pub struct CityMetrics {
     pub density: DensityFigures,
     /// Residents and jobs, and their densities per hectare.
     pub people: PeopleFigures,
+    /// Primary roads: their share of the network and how near built land lies.
+    #[serde(default)]
+    pub primaries: PrimaryFigures,
+}
+
+/// Primary roads.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PrimaryFigures {
+    /// Routes standing (a route is one or more pieces).
+    pub routes: u32,
+    /// Share of road patches that are primary band (a band is two patches
+    /// wide, so each metre of primary counts twice).
+    pub patch_share: f64,
+    /// Share of street length (graph centrelines) that is primary.
+    pub length_share: f64,
+    /// Share of built patches within `primary_spacing` of a primary patch.
+    pub built_within_spacing_share: f64,
+    /// Farthest any built patch lies from a primary patch, metres (an
+    /// 8-connected chamfer distance); `None` with no primary or no building.
+    pub farthest_built_m: Option<f64>,
+    /// Stations steeper than `max_primary_grade` over 30 m (routes that found no gentler way).
+    pub steep_stations: u32,
+    /// Routes the builders gave up.
+    pub failed_routes: u32,
+    /// Separate primary networks the city seeds lie on (1: all joined; 0: no primaries).
+    pub seed_networks: u32,
 }
 
 /// People: residents and jobs from the density of each use, at the rates
@@ -265,6 +292,29 @@ impl CityMetrics {
             ("people.residents_per_ha", self.people.residents_per_ha),
             ("people.jobs_per_ha", self.people.jobs_per_ha),
             ("people.people_per_ha", self.people.people_per_ha),
+            ("primaries.routes", self.primaries.routes as f64),
+            ("primaries.patch_share", self.primaries.patch_share),
+            ("primaries.length_share", self.primaries.length_share),
+            (
+                "primaries.built_within_spacing_share",
+                self.primaries.built_within_spacing_share,
+            ),
+            (
+                "primaries.farthest_built_m",
+                opt(self.primaries.farthest_built_m),
+            ),
+            (
+                "primaries.steep_stations",
+                self.primaries.steep_stations as f64,
+            ),
+            (
+                "primaries.failed_routes",
+                self.primaries.failed_routes as f64,
+            ),
+            (
+                "primaries.seed_networks",
+                self.primaries.seed_networks as f64,
+            ),
         ]
     }
 
@@ -288,14 +338,124 @@ pub fn measure(
     params: &SimParams,
     tick: u32,
 ) -> CityMetrics {
+    measure_with(grid, graph, &PrimaryNetwork::default(), &[], params, tick)
+}
+
+/// [`measure`] with the primaries and the city seeds (patches).
+pub fn measure_with(
+    grid: &PatchGrid,
+    graph: &StreetGraph,
+    network: &PrimaryNetwork,
+    seeds: &[bevy::math::IVec2],
+    params: &SimParams,
+    tick: u32,
+) -> CityMetrics {
+    let streets = street_figures(grid, graph);
     CityMetrics {
         model_version: crate::sim::MODEL_VERSION,
         tick,
         metres_per_patch: METRES_PER_PATCH,
-        streets: street_figures(grid, graph),
+        primaries: primary_figures(grid, network, seeds, params, &streets),
+        streets,
         blocks: block_figures(grid, graph),
         density: density_figures(grid),
         people: people_figures(grid, params),
+    }
+}
+
+fn primary_figures(
+    grid: &PatchGrid,
+    network: &PrimaryNetwork,
+    seeds: &[bevy::math::IVec2],
+    params: &SimParams,
+    streets: &StreetFigures,
+) -> PrimaryFigures {
+    let primary = (0..grid.len())
+        .filter(|i| grid.road[*i] == RoadClass::Primary)
+        .count();
+    let roads = grid.road_patches.len().max(1);
+    let mut routes: Vec<u32> = network.live().map(|(_, r)| r.route).collect();
+    routes.sort_unstable();
+    routes.dedup();
+    // Distance to the nearest primary patch over the whole map (chamfer 10/14).
+    let mut dist = vec![u32::MAX; grid.len()];
+    let mut heap: BinaryHeap<Reverse<(u32, u32)>> = BinaryHeap::new();
+    for (i, d) in dist.iter_mut().enumerate() {
+        if grid.road[i] == RoadClass::Primary {
+            *d = 0;
+            heap.push(Reverse((0, i as u32)));
+        }
+    }
+    while let Some(Reverse((d, i))) = heap.pop() {
+        if d > dist[i as usize] {
+            continue;
+        }
+        let p = grid.position(i as usize);
+        for dir in crate::sim::grid::NEIGHBOURS_8 {
+            let step = if dir.x != 0 && dir.y != 0 { 14 } else { 10 };
+            if let Some(j) = grid.try_index(p + dir)
+                && d + step < dist[j]
+            {
+                dist[j] = d + step;
+                heap.push(Reverse((d + step, j as u32)));
+            }
+        }
+    }
+    let built: Vec<usize> = (0..grid.len())
+        .filter(|i| grid.land_use[*i] != LandUse::Empty)
+        .collect();
+    let reach = (params.primary_spacing / METRES_PER_PATCH * 10.0) as u32;
+    let within = built.iter().filter(|i| dist[**i] <= reach).count();
+    let farthest = built
+        .iter()
+        .map(|i| dist[*i])
+        .filter(|d| *d != u32::MAX)
+        .max()
+        .filter(|_| primary > 0)
+        .map(|d| d as f64 / 10.0 * METRES_PER_PATCH as f64);
+    let comps = crate::sim::primaries::plan::components(network);
+    let mut seed_comps: Vec<u32> = seeds
+        .iter()
+        .filter_map(|s| {
+            let k = crate::sim::primaries::station_key(crate::sim::primaries::centre_of(*s));
+            network
+                .index()
+                .roads_at(k)
+                .next()
+                .map(|r| comps[&network.roads[r as usize].route])
+        })
+        .collect();
+    seed_comps.sort_unstable();
+    seed_comps.dedup();
+    let unjoined = seeds.len()
+        - seeds
+            .iter()
+            .filter(|s| {
+                let k = crate::sim::primaries::station_key(crate::sim::primaries::centre_of(**s));
+                network.index().roads_at(k).next().is_some()
+            })
+            .count();
+    PrimaryFigures {
+        routes: routes.len() as u32,
+        patch_share: primary as f64 / roads as f64,
+        length_share: if streets.length_km.total > 0.0 {
+            streets.length_km.primary / streets.length_km.total
+        } else {
+            0.0
+        },
+        built_within_spacing_share: if built.is_empty() {
+            1.0
+        } else {
+            within as f64 / built.len() as f64
+        },
+        farthest_built_m: farthest,
+        steep_stations: network.live().map(|(_, r)| r.steep_stations).sum(),
+        failed_routes: network.plan.failed,
+        seed_networks: if primary == 0 {
+            0
+        } else {
+            (seed_comps.len() + unjoined) as u32
+        },
     }
 }
 

@@ -30,7 +30,7 @@ pub enum RoadClass {
     None = 0,
     /// Lowest level of the road hierarchy, grown by extenders and connectors.
     Tertiary = 1,
-    /// Arterial roads (reserved for the road hierarchy that comes later).
+    /// Arterial roads: the bands of [`crate::sim::primaries`].
     Primary = 2,
 }
 
@@ -170,7 +170,9 @@ pub struct PatchGrid {
     pub water_distance: Vec<u16>,
     /// Road class of each patch.
     pub road: Vec<RoadClass>,
-    /// Distance to the nearest road patch, stamped within the road stamp radius.
+    /// Distance to the nearest street (tertiary road) patch, stamped within
+    /// the road stamp radius: primaries are limited-access roads and serve
+    /// land through the streets that join them.
     pub road_distance: Vec<u16>,
     /// Number of road patches in the square window around each patch.
     pub road_count: Vec<u16>,
@@ -209,6 +211,11 @@ pub struct PatchGrid {
     /// from the view's chunks; not part of the world state.
     #[serde(skip)]
     pub street_changes: Vec<u32>,
+    /// Distance to the nearest primary road patch, in tenths of a patch (an
+    /// 8-connected chamfer distance), up to the primary spacing, else
+    /// [`UNSTAMPED`]; derived from the primary patches.
+    #[serde(skip)]
+    pub primary_distance: Vec<u16>,
 }
 
 impl PatchGrid {
@@ -237,6 +244,7 @@ impl PatchGrid {
             dirty_chunks: Vec::new(),
             free_plots: BinaryHeap::new(),
             street_changes: Vec::new(),
+            primary_distance: vec![UNSTAMPED; n],
         }
     }
 
@@ -352,9 +360,32 @@ impl PatchGrid {
             .count() as u32
     }
 
-    /// Whether `p` is a road junction (three or four road neighbours).
+    /// Whether `p` is a street junction: a tertiary road patch with three or
+    /// four road neighbours. A primary's band is two patches wide, so its
+    /// own patches are never junctions; a street meets it where a tertiary
+    /// patch touches its band.
     pub fn is_intersection(&self, p: IVec2) -> bool {
-        self.is_road_at(p) && self.road_neighbours(p) >= 3
+        self.try_index(p)
+            .is_some_and(|i| self.road[i] == RoadClass::Tertiary)
+            && self.road_neighbours(p) >= 3
+    }
+
+    /// Distance (patches) from patch `i` to the nearest road of any class:
+    /// the street stamp or the distance to a primary, whichever is nearer
+    /// ([`UNSTAMPED`] when neither reaches it).
+    pub fn road_access(&self, i: usize) -> u16 {
+        let primary = match self.primary_distance[i] {
+            UNSTAMPED => UNSTAMPED,
+            d => d.div_ceil(10),
+        };
+        self.road_distance[i].min(primary)
+    }
+
+    /// Whether the on-grid patch `p` carries a primary road.
+    #[inline]
+    pub fn is_primary_at(&self, p: IVec2) -> bool {
+        self.try_index(p)
+            .is_some_and(|i| self.road[i] == RoadClass::Primary)
     }
 
     /// Whether water patch `p` lies on a straight crossing along `axis` of at
@@ -427,14 +458,19 @@ impl PatchGrid {
         self.road_count = vec![0; self.len()];
         self.developed_distance = vec![UNSTAMPED; self.len()];
         for k in 0..self.road_patches.len() {
-            let p = self.position(self.road_patches[k] as usize);
-            Self::stamp_distance(&mut self.road_distance, w, h, p, stamp_radius);
+            let i = self.road_patches[k] as usize;
+            let p = self.position(i);
+            // Only streets stamp the road distance (see `roads::lay_road`).
+            if self.road[i] == RoadClass::Tertiary {
+                Self::stamp_distance(&mut self.road_distance, w, h, p, stamp_radius);
+            }
             self.count_road_around(p, density_radius);
         }
         for p in developed {
             Self::stamp_distance(&mut self.developed_distance, w, h, p, stamp_radius);
         }
         self.rebuild_free_plots();
+        self.primary_distance = vec![UNSTAMPED; self.len()];
     }
 
     /// Adds one to the road count of every patch in the window of half-size

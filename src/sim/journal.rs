@@ -28,10 +28,13 @@ pub struct SegmentRecord {
     pub agent_at: IVec2,
     /// Road-distance stamp of that patch (extenders start on unserviced land).
     pub start_road_distance: u16,
-    /// Euclidean distance (patches) from that patch to the nearest road
-    /// patch, found by scanning the road layer within [`JUNCTION_LOOKOUT`] + 4;
+    /// Euclidean distance (patches) from that patch to the nearest street
+    /// (tertiary road) patch, found by scanning the road layer within [`JUNCTION_LOOKOUT`] + 4;
     /// `None` if there is none that close.
     pub start_nearest_road: Option<f32>,
+    /// Distance to a primary where the agent stood (tenths of a patch;
+    /// [`crate::sim::grid::UNSTAMPED`] beyond the layer's reach).
+    pub start_primary_distance: u16,
     /// Developed-distance stamp of that patch (extenders stay near development).
     pub start_developed_distance: u16,
     /// The new road patches, in order.
@@ -148,7 +151,7 @@ pub fn measure_segment(grid: &PatchGrid, d: &SegmentDraft) -> SegmentRecord {
     let lookout = JUNCTION_LOOKOUT + 4;
     let start_nearest_road = grid
         .window(d.agent_at, lookout)
-        .filter(|q| grid.is_road_at(*q))
+        .filter(|q| grid.road[grid.index(*q)] == crate::sim::grid::RoadClass::Tertiary)
         .map(|q| (q - d.agent_at).as_vec2().length())
         .min_by(f32::total_cmp);
     let heights: Vec<f32> = chain.iter().map(|p| surface(*p)).collect();
@@ -173,6 +176,7 @@ pub fn measure_segment(grid: &PatchGrid, d: &SegmentDraft) -> SegmentRecord {
         agent_at: d.agent_at,
         start_road_distance: grid.road_distance[at],
         start_nearest_road,
+        start_primary_distance: grid.primary_distance[at],
         start_developed_distance: grid.developed_distance[at],
         patches: d.patches.to_vec(),
         joins: d.joins.to_vec(),

@@ -31,6 +31,9 @@ pub struct Level {
     pub road_regions: Vec<RoadRegion>,
     /// Regions painted with a land-use zone or as no-build.
     pub zones: Vec<ZoneRegion>,
+    /// Primary roads the level lays (or routes) when the city is founded.
+    /// Default: none.
+    pub primary_roads: Vec<LevelPrimary>,
     /// What loading changed in the file's fields (an older field migrated),
     /// for the player; never written.
     #[serde(skip)]
@@ -48,9 +51,28 @@ impl Default for Level {
             params: SimParams::default(),
             road_regions: Vec::new(),
             zones: Vec::new(),
+            primary_roads: Vec::new(),
             notes: Vec::new(),
         }
     }
+}
+
+/// Most primary roads a level may give, and most points in one.
+pub const MAX_LEVEL_PRIMARIES: usize = 64;
+/// Most points of one level primary.
+pub const MAX_PRIMARY_POINTS: usize = 1000;
+
+/// A primary road given by the level.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct LevelPrimary {
+    /// Its points, (x, y) in metres from the map's lower-left corner (10 m
+    /// a patch): at least two.
+    pub points: Vec<(f32, f32)>,
+    /// false: laid as the literal polyline through the points; true:
+    /// routed along the terrain from each point to the next by a builder.
+    /// Default false.
+    pub routed: bool,
 }
 
 /// The terrain of a level.
@@ -119,6 +141,9 @@ pub struct River {
     pub north_south: bool,
     /// How far it meanders, as a fraction of the map size. Default 0.15.
     pub meander: f32,
+    /// Whether it runs diagonally, from the map's corner at (0, 0) to the
+    /// opposite one (then `north_south` is ignored). Default false.
+    pub diagonal: bool,
 }
 
 impl Default for River {
@@ -127,6 +152,7 @@ impl Default for River {
             width: 4.0,
             north_south: true,
             meander: 0.15,
+            diagonal: false,
         }
     }
 }
@@ -299,6 +325,28 @@ impl Level {
             TerrainSource::Heightmap(hm) => {
                 check_water_level(hm.water_level)?;
                 check_relief(hm.relief)?;
+            }
+        }
+        if self.primary_roads.len() > MAX_LEVEL_PRIMARIES {
+            return Err(format!(
+                "primary_roads lists {} roads (expected at most {MAX_LEVEL_PRIMARIES})",
+                self.primary_roads.len()
+            ));
+        }
+        let (wm, hm) = (w as f32 * 10.0, h as f32 * 10.0);
+        for (i, road) in self.primary_roads.iter().enumerate() {
+            if !(2..=MAX_PRIMARY_POINTS).contains(&road.points.len()) {
+                return Err(format!(
+                    "primary_roads[{i}].points has {} points (expected 2 to {MAX_PRIMARY_POINTS})",
+                    road.points.len()
+                ));
+            }
+            for (k, &(x, y)) in road.points.iter().enumerate() {
+                if !(x.is_finite() && y.is_finite() && x >= 0.0 && y >= 0.0 && x < wm && y < hm) {
+                    return Err(format!(
+                        "primary_roads[{i}].points[{k}] = ({x}, {y}) is outside the map (expected 0 to {wm} m across, 0 to {hm} m down)"
+                    ));
+                }
             }
         }
         for (i, region) in self.road_regions.iter().enumerate() {

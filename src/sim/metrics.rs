@@ -141,7 +141,8 @@ pub fn off_grid_fraction(grid: &PatchGrid, style: &RoadStyle, origin: IVec2) -> 
     let mut roads = 0u32;
     let mut off = 0u32;
     for i in 0..grid.len() {
-        if grid.is_road(i) {
+        // Streets: a primary's band runs beside its grid line, by design.
+        if grid.road[i] == crate::sim::grid::RoadClass::Tertiary {
             roads += 1;
             let r = grid.position(i) - origin;
             if style.grid_offset(r.x, r.y) != 0 {
@@ -170,7 +171,7 @@ pub fn siting(grid: &PatchGrid, kind: LandUse, density_radius: i32) -> UseSiting
     for i in 0..grid.len() {
         if grid.land_use[i] == kind {
             n += 1;
-            dist += grid.road_distance[i] as f64;
+            dist += grid.road_access(i) as f64;
             dens += grid.road_count[i] as f64 / cells as f64;
         }
     }

@@ -11,6 +11,7 @@ pub mod metrics;
 pub mod parallel;
 pub mod params;
 pub mod pathfind;
+pub mod primaries;
 pub mod roads;
 pub mod schedule;
 pub mod setup;
@@ -51,7 +52,11 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///    junction a new segment makes is taken up (`stubs_pruned`), and a
 ///    building left beyond `developer_roam_distance` of every road by that
 ///    is no longer raised.
-pub const MODEL_VERSION: u32 = 5;
+/// 6. Primary roads: builder agents join the seeds, lead out to the map's
+///    edge and follow the city's growth with arterials (`sim::primaries`);
+///    a primary's band is never a street junction, and streets join it only
+///    `primary_junction_spacing` apart.
+pub const MODEL_VERSION: u32 = 6;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every
@@ -59,9 +64,13 @@ pub const MODEL_VERSION: u32 = 5;
 /// any platform.
 pub fn world_digest(world: &mut World) -> u64 {
     use crate::sim::agents::{AgentId, AgentRng, Developer, Extender, Position, kind_of};
+    use crate::sim::primaries::PrimaryBuilder;
     let mut h = grid::Fnv64::new();
     if let Some(g) = world.get_resource::<grid::PatchGrid>() {
         h.write_u64(g.digest());
+    }
+    if let Some(n) = world.get_resource::<primaries::PrimaryNetwork>() {
+        h.write_u64(n.digest());
     }
     if let Some(c) = world.get_resource::<SimClock>() {
         h.write_u32(c.tick);
@@ -70,22 +79,25 @@ pub fn world_digest(world: &mut World) -> u64 {
         let text = format!("{s:?}");
         text.bytes().for_each(|b| h.write_u8(b));
     }
-    let mut agents: Vec<(u64, u8, IVec2, u128, u64)> = world
+    let mut agents: Vec<(u64, u8, IVec2, u128, u64, String)> = world
         .query::<(
             &AgentId,
             &Position,
             &AgentRng,
             Option<&Developer>,
             Option<&Extender>,
+            Option<&PrimaryBuilder>,
         )>()
         .iter(world)
-        .map(|(id, p, rng, d, e)| {
+        .map(|(id, p, rng, d, e, b)| {
             let (word, stream) = (rng.0.get_word_pos(), rng.0.get_stream());
-            (id.0, kind_of(d, e) as u8, p.0, word, stream)
+            let job = b.map(|b| format!("{:?}", b.job)).unwrap_or_default();
+            (id.0, kind_of(d, e, b) as u8, p.0, word, stream, job)
         })
         .collect();
     agents.sort_by_key(|a| a.0);
-    for (id, kind, p, word, stream) in agents {
+    for (id, kind, p, word, stream, job) in agents {
+        job.bytes().for_each(|b| h.write_u8(b));
         h.write_u64(id);
         h.write_u8(kind);
         h.write_u32(p.x as u32);
@@ -110,10 +122,12 @@ impl Plugin for SimPlugin {
         app.init_resource::<parallel::TickOptions>();
         app.init_resource::<parallel::TickProfile>();
         app.init_resource::<streets::StreetGraph>();
+        app.init_resource::<primaries::PrimaryNetwork>();
         app.configure_sets(
             FixedUpdate,
             (
                 SimSystems::PatchUpdates,
+                SimSystems::Primaries,
                 SimSystems::Extenders,
                 SimSystems::Connectors,
                 SimSystems::Developers,
@@ -129,6 +143,7 @@ impl Plugin for SimPlugin {
                 (schedule::advance_clock, agents::sync_agent_population)
                     .chain()
                     .in_set(SimSystems::PatchUpdates),
+                primaries::run_primary_builders.in_set(SimSystems::Primaries),
                 roads::run_extenders.in_set(SimSystems::Extenders),
                 roads::run_connectors.in_set(SimSystems::Connectors),
                 developers::run_developers.in_set(SimSystems::Developers),

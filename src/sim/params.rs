@@ -243,6 +243,37 @@ pub struct SimParams {
     pub bridge_cost: u32,
     /// Extra path cost (patch steps) of demolishing a building, per density unit plus one. Default 2.
     pub demolish_cost: u32,
+
+    // Primary roads (the paper's first near-future goal; see `sim::primaries`).
+    /// Number of primary road builder agents; 0 builds no primaries. Default 2.
+    pub primary_builders: u32,
+    /// Primaries led from the city out to the map's edge, spread in direction. Default 4.
+    pub primary_exits: u32,
+    /// Metres between arterials: built land farther than half of this from
+    /// every primary gets a new one. Default 600.
+    pub primary_spacing: f32,
+    /// Least distance (metres) between two street junctions along a primary;
+    /// on grid-styled land, the grid spacing. Default 100.
+    pub primary_junction_spacing: f32,
+    /// Distance (metres) from a shoreline at which a primary likes to run
+    /// along it. Default 30.
+    pub shore_setback: f32,
+    /// Steepest grade (percent over 30 m) a primary may climb. Default 8.
+    pub max_primary_grade: f32,
+    /// Longest bridge (metres) a primary may build. Default 300.
+    pub max_primary_bridge: f32,
+    /// Half-size (patches of 10 m) of the window each piece of a primary's
+    /// route is searched in, one piece per builder per tick. Default 40.
+    pub primary_search_radius: u32,
+    /// Extra route cost, per metre, of high ground relative to the land
+    /// within 200 m (valley floors cost nothing extra). Default 0.6.
+    pub primary_valley_weight: f32,
+    /// Route discount, per metre, for running at `shore_setback` from a shore. Default 0.3.
+    pub primary_shore_weight: f32,
+    /// Extra route cost, per metre, of a grade at the limit (growing with its square). Default 1.5.
+    pub primary_grade_weight: f32,
+    /// Route cost of a metre of primary bridge, against 1 for open land. Default 4.
+    pub primary_bridge_cost: f32,
 }
 
 impl Default for SimParams {
@@ -294,6 +325,18 @@ impl Default for SimParams {
             stubs_pruned: true,
             bridge_cost: 5,
             demolish_cost: 2,
+            primary_builders: 2,
+            primary_exits: 4,
+            primary_spacing: 600.0,
+            primary_junction_spacing: 100.0,
+            shore_setback: 30.0,
+            max_primary_grade: 8.0,
+            max_primary_bridge: 300.0,
+            primary_search_radius: 40,
+            primary_valley_weight: 0.6,
+            primary_shore_weight: 0.3,
+            primary_grade_weight: 1.5,
+            primary_bridge_cost: 4.0,
         }
     }
 }
@@ -321,6 +364,8 @@ pub enum ParamGroup {
     Departures,
     /// How density converts to people (statistics only; the tick never reads them).
     People,
+    /// Primary roads: their builders, spacing and route costs.
+    Primaries,
 }
 
 /// Where a parameter's value lives, by type.
@@ -479,6 +524,18 @@ impl SimParams {
             field!(Value, "value.density_demand", "density demand", F32, &mut v.density_demand, -10, 10),
             field!(Value, "value.zone", "painted zone bonus", F32, &mut v.zone, -10, 10),
             field!(Value, "value.honey", "honey pull", F32, &mut v.honey, -10, 10),
+            field!(Primaries, "primary_builders", "primary road builders (0: none)", U32, &mut self.primary_builders, 0, 8),
+            field!(Primaries, "primary_exits", "primaries out to the map edge", U32, &mut self.primary_exits, 0, 16),
+            field!(Primaries, "primary_spacing", "spacing of arterials (m)", F32, &mut self.primary_spacing, 100, 5000),
+            field!(Primaries, "primary_junction_spacing", "street junctions along a primary at least (m)", F32, &mut self.primary_junction_spacing, 0, 1000),
+            field!(Primaries, "shore_setback", "shore setback (m)", F32, &mut self.shore_setback, 0, 200),
+            field!(Primaries, "max_primary_grade", "max primary grade (% over 30 m)", F32, &mut self.max_primary_grade, 0.5, 200),
+            field!(Primaries, "max_primary_bridge", "longest primary bridge (m)", F32, &mut self.max_primary_bridge, 0, 2000),
+            field!(Primaries, "primary_search_radius", "route piece window (patches)", U32, &mut self.primary_search_radius, 8, 128),
+            field!(Primaries, "primary_valley_weight", "route cost of high ground", F32, &mut self.primary_valley_weight, 0, 10),
+            field!(Primaries, "primary_shore_weight", "route discount along shores", F32, &mut self.primary_shore_weight, 0, 0.9),
+            field!(Primaries, "primary_grade_weight", "route cost of grade", F32, &mut self.primary_grade_weight, 0, 20),
+            field!(Primaries, "primary_bridge_cost", "route cost of a metre of bridge", F32, &mut self.primary_bridge_cost, 1, 50),
             field!(People, "residents_per_density", "residents per density unit", F32, &mut self.residents_per_density, 0, 20),
             field!(People, "jobs_per_density", "jobs per density unit", F32, &mut self.jobs_per_density, 0, 40),
             field!(Departures, "developer_restless_ticks", "developers move after idle ticks (0 never)", U32, &mut self.developer_restless_ticks, 0, 1000),

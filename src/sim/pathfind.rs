@@ -264,12 +264,22 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
     fn heuristic(&self, p: IVec2, goal: RoadGoal) -> u32 {
         match goal {
             RoadGoal::AnyRoad { .. } => {
-                let d = self.grid.road_distance[self.grid.index(p)];
-                if d == UNSTAMPED {
+                // Streets stamp the road distance, primaries their own layer
+                // (tenths of a patch): the nearer of the two.
+                let i = self.grid.index(p);
+                let d = self.grid.road_distance[i];
+                let street = if d == UNSTAMPED {
                     STEP * 4 * self.max_len
                 } else {
                     STEP * (d as u32).saturating_sub(1)
-                }
+                };
+                let q = self.grid.primary_distance[i];
+                let primary = if q == UNSTAMPED {
+                    u32::MAX
+                } else {
+                    STEP * (q as u32 / 10).saturating_sub(1)
+                };
+                street.min(primary)
             }
             RoadGoal::Toward { target, .. } => {
                 let m = (target - p).abs();

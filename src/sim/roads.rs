@@ -16,6 +16,9 @@ use crate::sim::parallel::{
 };
 use crate::sim::params::{RoadStyle, SimParams};
 use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, network_distances};
+use crate::sim::primaries::{
+    PrimaryNetwork, SAME_JUNCTION, contact_station, junction_crowded, junction_spacing_at,
+};
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::CityLayout;
 use crate::sim::stats::{CityStats, Rejection};
@@ -107,6 +110,10 @@ pub fn demolish_plot(grid: &mut PatchGrid, stats: &mut CityStats, i: usize) {
 }
 
 /// Lays a road on `p` and updates the distance stamps and road counts around it.
+///
+/// Only streets (tertiary roads) stamp the road distance: a primary is a
+/// limited-access road, so land beside it is served (for extenders and
+/// developers) once a street reaches it, not by the primary itself.
 pub fn lay_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2, class: RoadClass, tick: u32) {
     let i = grid.index(p);
     if grid.is_road(i) {
@@ -115,25 +122,60 @@ pub fn lay_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2, class: Road
     grid.road[i] = class;
     grid.tick_built[i] = tick;
     let (w, h) = (grid.width(), grid.height());
-    PatchGrid::stamp_distance(&mut grid.road_distance, w, h, p, layout.stamp_radius);
+    if class == RoadClass::Tertiary {
+        PatchGrid::stamp_distance(&mut grid.road_distance, w, h, p, layout.stamp_radius);
+    }
     grid.count_road_around(p, layout.density_radius);
     grid.road_patches.push(i as u32);
     grid.street_changes.push(i as u32);
     grid.mark_dirty(p);
 }
 
-/// Removes the road on `p` (demolished by the overseer) and brings the
+/// Raises the street on `p` to a primary: the street-distance stamps it
+/// made go (see [`lay_road`]).
+pub fn raise_to_primary(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2) {
+    let i = grid.index(p);
+    if grid.road[i] != RoadClass::Tertiary {
+        return;
+    }
+    grid.road[i] = RoadClass::Primary;
+    restamp_around(grid, layout, p);
+    grid.street_changes.push(i as u32);
+    grid.mark_dirty(p);
+}
+
+/// Removes the street on `p` (demolished by the overseer) and brings the
 /// road-distance stamps and road counts around it up to date. Returns
-/// whether there was a road.
+/// whether there was a street. A primary's band is taken up only with its
+/// road ([`crate::sim::primaries::PrimaryNetwork::remove`]).
 pub fn remove_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2) -> bool {
+    if grid.is_primary_at(p) {
+        return false;
+    }
+    take_up_road(grid, layout, p)
+}
+
+/// Removes the road of any class on `p`, as [`remove_road`] does.
+pub(crate) fn take_up_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2) -> bool {
     let Some(i) = grid.try_index(p).filter(|i| grid.is_road(*i)) else {
         return false;
     };
+    let street = grid.road[i] == RoadClass::Tertiary;
     grid.road[i] = RoadClass::None;
     grid.road_patches.retain(|r| *r as usize != i);
     grid.uncount_road_around(p, layout.density_radius);
-    // Only a patch whose stamp this road could have made (its stamp equals
-    // its distance to it) can change; it takes the nearest road left.
+    if street {
+        restamp_around(grid, layout, p);
+    }
+    grid.street_changes.push(i as u32);
+    grid.mark_dirty(p);
+    true
+}
+
+/// After the street on `p` is gone: only a patch whose stamp it could have
+/// made (its stamp equals its distance to `p`) can change; it takes the
+/// nearest street left.
+fn restamp_around(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2) {
     let r = layout.stamp_radius;
     let window: Vec<IVec2> = grid.window(p, r).collect();
     for q in window {
@@ -146,12 +188,9 @@ pub fn remove_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2) -> bool 
             grid.road_distance[j] = nearest_road_stamp(grid, q, r);
         }
     }
-    grid.street_changes.push(i as u32);
-    grid.mark_dirty(p);
-    true
 }
 
-/// The road-distance stamp patch `q` takes from the roads within `radius`
+/// The road-distance stamp patch `q` takes from the streets within `radius`
 /// (as [`PatchGrid::stamp_distance`] makes them): the rounded-up distance to
 /// the nearest, searched ring by ring outwards, so a near road ends the search.
 fn nearest_road_stamp(grid: &PatchGrid, q: IVec2, radius: i32) -> u16 {
@@ -171,7 +210,10 @@ fn nearest_road_stamp(grid: &PatchGrid, q: IVec2, radius: i32) -> u16 {
         });
         for d in ring {
             let d2 = d.length_squared();
-            if d2 <= radius * radius && grid.is_road_at(q + d) {
+            let street = grid
+                .try_index(q + d)
+                .is_some_and(|j| grid.road[j] == RoadClass::Tertiary);
+            if d2 <= radius * radius && street {
                 best = best.min((d2 as f32).sqrt().ceil() as u16);
             }
         }
@@ -200,6 +242,7 @@ pub fn check_segment(
     grid: &PatchGrid,
     layout: &CityLayout,
     params: &SimParams,
+    network: &PrimaryNetwork,
     path: &[IVec2],
     from: IVec2,
     joins: &[IVec2],
@@ -249,7 +292,51 @@ pub fn check_segment(
             }
         }
     }
+    // Streets meet a primary only at junctions `primary_junction_spacing`
+    // apart along it (the grid spacing on grid-styled land).
+    let contacts: Vec<IVec2> = path
+        .iter()
+        .copied()
+        .filter(|p| ORTHOGONAL.iter().any(|d| grid.is_primary_at(*p + *d)))
+        .collect();
+    for (k, c) in contacts.iter().enumerate() {
+        let spacing = junction_spacing_at(grid, layout, params, *c);
+        if spacing > 0.0 && junction_crowded(grid, network, *c, spacing, &contacts[..k]) {
+            return Err(Rejection::NearIntersection);
+        }
+    }
     Ok(())
+}
+
+/// Whether a street may join primary band patch `q`: no other street
+/// junction on the primary within the junction spacing of the station there.
+fn primary_join_ok(
+    grid: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    network: &PrimaryNetwork,
+    q: IVec2,
+) -> bool {
+    let spacing = junction_spacing_at(grid, layout, params, q);
+    let Some(here) = network
+        .index()
+        .station_of(grid.index(q))
+        .and_then(|k| network.index().station(k))
+        .map(|s| s.position)
+    else {
+        return true;
+    };
+    if spacing <= 0.0 {
+        return true;
+    }
+    let r = (spacing / crate::sim::units::METRES_PER_PATCH).ceil() as i32 + 1;
+    !grid.window(q, r).any(|t| {
+        grid.road[grid.index(t)] == RoadClass::Tertiary
+            && contact_station(grid, network, t).is_some_and(|s| {
+                let d = (s - here).length();
+                d > SAME_JUNCTION && d < spacing - 0.5
+            })
+    })
 }
 
 /// The patches that would become junctions (three or more road neighbours)
@@ -319,7 +406,7 @@ fn commit_segment(
         written.note(p);
     }
     if params.stubs_pruned {
-        for q in stubs_left(grid, path, params.min_intersection_spacing as i32) {
+        for q in stubs_left(grid, path, params.min_intersection_spacing as i32, false) {
             remove_road(grid, layout, q);
             written.note(q);
         }
@@ -330,16 +417,20 @@ fn commit_segment(
 
 /// The road patches of the stubs that laying `path` left: dead-end runs of
 /// at most `spacing` patches from a junction on or next to the path to
-/// their end, in a fixed order.
-pub fn stubs_left(grid: &PatchGrid, path: &[IVec2], spacing: i32) -> Vec<IVec2> {
+/// their end, in a fixed order. With `from_band`, `path` is a primary's
+/// band and runs from its own patches count too (a street cut short by a
+/// primary laid over it).
+pub fn stubs_left(grid: &PatchGrid, path: &[IVec2], spacing: i32, from_band: bool) -> Vec<IVec2> {
     let mut out: Vec<IVec2> = Vec::new();
     if spacing <= 0 {
         return out;
     }
     let mut junctions: Vec<IVec2> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for &p in path {
         for q in std::iter::once(p).chain(ORTHOGONAL.iter().map(|d| p + *d)) {
-            if grid.is_intersection(q) && !junctions.contains(&q) {
+            let start = grid.is_intersection(q) || (from_band && q == p && grid.is_primary_at(q));
+            if start && seen.insert(q) {
                 junctions.push(q);
             }
         }
@@ -348,13 +439,21 @@ pub fn stubs_left(grid: &PatchGrid, path: &[IVec2], spacing: i32) -> Vec<IVec2> 
         for d in ORTHOGONAL {
             let (mut prev, mut cur) = (j, j + d);
             let mut run = Vec::new();
-            while grid.is_road_at(cur) && run.len() < spacing as usize {
+            // Only streets are taken up: a run that reaches a primary is no stub.
+            while grid
+                .try_index(cur)
+                .is_some_and(|i| grid.road[i] == RoadClass::Tertiary)
+                && run.len() < spacing as usize
+            {
                 run.push(cur);
                 let next: Vec<IVec2> = ORTHOGONAL
                     .iter()
                     .map(|e| cur + *e)
                     .filter(|n| *n != prev && grid.is_road_at(*n))
                     .collect();
+                if next.iter().any(|n| grid.is_primary_at(*n) && *n != j) {
+                    break;
+                }
                 match next.as_slice() {
                     [] => {
                         // A dead end within reach: the whole run is a stub,
@@ -422,6 +521,7 @@ fn lay_segment(
 /// [`crate::sim::parallel`]).
 pub fn run_extenders(
     mut grid: ResMut<PatchGrid>,
+    network: Res<PrimaryNetwork>,
     params: Res<SimParams>,
     layout: Res<CityLayout>,
     clock: Res<SimClock>,
@@ -446,7 +546,17 @@ pub fn run_extenders(
         ROAD_AGENTS_IN_PARALLEL,
         &mut workspaces,
         SearchScratch::default,
-        |(pos, rng), scratch| plan_extender(&grid, &params, &layout, *pos, rng.clone(), scratch),
+        |(pos, rng), scratch| {
+            plan_extender(
+                &grid,
+                &params,
+                &layout,
+                &network,
+                *pos,
+                rng.clone(),
+                scratch,
+            )
+        },
     );
     let mut planned = Planned::new(plans, Phase::Extenders, started, &mut profile);
     written.clear();
@@ -459,7 +569,15 @@ pub fn run_extenders(
             .take(k, options.replan_every_agent, stale)
             .unwrap_or_else(|| {
                 let (p, r) = &starts[k];
-                plan_extender(&grid, &params, &layout, *p, r.clone(), &mut workspaces[0])
+                plan_extender(
+                    &grid,
+                    &params,
+                    &layout,
+                    &network,
+                    *p,
+                    r.clone(),
+                    &mut workspaces[0],
+                )
             });
         pos.0 = plan.pos;
         rng.0 = plan.rng;
@@ -508,6 +626,7 @@ fn plan_extender(
     grid: &PatchGrid,
     params: &SimParams,
     layout: &CityLayout,
+    network: &PrimaryNetwork,
     mut pos: IVec2,
     mut rng: ChaCha8Rng,
     scratch: &mut SearchScratch,
@@ -525,7 +644,7 @@ fn plan_extender(
         + layout.density_radius;
     let window = (pos - IVec2::splat(margin), pos + IVec2::splat(margin));
     let outcome = is_unserviced(grid, params, pos)
-        .then(|| propose_extension(grid, layout, params, scratch, pos));
+        .then(|| propose_extension(grid, layout, params, network, scratch, pos));
     ExtenderPlan {
         pos,
         rng,
@@ -559,14 +678,20 @@ fn roam_step(
     next
 }
 
-/// Land the network does not serve yet, but close enough to find the way back.
+/// Land the network does not serve yet (no street within the service
+/// distance), but close enough to find the way back: within the stamp
+/// radius of a street, or of a primary (which serves land only through the
+/// streets that join it).
 fn is_unserviced(grid: &PatchGrid, params: &SimParams, p: IVec2) -> bool {
     let i = grid.index(p);
     let d = grid.road_distance[i];
+    let primary = grid.primary_distance[i];
+    let near =
+        d != UNSTAMPED || (primary != UNSTAMPED && primary as u32 <= params.road_stamp_radius * 10);
     !grid.is_road(i)
         && grid.land_use[i] == LandUse::Empty
         && grid.is_buildable_land(i)
-        && d != UNSTAMPED
+        && near
         && d as u32 > params.service_distance
 }
 
@@ -575,13 +700,17 @@ fn propose_extension(
     grid: &PatchGrid,
     layout: &CityLayout,
     params: &SimParams,
+    network: &PrimaryNetwork,
     scratch: &mut SearchScratch,
     start: IVec2,
 ) -> Result<(Vec<IVec2>, IVec2), Rejection> {
     let start = snap_to_grid(grid, layout, params, start).ok_or(Rejection::NoPath)?;
     let search = road_search(grid, layout, params);
     let spacing = params.min_intersection_spacing as i32;
-    let well_spaced = |q: IVec2| spacing == 0 || !intersection_near(grid, q, spacing);
+    let well_spaced = |q: IVec2| {
+        (spacing == 0 || !intersection_near(grid, q, spacing))
+            && (!grid.is_primary_at(q) || primary_join_ok(grid, layout, params, network, q))
+    };
     let (path, join) = search.find(
         scratch,
         &[start],
@@ -590,7 +719,7 @@ fn propose_extension(
             accept: &well_spaced,
         },
     )?;
-    check_segment(grid, layout, params, &path, path[0], &[join])?;
+    check_segment(grid, layout, params, network, &path, path[0], &[join])?;
     Ok((path, join))
 }
 
@@ -619,6 +748,7 @@ fn snap_to_grid(
 /// [`crate::sim::parallel`]).
 pub fn run_connectors(
     mut grid: ResMut<PatchGrid>,
+    network: Res<PrimaryNetwork>,
     params: Res<SimParams>,
     layout: Res<CityLayout>,
     clock: Res<SimClock>,
@@ -646,7 +776,16 @@ pub fn run_connectors(
         &mut workspaces,
         Default::default,
         |(pos, rng, con), scratch| {
-            plan_connector(&grid, &params, &layout, *pos, rng.clone(), *con, scratch)
+            plan_connector(
+                &grid,
+                &params,
+                &layout,
+                &network,
+                *pos,
+                rng.clone(),
+                *con,
+                scratch,
+            )
         },
     );
     let mut planned = Planned::new(plans, Phase::Connectors, started, &mut profile);
@@ -662,6 +801,7 @@ pub fn run_connectors(
                     &grid,
                     &params,
                     &layout,
+                    &network,
                     *p,
                     r.clone(),
                     *con,
@@ -716,10 +856,12 @@ struct ConnectorPlan {
 }
 
 /// A connector's step, planned on `grid` as it stands.
+#[allow(clippy::too_many_arguments)]
 fn plan_connector(
     grid: &PatchGrid,
     params: &SimParams,
     layout: &CityLayout,
+    network: &PrimaryNetwork,
     mut pos: IVec2,
     mut rng: ChaCha8Rng,
     mut connector: Connector,
@@ -764,7 +906,7 @@ fn plan_connector(
     let margin = reach + 2 + params.min_intersection_spacing as i32 + layout.density_radius;
     let window = (lo - IVec2::splat(margin), hi + IVec2::splat(margin));
     let outcome = sample_road(grid, params, pos, &mut rng)
-        .map(|target| propose_connection(grid, layout, params, scratch, pos, target));
+        .map(|target| propose_connection(grid, layout, params, network, scratch, pos, target));
     match &outcome {
         Some(Ok(None) | Err(_)) => connector.misses = connector.misses.saturating_add(1),
         Some(Ok(Some(_))) => connector.misses = 0,
@@ -842,6 +984,7 @@ fn propose_connection(
     grid: &PatchGrid,
     layout: &CityLayout,
     params: &SimParams,
+    primaries: &PrimaryNetwork,
     scratch: &mut [SearchScratch; 2],
     from: IVec2,
     to: IVec2,
@@ -862,6 +1005,7 @@ fn propose_connection(
         manhattan >= 2.0
             && network.reached(q).is_none_or(|d| d as f32 > k * manhattan)
             && (spacing == 0 || !intersection_near(grid, q, spacing))
+            && (!grid.is_primary_at(q) || primary_join_ok(grid, layout, params, primaries, q))
     };
     if !poorly_connected(to) {
         return Ok(None);
@@ -886,6 +1030,6 @@ fn propose_connection(
         accept: &poorly_connected,
     };
     let (path, join) = search.find(search_scratch, &starts, Some(from), goal)?;
-    check_segment(grid, layout, params, &path, from, &[from, join])?;
+    check_segment(grid, layout, params, primaries, &path, from, &[from, join])?;
     Ok(Some((path, [from, join])))
 }

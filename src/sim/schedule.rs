@@ -9,6 +9,8 @@ use serde::{Deserialize, Serialize};
 pub enum SimSystems {
     /// Clock, agent populations and other patch-level bookkeeping.
     PatchUpdates,
+    /// Primary road builders, ahead of the streets that join their roads.
+    Primaries,
     /// Road extenders.
     Extenders,
     /// Road connectors.

@@ -10,6 +10,8 @@ use serde::{Deserialize, Serialize};
 use crate::sim::agents::{AgentCounts, AgentId, AgentRegistry};
 use crate::sim::grid::{PatchGrid, RoadClass};
 use crate::sim::level::{Area, Level};
+use crate::sim::primaries::route::Goal;
+use crate::sim::primaries::{PrimaryJob, PrimaryNetwork, PrimaryRoad, PrimarySource, patch_of};
 use crate::sim::roads::{lay_road, style_at};
 use crate::sim::schedule::SimClock;
 use crate::sim::stats::{CityStats, StatsHistory};
@@ -88,10 +90,11 @@ pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
         lay_seed_roads(&mut grid, &layout, params, s);
         PatchGrid::stamp_distance(&mut grid.developed_distance, w, h, s, layout.stamp_radius);
     }
-    let stats = CityStats {
+    let mut stats = CityStats {
         road_patches: grid.road_patches.len() as u32,
         ..Default::default()
     };
+    let network = level_primaries(&mut grid, &layout, params, &mut stats, level)?;
     let every = world
         .get_resource::<StatsHistory>()
         .map_or(StatsHistory::default().every, |h| h.every);
@@ -107,11 +110,63 @@ pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
     world.insert_resource(params.clone());
     world.insert_resource(layout);
     grid.street_changes.clear();
-    world.insert_resource(crate::sim::streets::StreetGraph::build(&grid));
+    world.insert_resource(crate::sim::streets::StreetGraph::build_with(
+        &grid, &network,
+    ));
+    world.insert_resource(network);
     world.insert_resource(grid);
     let epoch = world.get_resource::<CityEpoch>().map_or(0, |e| e.0);
     world.insert_resource(CityEpoch(epoch + 1));
     Ok(())
+}
+
+/// The level's primary roads: literal ones laid now, routed ones queued
+/// for the builders, leg by leg, ahead of the routes they plan themselves.
+fn level_primaries(
+    grid: &mut PatchGrid,
+    layout: &CityLayout,
+    params: &crate::sim::params::SimParams,
+    stats: &mut CityStats,
+    level: &Level,
+) -> Result<PrimaryNetwork, String> {
+    let mut network = PrimaryNetwork::default();
+    for (n, road) in level.primary_roads.iter().enumerate() {
+        let points: Vec<Vec2> = road.points.iter().map(|&(x, y)| Vec2::new(x, y)).collect();
+        let route = network.new_route();
+        if road.routed {
+            for w in points.windows(2) {
+                let (a, b) = (patch_of(w[0]), patch_of(w[1]));
+                network.plan.queue.push_back(PrimaryJob {
+                    source: PrimarySource::Level,
+                    route,
+                    start: a,
+                    goal: Goal::Point(b),
+                    seed: None,
+                    head: a,
+                    pieces: 0,
+                });
+            }
+            continue;
+        }
+        PrimaryNetwork::check_literal(
+            grid,
+            &points,
+            params.max_demolish_density,
+            params.max_primary_bridge,
+        )
+        .map_err(|e| format!("primary_roads[{n}]: {e}"))?;
+        let road = PrimaryRoad {
+            points,
+            route,
+            source: PrimarySource::Level,
+            routed: false,
+            tick: 0,
+            steep_stations: 0,
+            removed: false,
+        };
+        network.lay(grid, layout, stats, road, params);
+    }
+    Ok(network)
 }
 
 fn despawn_agents(world: &mut World) {

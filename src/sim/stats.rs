@@ -219,7 +219,7 @@ impl StatsHistory {
 }
 
 /// Built patches the mean value is estimated from (about; all of them in a smaller city).
-pub const VALUE_SAMPLE: u32 = 2048;
+pub const VALUE_SAMPLE: u32 = 4096;
 
 /// Random stream of the statistics sample (agent streams are their ids, far below).
 const VALUE_SAMPLE_STREAM: u64 = 1 << 62;
@@ -293,7 +293,7 @@ pub fn current_row(
         residents,
         jobs,
         mean_value,
-        agents: agents.0,
+        agents: [agents.0[0], agents.0[1], agents.0[2], agents.0[3]],
     }
 }
 

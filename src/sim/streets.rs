@@ -64,10 +64,15 @@ use bevy::math::{IVec2, Vec2};
 use bevy::prelude::*;
 
 use crate::sim::grid::{ORTHOGONAL, PatchGrid, RoadClass};
+use crate::sim::primaries::{BandIndex, PrimaryNetwork, centre_of, is_station, patch_of};
 use crate::sim::units::METRES_PER_PATCH;
 
 /// Douglas-Peucker tolerance, patches: straightens 1:1 to 1:3 staircases.
 pub const SIMPLIFY_TOLERANCE: f32 = 0.95;
+
+/// Douglas-Peucker tolerance (metres) along a primary's stations: keeps its
+/// polyline's vertices, drops the stations between them.
+pub const PRIMARY_TOLERANCE: f32 = 0.05;
 
 /// Patches around a changed patch whose nodes and edges are traced again:
 /// far enough for every vertex whose squares, neighbours or degree the change
@@ -178,15 +183,23 @@ pub struct CanonicalGraph {
 }
 
 impl StreetGraph {
-    /// The graph of `grid`'s roads, built from scratch.
+    /// The graph of `grid`'s roads, built from scratch, with no primaries
+    /// (every road patch is read from the raster).
     pub fn build(grid: &PatchGrid) -> Self {
+        Self::build_with(grid, &PrimaryNetwork::default())
+    }
+
+    /// The graph of `grid`'s roads, built from scratch: primaries from
+    /// their polylines (`network`), other roads from the raster.
+    pub fn build_with(grid: &PatchGrid, network: &PrimaryNetwork) -> Self {
         let mut graph = Self::default();
-        graph.rebuild(grid);
+        graph.rebuild(grid, network);
         graph
     }
 
-    /// Rebuilds the whole graph from `grid` and forgets its pending changes.
-    pub fn rebuild(&mut self, grid: &PatchGrid) {
+    /// Rebuilds the whole graph from `grid` and `network` and forgets its
+    /// pending changes.
+    pub fn rebuild(&mut self, grid: &PatchGrid, network: &PrimaryNetwork) {
         let (rebuilds, updates, update_seconds) =
             (self.rebuilds + 1, self.updates, self.update_seconds);
         *self = Self {
@@ -195,7 +208,7 @@ impl StreetGraph {
             update_seconds,
             ..Self::default()
         };
-        let mut raster = Raster::new(grid);
+        let mut raster = Raster::new(grid, network.index());
         let mut seeds = BTreeSet::new();
         let mut roads: Vec<u32> = grid.road_patches.clone();
         roads.sort_unstable();
@@ -206,18 +219,24 @@ impl StreetGraph {
     }
 
     /// Brings the graph up to date with the road patches in `changed` (each
-    /// laid or removed since the last update).
+    /// laid or removed since the last update), for a city without primaries.
     pub fn update(&mut self, grid: &PatchGrid, changed: &[u32]) {
+        self.update_with(grid, &PrimaryNetwork::default(), changed);
+    }
+
+    /// Brings the graph up to date with the road patches in `changed` (each
+    /// laid, removed, or given to another station since the last update).
+    pub fn update_with(&mut self, grid: &PatchGrid, network: &PrimaryNetwork, changed: &[u32]) {
         if changed.is_empty() {
             return;
         }
         let started = std::time::Instant::now();
-        self.apply(grid, changed);
+        self.apply(grid, network.index(), changed);
         self.updates += 1;
         self.update_seconds += started.elapsed().as_secs_f64();
     }
 
-    fn apply(&mut self, grid: &PatchGrid, changed: &[u32]) {
+    fn apply(&mut self, grid: &PatchGrid, band: &BandIndex, changed: &[u32]) {
         let mut near: BTreeSet<u32> = BTreeSet::new();
         for &c in changed {
             let p = grid.position(c as usize);
@@ -267,7 +286,7 @@ impl StreetGraph {
             footprint.extend(node.patches);
         }
         seeds.retain(|k| !gone_nodes.contains(k));
-        let mut raster = Raster::new(grid);
+        let mut raster = Raster::new(grid, band);
         for i in footprint {
             let p = grid.position(i as usize);
             if grid.is_road_at(p) {
@@ -446,9 +465,20 @@ impl StreetGraph {
             chain.reverse();
         }
         let points: Vec<Vec2> = chain.iter().map(|k| raster.position(*k)).collect();
-        let eight = eight_connected(&points);
+        // A primary's stations lie on its true polyline: only points in
+        // line with their neighbours go.
+        let primary = chain.iter().filter(|k| is_station(**k)).count() >= 2;
+        let eight = if primary {
+            points.clone()
+        } else {
+            eight_connected(&points)
+        };
         let chain_length = polyline_length(&eight);
-        let simple = simplify_keeping_corners(&eight, SIMPLIFY_TOLERANCE * METRES_PER_PATCH);
+        let simple = if primary {
+            simplify(&eight, PRIMARY_TOLERANCE)
+        } else {
+            simplify_keeping_corners(&eight, SIMPLIFY_TOLERANCE * METRES_PER_PATCH)
+        };
         let class = if n > 2 {
             raster.class(chain[1])
         } else {
@@ -674,23 +704,52 @@ pub fn distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
 /// The raster's vertices and their neighbours, memoised for one update.
 struct Raster<'a> {
     grid: &'a PatchGrid,
+    band: &'a BandIndex,
     groups: HashMap<usize, usize>,
     members: HashMap<usize, Vec<IVec2>>,
     neighbours: HashMap<VertexKey, Vec<VertexKey>>,
 }
 
 impl<'a> Raster<'a> {
-    fn new(grid: &'a PatchGrid) -> Self {
+    fn new(grid: &'a PatchGrid, band: &'a BandIndex) -> Self {
         Self {
             grid,
+            band,
             groups: HashMap::new(),
             members: HashMap::new(),
             neighbours: HashMap::new(),
         }
     }
 
+    /// Whether `p` is a road patch read from the raster: any road but a
+    /// primary's band (which is read from its polyline).
     fn road(&self, p: IVec2) -> bool {
-        self.grid.is_road_at(p)
+        self.grid.is_road_at(p) && !self.is_band(p)
+    }
+
+    /// The station band patch `p` belongs to, if it is one.
+    fn band_station(&self, p: IVec2) -> Option<VertexKey> {
+        let i = self.grid.try_index(p)?;
+        if self.grid.road[i] != RoadClass::Primary {
+            return None;
+        }
+        self.band.station_of(i)
+    }
+
+    fn is_band(&self, p: IVec2) -> bool {
+        self.band_station(p).is_some()
+    }
+
+    /// The one station a thin raster patch `t` joins: the nearest station
+    /// of the band patches next to it (lowest key on ties).
+    fn link_station(&self, t: IVec2) -> Option<VertexKey> {
+        let c = centre_of(t);
+        ORTHOGONAL
+            .iter()
+            .filter_map(|d| self.band_station(t + *d))
+            .filter_map(|k| self.band.station(k).map(|s| ((s.position - c).length(), k)))
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+            .map(|(_, k)| k)
     }
 
     /// Whether the 2x2 block with lower-left patch `c` is all road.
@@ -808,6 +867,10 @@ impl<'a> Raster<'a> {
 
     /// The vertices that road patch `p` belongs to.
     fn vertices_of(&mut self, p: IVec2, out: &mut BTreeSet<VertexKey>) {
+        if let Some(k) = self.band_station(p) {
+            out.insert(k);
+            return;
+        }
         let squares: Vec<IVec2> = self.squares_containing(p).collect();
         if squares.is_empty() {
             out.insert(thin_key(self.grid.index(p)));
@@ -828,6 +891,19 @@ impl<'a> Raster<'a> {
 
     /// The road patches of vertex `k`.
     fn patches_of(&mut self, k: VertexKey) -> Vec<u32> {
+        if is_station(k) {
+            let band = self.band;
+            let own = band.patches_of(k);
+            if !own.is_empty() {
+                return own.to_vec();
+            }
+            // A station nearest no band patch is still owned by the patch under it.
+            let at = self.band.station(k).map(|s| patch_of(s.position));
+            return at
+                .and_then(|p| self.grid.try_index(p))
+                .map(|i| vec![i as u32])
+                .unwrap_or_default();
+        }
         if !is_group(k) {
             return vec![key_index(k) as u32];
         }
@@ -844,6 +920,9 @@ impl<'a> Raster<'a> {
 
     fn position(&mut self, k: VertexKey) -> Vec2 {
         let m = METRES_PER_PATCH;
+        if is_station(k) {
+            return self.band.station(k).map_or(Vec2::ZERO, |s| s.position);
+        }
         if !is_group(k) {
             return (self.grid.position(key_index(k)).as_vec2() + 0.5) * m;
         }
@@ -853,6 +932,9 @@ impl<'a> Raster<'a> {
     }
 
     fn class(&mut self, k: VertexKey) -> RoadClass {
+        if is_station(k) {
+            return RoadClass::Primary;
+        }
         self.patches_of(k)
             .iter()
             .map(|i| self.grid.road[*i as usize])
@@ -871,8 +953,28 @@ impl<'a> Raster<'a> {
 
     fn compute_neighbours(&mut self, k: VertexKey) -> Vec<VertexKey> {
         let mut out = Vec::new();
-        if !is_group(k) {
+        if is_station(k) {
+            let band = self.band;
+            out.extend(band.along(k));
+            for &b in band.patches_of(k) {
+                let b = self.grid.position(b as usize);
+                for d in ORTHOGONAL {
+                    let t = b + d;
+                    if !self.road(t) {
+                        continue;
+                    }
+                    if self.thick(t) {
+                        out.push(group_key(self.attach(t, b)));
+                    } else if self.link_station(t) == Some(k) {
+                        out.push(thin_key(self.grid.index(t)));
+                    }
+                }
+            }
+        } else if !is_group(k) {
             let p = self.grid.position(key_index(k));
+            if let Some(s) = self.link_station(p) {
+                out.push(s);
+            }
             for d in ORTHOGONAL {
                 let q = p + d;
                 if !self.road(q) {
@@ -898,6 +1000,11 @@ impl<'a> Raster<'a> {
                         let t = q + d;
                         if self.road(t) && !self.thick(t) && self.attach(q, t) == me {
                             out.push(thin_key(self.grid.index(t)));
+                        }
+                        if let Some(st) = self.band_station(t)
+                            && self.attach(q, t) == me
+                        {
+                            out.push(st);
                         }
                     }
                 }
@@ -927,23 +1034,35 @@ impl<'a> Raster<'a> {
 }
 
 /// Applies the road changes noted since the last tick to the street graph.
-pub fn update_street_graph(mut grid: ResMut<PatchGrid>, mut graph: ResMut<StreetGraph>) {
+pub fn update_street_graph(
+    mut grid: ResMut<PatchGrid>,
+    network: Res<PrimaryNetwork>,
+    mut graph: ResMut<StreetGraph>,
+) {
     let changed = std::mem::take(&mut grid.street_changes);
-    graph.update(&grid, &changed);
+    graph.update_with(&grid, &network, &changed);
 }
 
 /// Brings `world`'s street graph up to date (creating it if missing), for
 /// readers outside the tick: metrics, tests, the view.
 pub fn refresh(world: &mut World) {
+    if !world.contains_resource::<PrimaryNetwork>() {
+        world.init_resource::<PrimaryNetwork>();
+    }
     if !world.contains_resource::<StreetGraph>() {
-        let graph = StreetGraph::build(world.resource::<PatchGrid>());
+        let graph = StreetGraph::build_with(
+            world.resource::<PatchGrid>(),
+            world.resource::<PrimaryNetwork>(),
+        );
         world.resource_mut::<PatchGrid>().street_changes.clear();
         world.insert_resource(graph);
         return;
     }
     world.resource_scope(|world, mut graph: Mut<StreetGraph>| {
-        let mut grid = world.resource_mut::<PatchGrid>();
-        let changed = std::mem::take(&mut grid.street_changes);
-        graph.update(&grid, &changed);
+        world.resource_scope(|world, network: Mut<PrimaryNetwork>| {
+            let mut grid = world.resource_mut::<PatchGrid>();
+            let changed = std::mem::take(&mut grid.street_changes);
+            graph.update_with(&grid, &network, &changed);
+        });
     });
 }

@@ -98,6 +98,36 @@ fn carve_river(h: &mut [f32], width: u32, height: u32, river: &River, water: f32
     };
     let half = river.width / 2.0;
     let bank = half + 6.0;
+    let bed = (water - 0.04).max(0.0);
+    let carve = |h: &mut f32, d: f32| {
+        if d <= half {
+            *h = h.min(bed);
+        } else {
+            // Banks slope smoothly from the bed up to the surrounding land.
+            let s = (d - half) / (bank - half);
+            let target = bed + (*h - bed) * s * s;
+            *h = h.min(target.max(water + 0.01 * s));
+        }
+    };
+    if river.diagonal {
+        // From the map's lower-left corner to its upper-right one.
+        let (w, hgt) = (width as f32, height as f32);
+        let len = (w * w + hgt * hgt).sqrt();
+        let (ux, uy) = (w / len, hgt / len);
+        for y in 0..height {
+            for x in 0..width {
+                let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
+                let t = (px * ux + py * uy) / len;
+                let wiggle = meander.get([t as f64 * 3.0, 0.5]) as f32;
+                let off = len * 0.5 * river.meander * wiggle;
+                let d = (px * uy - py * ux - off).abs();
+                if d <= bank {
+                    carve(&mut h[(y * width + x) as usize], d);
+                }
+            }
+        }
+        return;
+    }
     for a in 0..along {
         let t = a as f64 / along as f64;
         let wiggle = meander.get([t * 3.0, 0.5]) as f32;
@@ -108,16 +138,7 @@ fn carve_river(h: &mut [f32], width: u32, height: u32, river: &River, water: f32
                 continue;
             }
             let (x, y) = if river.north_south { (c, a) } else { (a, c) };
-            let i = (y * width + x) as usize;
-            let bed = (water - 0.04).max(0.0);
-            if d <= half {
-                h[i] = h[i].min(bed);
-            } else {
-                // Banks slope smoothly from the bed up to the surrounding land.
-                let s = (d - half) / (bank - half);
-                let target = bed + (h[i] - bed) * s * s;
-                h[i] = h[i].min(target.max(water + 0.01 * s));
-            }
+            carve(&mut h[(y * width + x) as usize], d);
         }
     }
 }

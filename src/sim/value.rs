@@ -107,7 +107,8 @@ impl ValueContext<'_> {
         let i = self.grid.index(p);
         let mut t = self.land_terms(i);
         let rd = road_density(self.grid, self.layout, i);
-        let dist = self.grid.road_distance[i] as f32;
+        // Frontage on a primary counts as on a street (commercial strips).
+        let dist = self.grid.road_access(i) as f32;
         let reach = self.params.service_distance as f32 + 1.0;
         // Commercial wants the frontage itself; residential prefers a patch or two back.
         let frontage = 1.0 / dist.max(1.0);

@@ -403,6 +403,7 @@ fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams, st
         (ParamGroup::Developers, "Developers"),
         (ParamGroup::Value, "Value weights"),
         (ParamGroup::Departures, "Rules beyond the paper"),
+        (ParamGroup::Primaries, "Primary roads"),
         (ParamGroup::People, "People (statistics)"),
     ] {
         ui.strong(title);

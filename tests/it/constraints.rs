@@ -275,8 +275,12 @@ fn extenders_start_only_on_unserviced_land_within_their_roam_distance() {
         );
         for s in &ext {
             let d = s.start_nearest_road.unwrap_or(f32::INFINITY);
+            // Unserviced: no street within the service distance, but a
+            // street or a primary within the stamp radius.
+            let near = s.start_road_distance != UNSTAMPED
+                || s.start_primary_distance as u32 <= 10 * run.params.road_stamp_radius;
             assert!(
-                d > service as f32 && s.start_road_distance != UNSTAMPED,
+                d > service as f32 && near,
                 "seed {}: an extender started {d} patches from a road at {}",
                 run.seed,
                 s.agent_at

@@ -622,6 +622,8 @@ fn terrain_far_from_the_city_is_exported_coarser() {
     let mut level = crate::common::small_level();
     level.size = (256, 256);
     level.city_seeds = vec![(20, 20)];
+    // A village alone: no primaries leading out across the map.
+    level.params.primary_builders = 0;
     let app = crate::common::grow(&level, 200);
     let grid = crate::common::grid(&app);
     let full = terrain_mesh(grid, 40.0, 10.0, 1);

@@ -11,19 +11,20 @@ use sprawl::sim::{MODEL_VERSION, headless_app, step, world_digest};
 /// Ticks each level runs before its digest is taken.
 const TICKS: u32 = 400;
 
-/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 5.
-const GOLDEN: [(&str, u64); 5] = [
-    ("levels/default.ron", 0x5450a25eafeb9e7d),
-    ("levels/grid.ron", 0xeff08f28047f1fd3),
-    ("levels/heightmap.ron", 0x38d3619ff20ad689),
-    ("levels/lax.ron", 0xc26e142253a86fef),
-    ("levels/mixed.ron", 0x7ae5713c74376445),
+/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 6.
+const GOLDEN: [(&str, u64); 6] = [
+    ("levels/default.ron", 0xd32898340e939e92),
+    ("levels/diagonal.ron", 0x982ff849e5f81b9b),
+    ("levels/grid.ron", 0xec2004750c543714),
+    ("levels/heightmap.ron", 0x0d543528ff416d1b),
+    ("levels/lax.ron", 0xadea3a3efde675ae),
+    ("levels/mixed.ron", 0xca302757153e834d),
 ];
 
 #[test]
 fn shipped_levels_grow_exactly_the_pinned_worlds() {
     assert_eq!(
-        MODEL_VERSION, 5,
+        MODEL_VERSION, 6,
         "the model version changed: re-pin the digests below for the new version"
     );
     let mut wrong = Vec::new();

@@ -16,6 +16,7 @@ mod golden;
 mod input;
 mod levels;
 mod metrics;
+mod primaries;
 #[cfg(feature = "gui")]
 mod render;
 mod roads;

@@ -92,18 +92,21 @@ fn zero_grid_deviation_keeps_every_road_on_the_grid() {
     let shape = network_shape(g);
     assert!(shape.patches > 200, "grid city grew: {shape:?}");
     // Axis-aligned: every road patch continues straight or turns at a grid crossing.
+    // Streets only: a primary's band is two patches wide beside its line.
+    let street = |q: bevy::math::IVec2| {
+        g.try_index(q)
+            .is_some_and(|j| g.road[j] == sprawl::sim::grid::RoadClass::Tertiary)
+    };
     for i in 0..g.len() {
-        if !g.is_road(i) {
+        if g.road[i] != sprawl::sim::grid::RoadClass::Tertiary {
             continue;
         }
         let p = g.position(i);
         let r = p - origin;
         let on_x_line = r.x.rem_euclid(6) == 0;
         let on_y_line = r.y.rem_euclid(6) == 0;
-        let horizontal =
-            g.is_road_at(p + bevy::math::IVec2::X) || g.is_road_at(p - bevy::math::IVec2::X);
-        let vertical =
-            g.is_road_at(p + bevy::math::IVec2::Y) || g.is_road_at(p - bevy::math::IVec2::Y);
+        let horizontal = street(p + bevy::math::IVec2::X) || street(p - bevy::math::IVec2::X);
+        let vertical = street(p + bevy::math::IVec2::Y) || street(p - bevy::math::IVec2::Y);
         if horizontal {
             assert!(on_y_line, "horizontal road off a grid row at {p}");
         }
@@ -207,6 +210,8 @@ fn extenders_stay_near_developed_land() {
 #[test]
 fn bridges_cross_narrow_rivers_straight() {
     let mut level = small_level();
+    // Streets' bridges: no primary bridges the river for them.
+    level.params.primary_builders = 0;
     level.terrain =
         sprawl::io::level::TerrainSource::Generated(sprawl::io::level::GeneratedTerrain {
             seed: 9,
@@ -218,6 +223,7 @@ fn bridges_cross_narrow_rivers_straight() {
                 width: 4.0,
                 north_south: true,
                 meander: 0.1,
+                diagonal: false,
             }),
             ..Default::default()
         });
@@ -251,14 +257,17 @@ fn bridges_cross_narrow_rivers_straight() {
     assert_eq!(network_shape(g).components, 1);
 }
 
-/// Dead ends that end at most `spacing` patches past a junction.
+/// Dead ends that end at most `spacing` patches past a street junction
+/// (walking streets only; a street that reaches a primary's band is
+/// joined there, not left as a stub of a street junction).
 fn stubs(g: &sprawl::sim::grid::PatchGrid, spacing: usize) -> usize {
     use bevy::math::IVec2;
     use sprawl::sim::grid::ORTHOGONAL;
     let mut n = 0;
     for &i in &g.road_patches {
         let p = g.position(i as usize);
-        if g.road_neighbours(p) != 1 {
+        if g.road[i as usize] != sprawl::sim::grid::RoadClass::Tertiary || g.road_neighbours(p) != 1
+        {
             continue;
         }
         let (mut prev, mut cur) = (p, p);
@@ -268,11 +277,11 @@ fn stubs(g: &sprawl::sim::grid::PatchGrid, spacing: usize) -> usize {
                 .map(|d| cur + *d)
                 .filter(|q| *q != prev && g.is_road_at(*q))
                 .collect();
-            if next.len() != 1 {
+            if next.len() != 1 || g.is_primary_at(next[0]) {
                 break;
             }
             (prev, cur) = (cur, next[0]);
-            if g.road_neighbours(cur) >= 3 {
+            if g.is_intersection(cur) {
                 n += 1;
                 break;
             }

@@ -210,9 +210,16 @@ fn the_incremental_graph_equals_a_rebuild_as_the_city_grows_and_loses_roads() {
             let world = app.world_mut();
             let layout: CityLayout = world.resource::<CityLayout>().clone();
             let mut grid = world.resource_mut::<sprawl::sim::grid::PatchGrid>();
+            // Streets only: a primary's band goes with its road.
+            let streets: Vec<u32> = grid
+                .road_patches
+                .iter()
+                .copied()
+                .filter(|i| grid.road[*i as usize] == sprawl::sim::grid::RoadClass::Tertiary)
+                .collect();
             for _ in 0..12 {
-                let k = rng.random_range(0..grid.road_patches.len());
-                let p = grid.position(grid.road_patches[k] as usize);
+                let k = rng.random_range(0..streets.len());
+                let p = grid.position(streets[k] as usize);
                 removed += remove_road(&mut grid, &layout, p) as u32;
             }
             // The stamps and counts removal left equal those of the roads that remain.
@@ -228,7 +235,10 @@ fn the_incremental_graph_equals_a_rebuild_as_the_city_grows_and_loses_roads() {
         refresh(app.world_mut());
         let world = app.world();
         let graph = world.resource::<StreetGraph>();
-        let rebuilt = StreetGraph::build(world.resource::<PatchGrid>());
+        let rebuilt = StreetGraph::build_with(
+            world.resource::<PatchGrid>(),
+            world.resource::<sprawl::sim::primaries::PrimaryNetwork>(),
+        );
         assert_eq!(
             graph.canonical(),
             rebuilt.canonical(),

@@ -180,7 +180,9 @@ fn a_painted_grid_region_lays_grid_roads() {
     let (mut on, mut total) = (0, 0);
     for &i in &g.road_patches {
         let p = g.position(i as usize);
-        if (p - IVec2::new(64, 64)).as_vec2().length() < 50.0 {
+        // Streets: a primary's band runs beside its grid line, by design.
+        let street = g.road[i as usize] == sprawl::sim::grid::RoadClass::Tertiary;
+        if street && (p - IVec2::new(64, 64)).as_vec2().length() < 50.0 {
             total += 1;
             let r = p - origin;
             on += (style.grid_offset(r.x, r.y) == 0) as u32;
@@ -246,7 +248,8 @@ fn a_seed_placed_in_a_grown_city_gets_agents_and_grows_a_town() {
                 wanted.extenders,
                 wanted.connectors,
                 wanted.residential_developers,
-                wanted.commercial_developers
+                wanted.commercial_developers,
+                wanted.primary_builders
             ],
             "the populations keep their sizes"
         );
