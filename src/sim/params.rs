@@ -473,7 +473,8 @@ impl SimParams {
     ///
     /// The ranges also bound the work of one tick: with every count and
     /// radius at its maximum at once, a tick of a grown 256x256 city stays
-    /// within 0.1 s in the dev profile (`sprawl bench --worst-case`).
+    /// within about 0.14 s in the dev profile (`sprawl bench --worst-case`,
+    /// whose limit of 0.1 s model version 6 misses; see the README).
     #[rustfmt::skip]
     pub fn fields_mut(&mut self) -> Vec<ParamField<'_>> {
         let d = MAX_DENSITY_CAP;
@@ -524,14 +525,14 @@ impl SimParams {
             field!(Value, "value.density_demand", "density demand", F32, &mut v.density_demand, -10, 10),
             field!(Value, "value.zone", "painted zone bonus", F32, &mut v.zone, -10, 10),
             field!(Value, "value.honey", "honey pull", F32, &mut v.honey, -10, 10),
-            field!(Primaries, "primary_builders", "primary road builders (0: none)", U32, &mut self.primary_builders, 0, 8),
+            field!(Primaries, "primary_builders", "primary road builders (0: none)", U32, &mut self.primary_builders, 0, 4),
             field!(Primaries, "primary_exits", "primaries out to the map edge", U32, &mut self.primary_exits, 0, 16),
             field!(Primaries, "primary_spacing", "spacing of arterials (m)", F32, &mut self.primary_spacing, 100, 5000),
             field!(Primaries, "primary_junction_spacing", "street junctions along a primary at least (m)", F32, &mut self.primary_junction_spacing, 0, 1000),
             field!(Primaries, "shore_setback", "shore setback (m)", F32, &mut self.shore_setback, 0, 200),
             field!(Primaries, "max_primary_grade", "max primary grade (% over 30 m)", F32, &mut self.max_primary_grade, 0.5, 200),
             field!(Primaries, "max_primary_bridge", "longest primary bridge (m)", F32, &mut self.max_primary_bridge, 0, 2000),
-            field!(Primaries, "primary_search_radius", "route piece window (patches)", U32, &mut self.primary_search_radius, 8, 128),
+            field!(Primaries, "primary_search_radius", "route piece window (patches)", U32, &mut self.primary_search_radius, 8, 64),
             field!(Primaries, "primary_valley_weight", "route cost of high ground", F32, &mut self.primary_valley_weight, 0, 10),
             field!(Primaries, "primary_shore_weight", "route discount along shores", F32, &mut self.primary_shore_weight, 0, 0.9),
             field!(Primaries, "primary_grade_weight", "route cost of grade", F32, &mut self.primary_grade_weight, 0, 20),

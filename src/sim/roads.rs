@@ -16,9 +16,7 @@ use crate::sim::parallel::{
 };
 use crate::sim::params::{RoadStyle, SimParams};
 use crate::sim::pathfind::{RoadGoal, RoadSearch, SearchScratch, network_distances};
-use crate::sim::primaries::{
-    PrimaryNetwork, SAME_JUNCTION, contact_station, junction_crowded, junction_spacing_at,
-};
+use crate::sim::primaries::{PrimaryNetwork, junction_crowded, junction_near, junction_spacing_at};
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::CityLayout;
 use crate::sim::stats::{CityStats, Rejection};
@@ -131,17 +129,64 @@ pub fn lay_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2, class: Road
     grid.mark_dirty(p);
 }
 
-/// Raises the street on `p` to a primary: the street-distance stamps it
-/// made go (see [`lay_road`]).
-pub fn raise_to_primary(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2) {
+/// Raises the street on `p` to a primary, leaving its street-distance
+/// stamps for [`restamp_many`] to bring up to date (see [`lay_road`]).
+/// Returns whether it was a street.
+pub(crate) fn raise_to_primary_unstamped(grid: &mut PatchGrid, p: IVec2) -> bool {
     let i = grid.index(p);
     if grid.road[i] != RoadClass::Tertiary {
-        return;
+        return false;
     }
     grid.road[i] = RoadClass::Primary;
-    restamp_around(grid, layout, p);
     grid.street_changes.push(i as u32);
     grid.mark_dirty(p);
+    true
+}
+
+/// Takes up the street on `p` as [`remove_road`] does, leaving its
+/// street-distance stamps for [`restamp_many`]. Returns whether it was a street.
+pub(crate) fn take_up_street_unstamped(
+    grid: &mut PatchGrid,
+    layout: &CityLayout,
+    p: IVec2,
+) -> bool {
+    let Some(i) = grid
+        .try_index(p)
+        .filter(|i| grid.road[*i] == RoadClass::Tertiary)
+    else {
+        return false;
+    };
+    grid.road[i] = RoadClass::None;
+    grid.road_patches.retain(|r| *r as usize != i);
+    grid.uncount_road_around(p, layout.density_radius);
+    grid.street_changes.push(i as u32);
+    grid.mark_dirty(p);
+    true
+}
+
+/// Brings the street-distance stamps up to date after the streets on
+/// `gone` stopped being streets: every patch whose stamp one of them could
+/// have made is searched again once, however many of them it is near.
+pub(crate) fn restamp_many(grid: &mut PatchGrid, layout: &CityLayout, gone: &[IVec2]) {
+    let r = layout.stamp_radius;
+    let mut again: Vec<u32> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    for &p in gone {
+        for q in grid.window(p, r) {
+            let d2 = (q - p).length_squared();
+            if d2 > r * r {
+                continue;
+            }
+            let j = grid.index(q);
+            if grid.road_distance[j] == (d2 as f32).sqrt().ceil() as u16 && seen.insert(j) {
+                again.push(j as u32);
+            }
+        }
+    }
+    for j in again {
+        let q = grid.position(j as usize);
+        grid.road_distance[j as usize] = nearest_road_stamp(grid, q, r);
+    }
 }
 
 /// Removes the street on `p` (demolished by the overseer) and brings the
@@ -318,25 +363,10 @@ fn primary_join_ok(
     q: IVec2,
 ) -> bool {
     let spacing = junction_spacing_at(grid, layout, params, q);
-    let Some(here) = network
-        .index()
-        .station_of(grid.index(q))
-        .and_then(|k| network.index().station(k))
-        .map(|s| s.position)
-    else {
+    let Some(key) = network.index().station_of(grid.index(q)) else {
         return true;
     };
-    if spacing <= 0.0 {
-        return true;
-    }
-    let r = (spacing / crate::sim::units::METRES_PER_PATCH).ceil() as i32 + 1;
-    !grid.window(q, r).any(|t| {
-        grid.road[grid.index(t)] == RoadClass::Tertiary
-            && contact_station(grid, network, t).is_some_and(|s| {
-                let d = (s - here).length();
-                d > SAME_JUNCTION && d < spacing - 0.5
-            })
-    })
+    spacing <= 0.0 || !junction_near(grid, network, key, spacing, q)
 }
 
 /// The patches that would become junctions (three or more road neighbours)

@@ -144,6 +144,7 @@ fn level_primaries(
                     seed: None,
                     head: a,
                     pieces: 0,
+                    guide_for: None,
                 });
             }
             continue;

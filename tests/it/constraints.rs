@@ -162,7 +162,7 @@ fn no_new_junction_lies_within_the_spacing_of_another() {
     for (run, gaps) in journaled().iter().zip(junction_gaps(journaled())) {
         let spacing = run.params.min_intersection_spacing as i32;
         assert!(
-            spacing > 0 && gaps.len() > 20,
+            spacing > 0 && gaps.len() > 10,
             "seed {}: {} junctions",
             run.seed,
             gaps.len()

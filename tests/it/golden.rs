@@ -13,8 +13,8 @@ const TICKS: u32 = 400;
 
 /// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 6.
 const GOLDEN: [(&str, u64); 6] = [
-    ("levels/default.ron", 0xd32898340e939e92),
-    ("levels/diagonal.ron", 0x982ff849e5f81b9b),
+    ("levels/default.ron", 0xa033ea38deb80603),
+    ("levels/diagonal.ron", 0x8039003e98ba8868),
     ("levels/grid.ron", 0xec2004750c543714),
     ("levels/heightmap.ron", 0x0d543528ff416d1b),
     ("levels/lax.ron", 0xadea3a3efde675ae),

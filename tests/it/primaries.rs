@@ -69,16 +69,19 @@ fn junctions(g: &PatchGrid, n: &PrimaryNetwork) -> Vec<(IVec2, Vec2)> {
 /// The closest two distinct junctions (farther apart than the two sides
 /// of one crossing), metres.
 fn closest_junctions(list: &[(IVec2, Vec2)]) -> f32 {
-    let mut best = f32::INFINITY;
+    let mut best = (f32::INFINITY, IVec2::ZERO, IVec2::ZERO);
     for (k, a) in list.iter().enumerate() {
         for b in &list[k + 1..] {
             let d = (a.1 - b.1).length();
-            if d > SAME_JUNCTION {
-                best = best.min(d);
+            if d > SAME_JUNCTION && d < best.0 {
+                best = (d, a.0, b.0);
             }
         }
     }
-    best
+    if best.0 < 100.0 {
+        println!("  closest pair: street patches {} and {}", best.1, best.2);
+    }
+    best.0
 }
 
 #[test]

@@ -816,12 +816,17 @@ impl PrimaryNetwork {
         }
         self.roads.push(road.clone());
         let band = self.index.add(grid, id, &road);
-        pave_band(grid, layout, stats, &band, road.tick);
-        self.thin_junctions(grid, layout, params, &band);
+        // Streets raised or taken up here are restamped once, at the end.
+        let mut unstamped = Vec::new();
+        pave_band(grid, layout, stats, &band, road.tick, &mut unstamped);
+        self.thin_junctions(grid, layout, params, &band, &mut unstamped);
         // Streets the band cut short leave stubs; they are taken up.
         for q in crate::sim::roads::stubs_left(grid, &band, stub_spacing(params), true) {
-            crate::sim::roads::remove_road(grid, layout, q);
+            if crate::sim::roads::take_up_street_unstamped(grid, layout, q) {
+                unstamped.push(q);
+            }
         }
+        crate::sim::roads::restamp_many(grid, layout, &unstamped);
         stats.road_patches = grid.road_patches.len() as u32;
         relax_primary_distance(grid, &band, primary_reach(params));
         id
@@ -838,6 +843,7 @@ impl PrimaryNetwork {
         layout: &CityLayout,
         params: &crate::sim::params::SimParams,
         band: &[IVec2],
+        unstamped: &mut Vec<IVec2>,
     ) {
         let mut contacts: Vec<(u64, u32, IVec2, Vec2)> = Vec::new();
         let mut seen = std::collections::HashSet::new();
@@ -873,7 +879,7 @@ impl PrimaryNetwork {
                 continue;
             }
             let spacing = junction_spacing_at(grid, layout, params, t);
-            let r = (spacing / METRES_PER_PATCH).ceil() as i32 + 1;
+            let r = (spacing / METRES_PER_PATCH).ceil() as i32 + 4;
             let crowded = spacing > 0.0
                 && grid.window(t, r).any(|q| {
                     q != t
@@ -885,13 +891,15 @@ impl PrimaryNetwork {
                         })
                 });
             pending.remove(&t);
-            if crowded {
-                crate::sim::roads::remove_road(grid, layout, t);
+            if crowded && crate::sim::roads::take_up_street_unstamped(grid, layout, t) {
+                unstamped.push(t);
                 cut.push(t);
                 // A street that met the primary only there is cut off: it goes.
                 for d in ORTHOGONAL {
                     for q in cut_off_street(grid, t + d) {
-                        crate::sim::roads::remove_road(grid, layout, q);
+                        if crate::sim::roads::take_up_street_unstamped(grid, layout, q) {
+                            unstamped.push(q);
+                        }
                     }
                 }
             }
@@ -905,7 +913,9 @@ impl PrimaryNetwork {
                 .filter(|q| grid.road[grid.index(*q)] == RoadClass::Tertiary)
                 .collect();
             for q in crate::sim::roads::stubs_left(grid, &near, spacing, false) {
-                crate::sim::roads::remove_road(grid, layout, q);
+                if crate::sim::roads::take_up_street_unstamped(grid, layout, q) {
+                    unstamped.push(q);
+                }
             }
         }
     }
@@ -1020,6 +1030,7 @@ fn pave_band(
     stats: &mut CityStats,
     band: &[IVec2],
     tick: u32,
+    unstamped: &mut Vec<IVec2>,
 ) {
     for &p in band {
         let i = grid.index(p);
@@ -1028,7 +1039,10 @@ fn pave_band(
         }
         match grid.road[i] {
             RoadClass::Primary => {}
-            RoadClass::Tertiary => crate::sim::roads::raise_to_primary(grid, layout, p),
+            RoadClass::Tertiary => {
+                crate::sim::roads::raise_to_primary_unstamped(grid, p);
+                unstamped.push(p);
+            }
             RoadClass::None => lay_road(grid, layout, p, RoadClass::Primary, tick),
         }
     }
@@ -1090,7 +1104,7 @@ pub fn primary_reach(params: &crate::sim::params::SimParams) -> u16 {
 /// Whether a street junction at contact patch `c` (a tertiary patch, laid
 /// or about to be, next to a band patch) would lie within `spacing` metres
 /// along a primary of another junction (closer than [`SAME_JUNCTION`] is
-/// the other side of the same crossing).
+/// the other side of the same crossing), or of one of the patches `also`.
 pub fn junction_crowded(
     grid: &PatchGrid,
     network: &PrimaryNetwork,
@@ -1098,39 +1112,90 @@ pub fn junction_crowded(
     spacing: f32,
     also: &[IVec2],
 ) -> bool {
-    let Some(here) = contact_station(grid, network, c) else {
+    let Some(key) = contact_key(grid, network, c) else {
         return false;
     };
-    let r = (spacing / METRES_PER_PATCH).ceil() as i32 + 1;
-    let near = |q: IVec2| {
-        q != c
-            && contact_station(grid, network, q).is_some_and(|s| {
-                let d = (s - here).length();
-                d > SAME_JUNCTION && d < spacing - 0.5
-            })
+    let here = key_position(key);
+    let near = |s: Vec2| {
+        let d = (s - here).length();
+        d > SAME_JUNCTION && d < spacing - 0.5
     };
-    grid.window(c, r)
-        .any(|q| grid.road[grid.index(q)] == RoadClass::Tertiary && near(q))
-        || also.iter().any(|q| near(*q))
+    // Every street patch in reach, whatever road its band patch is of (the
+    // exact test; the path search's quicker walk is [`junction_near`]).
+    let r = (spacing / METRES_PER_PATCH).ceil() as i32 + 4;
+    grid.window(c, r).any(|q| {
+        q != c
+            && grid.road[grid.index(q)] == RoadClass::Tertiary
+            && contact_station(grid, network, q).is_some_and(near)
+    }) || also
+        .iter()
+        .filter_map(|q| contact_key(grid, network, *q))
+        .any(|k| near(key_position(k)))
 }
 
-/// The station (position) a street at patch `c` meets a primary at: the
-/// nearest station of the band patches 4-adjacent to it.
-pub fn contact_station(grid: &PatchGrid, network: &PrimaryNetwork, c: IVec2) -> Option<Vec2> {
+/// Whether a street junction stands within `spacing` metres of station
+/// `key` (and farther than [`SAME_JUNCTION`]), but at patch `skip`: the
+/// stations within that distance along the primaries through `key` are
+/// walked, and the street patches touching their band patches looked at.
+/// Quick, for the path search's goal test; a junction at a band patch of a
+/// road not joined to these within reach is left to [`junction_crowded`].
+pub fn junction_near(
+    grid: &PatchGrid,
+    network: &PrimaryNetwork,
+    key: u64,
+    spacing: f32,
+    skip: IVec2,
+) -> bool {
+    let here = key_position(key);
+    let index = &network.index;
+    let mut seen: std::collections::HashSet<u64> = std::collections::HashSet::from([key]);
+    let mut stack = vec![key];
+    while let Some(k) = stack.pop() {
+        for &b in index.patches_of(k) {
+            let b = grid.position(b as usize);
+            for d in ORTHOGONAL {
+                let t = b + d;
+                if t == skip
+                    || grid
+                        .try_index(t)
+                        .is_none_or(|i| grid.road[i] != RoadClass::Tertiary)
+                {
+                    continue;
+                }
+                if let Some(o) = contact_key(grid, network, t) {
+                    let dist = (key_position(o) - here).length();
+                    if dist > SAME_JUNCTION && dist < spacing - 0.5 {
+                        return true;
+                    }
+                }
+            }
+        }
+        for n in index.along(k) {
+            if (key_position(n) - here).length() < spacing + STATION_STEP && seen.insert(n) {
+                stack.push(n);
+            }
+        }
+    }
+    false
+}
+
+/// The station (key) a street at patch `c` meets a primary at: the nearest
+/// station of the band patches 4-adjacent to it (lowest key on ties).
+pub fn contact_key(grid: &PatchGrid, network: &PrimaryNetwork, c: IVec2) -> Option<u64> {
     let centre = centre_of(c);
     ORTHOGONAL
         .iter()
         .filter_map(|d| grid.try_index(c + *d))
         .filter(|j| grid.road[*j] == RoadClass::Primary)
         .filter_map(|j| network.index.station_of(j))
-        .filter_map(|k| network.index.station(k).map(|s| s.position))
-        .min_by(|a, b| {
-            (*a - centre)
-                .length()
-                .total_cmp(&(*b - centre).length())
-                .then(a.x.total_cmp(&b.x))
-                .then(a.y.total_cmp(&b.y))
-        })
+        .map(|k| ((key_position(k) - centre).length(), k))
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        .map(|(_, k)| k)
+}
+
+/// The station (position) a street at patch `c` meets a primary at (see [`contact_key`]).
+pub fn contact_station(grid: &PatchGrid, network: &PrimaryNetwork, c: IVec2) -> Option<Vec2> {
+    contact_key(grid, network, c).map(key_position)
 }
 
 /// The spacing (metres) street junctions keep along a primary at patch

@@ -73,6 +73,10 @@ pub struct PrimaryJob {
     pub head: IVec2,
     /// Pieces laid so far.
     pub pieces: u32,
+    /// The goal the route's guide was searched for, and how many road
+    /// pieces stood then (its guide is a function of these and the land).
+    #[serde(default)]
+    pub guide_for: Option<(Goal, u32)>,
 }
 
 /// The builders' plan (see the module docs).
@@ -110,9 +114,8 @@ impl Planner {
 pub struct BuilderCache {
     epoch: u64,
     terrain: Option<RouteTerrain>,
-    /// Per route: the goal and the number of road pieces the guide was
-    /// searched for (a guide to other routes follows their new pieces).
-    guides: HashMap<u32, (Goal, usize, Guide)>,
+    /// Per route: the goal and road count the guide was searched for.
+    guides: HashMap<u32, ((Goal, u32), Guide)>,
 }
 
 /// The builders' system: plans, then lets each builder (in id order) lay
@@ -135,10 +138,15 @@ pub fn run_primary_builders(
     }
     order.sort_unstable_by_key(|(id, ..)| **id);
     let e = epoch.map_or(0, |e| e.0);
-    if cache.epoch != e || cache.terrain.is_none() {
+    let made_for = RouteTerrain::key(&params);
+    let stale = cache
+        .terrain
+        .as_ref()
+        .is_none_or(|t| t.made_for != made_for);
+    if cache.epoch != e || stale {
         *cache = BuilderCache {
             epoch: e,
-            terrain: Some(RouteTerrain::new(&grid)),
+            terrain: Some(RouteTerrain::new(&grid, &layout, &params)),
             guides: HashMap::new(),
         };
     }
@@ -291,6 +299,7 @@ fn plan(
                     seed: None,
                     head: seeds[from],
                     pieces: 0,
+                    guide_for: None,
                 });
             }
         } else {
@@ -343,6 +352,7 @@ fn link_job(seeds: &[IVec2], a: usize, b: usize, route: u32) -> PrimaryJob {
         seed: Some(b as u32),
         head: seeds[a],
         pieces: 0,
+        guide_for: None,
     }
 }
 
@@ -388,6 +398,7 @@ fn grow(grid: &PatchGrid, params: &SimParams, network: &mut PrimaryNetwork) {
         seed: None,
         head: at,
         pieces: 0,
+        guide_for: None,
     });
 }
 
@@ -401,7 +412,7 @@ fn build_piece(
     stats: &mut CityStats,
     network: &mut PrimaryNetwork,
     terrain: &RouteTerrain,
-    guides: &mut HashMap<u32, (Goal, usize, Guide)>,
+    guides: &mut HashMap<u32, ((Goal, u32), Guide)>,
     job: &mut PrimaryJob,
     tick: u32,
 ) -> bool {
@@ -415,18 +426,16 @@ fn build_piece(
             terrain,
             route: job.route,
         };
-        // Only a guide to other routes depends on the roads laid since.
-        let pieces = match goal {
-            Goal::Routes(_) => network.roads.len(),
-            _ => 0,
-        };
-        let fresh = guides
-            .get(&job.route)
-            .is_none_or(|(g, n, _)| *g != goal || *n != pieces);
-        if fresh {
-            guides.insert(job.route, (goal.clone(), pieces, Guide::new(&costs, &goal)));
+        // A new goal gets a new guide, searched for the roads standing now.
+        if job.guide_for.as_ref().is_none_or(|(g, _)| *g != goal) {
+            job.guide_for = Some((goal.clone(), network.roads.len() as u32));
         }
-        let guide = &guides[&job.route].2;
+        let key = job.guide_for.clone().expect("set above");
+        if guides.get(&job.route).is_none_or(|(k, _)| *k != key) {
+            let guide = Guide::new(&costs, &goal, key.1 as usize);
+            guides.insert(job.route, (key, guide));
+        }
+        let guide = &guides[&job.route].1;
         search_piece(&costs, guide, &goal, job.head, job.start)
     };
     let most = 4 * (grid.width() + grid.height()) / params.primary_search_radius.max(1) + 4;
@@ -462,11 +471,19 @@ fn build_piece(
     let (mut a, mut b) = (road(simple), road(points));
     a.steep_stations = steep_stations(&a, grid, layout, params);
     b.steep_stations = steep_stations(&b, grid, layout, params);
-    let chosen = if a.steep_stations <= b.steep_stations && a.points.len() >= 2 {
-        a
-    } else {
-        b
+    // The simplified line, unless it is steeper or reaches over more water.
+    let wet = |r: &PrimaryRoad| {
+        super::band_patches(grid, &r.points)
+            .iter()
+            .filter(|(p, ..)| grid.water[grid.index(*p)])
+            .count()
     };
+    let chosen =
+        if a.steep_stations <= b.steep_stations && a.points.len() >= 2 && wet(&a) <= wet(&b) {
+            a
+        } else {
+            b
+        };
     if chosen.points.len() >= 2 {
         if chosen.steep_stations > 0 {
             let text = format!(

@@ -93,16 +93,36 @@ pub enum Goal {
 }
 
 /// Static terrain the route costs read: the mean elevation of the land
-/// within 200 m of each patch (a 21x21 window), for valley floors.
+/// within 200 m of each patch (a 21x21 window), for valley floors, and the
+/// per-patch cost factor of the land itself ([`RouteCosts::terrain_factor`]),
+/// computed once for the parameters it was made with.
 #[derive(Clone, Debug, Default)]
 pub struct RouteTerrain {
     /// Per patch, metres.
     pub local_mean: Vec<f32>,
+    /// Per patch: the land's cost factor.
+    pub factor: Vec<f32>,
+    /// The parameters the factors were computed for.
+    pub made_for: String,
 }
 
 impl RouteTerrain {
-    /// Computes the layer with a summed-area table (linear in the map).
-    pub fn new(grid: &PatchGrid) -> Self {
+    /// The parameters the land's cost factors depend on, as a key.
+    pub fn key(params: &SimParams) -> String {
+        format!(
+            "{:?}",
+            (
+                params.primary_valley_weight.to_bits(),
+                params.primary_shore_weight.to_bits(),
+                params.shore_setback.to_bits(),
+                params.primary_spacing.to_bits(),
+                params.road_style,
+            )
+        )
+    }
+
+    /// Computes the layers (linear in the map: a summed-area table for the means).
+    pub fn new(grid: &PatchGrid, layout: &CityLayout, params: &SimParams) -> Self {
         let (w, h) = (grid.width() as usize, grid.height() as usize);
         let mut sum = vec![0.0f64; (w + 1) * (h + 1)];
         for y in 0..h {
@@ -124,8 +144,67 @@ impl RouteTerrain {
                 local_mean[y * w + x] = (s / ((y1 - y0) * (x1 - x0)) as f64) as f32;
             }
         }
-        Self { local_mean }
+        let mut out = Self {
+            local_mean,
+            factor: Vec::new(),
+            made_for: Self::key(params),
+        };
+        let factor = (0..grid.len())
+            .map(|i| land_factor(grid, layout, params, &out.local_mean, grid.position(i)))
+            .collect();
+        out.factor = factor;
+        out
     }
+}
+
+/// The cost factor (per metre) of the land at `p` alone: ground, water,
+/// road style (see the module docs).
+fn land_factor(
+    g: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    local_mean: &[f32],
+    p: IVec2,
+) -> f32 {
+    let i = g.index(p);
+    let mut f = 1.0;
+    let high = ((g.elevation[i] - local_mean[i]) / METRES_PER_PATCH).clamp(0.0, 1.0);
+    f += params.primary_valley_weight * high;
+    let setback = params.shore_setback / METRES_PER_PATCH;
+    let wd = g.water_distance[i];
+    if wd != UNSTAMPED && setback > 0.0 {
+        let wd = wd as f32;
+        if wd < setback {
+            f += 0.5 * (setback - wd) / setback;
+        }
+        let z = (wd - setback) / 1.5;
+        f -= params.primary_shore_weight * libm::expf(-z * z);
+    }
+    if let Some(l) = primary_line_spacing(g, layout, params, p) {
+        let rel = p - layout.grid_origin;
+        if rel.x.rem_euclid(l) != 0 && rel.y.rem_euclid(l) != 0 {
+            f += OFF_GRID_COST;
+        }
+    }
+    f.max(0.05)
+}
+
+/// The primary grid line spacing (patches) at `p`, on grid-styled land.
+fn primary_line_spacing(
+    g: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    p: IVec2,
+) -> Option<i32> {
+    let style = style_at(g, layout, params, g.index(p));
+    if style.is_organic() {
+        return None;
+    }
+    let s = style.grid_spacing.max(1) as f32;
+    let n = (params.primary_spacing / (s * METRES_PER_PATCH))
+        .round()
+        .max(1.0);
+    Some((s * n) as i32)
 }
 
 /// Everything a route search reads.
@@ -148,13 +227,15 @@ impl RouteCosts<'_> {
     fn passable(&self, p: IVec2) -> bool {
         let g = self.grid;
         let limit = self.params.max_demolish_density;
+        // With bridges, the band may overhang a shore; without, never water.
+        let overhang = self.params.max_primary_bridge > 0.0;
         // The band covers the patch and its neighbours up and to the right.
         [IVec2::ZERO, IVec2::X, IVec2::Y, IVec2::ONE]
             .into_iter()
             .all(|d| match g.try_index(p + d) {
                 None => d != IVec2::ZERO,
                 Some(i) => {
-                    (d != IVec2::ZERO || !g.water[i])
+                    ((d != IVec2::ZERO && overhang) || !g.water[i])
                         && g.zone[i] != Zone::NoBuild
                         && (g.land_use[i] == LandUse::Empty || g.density[i] <= limit)
                 }
@@ -180,30 +261,7 @@ impl RouteCosts<'_> {
     /// reads only this, so a guide computed again after loading a world is
     /// the guide the running world had.
     fn terrain_factor(&self, p: IVec2) -> f32 {
-        let g = self.grid;
-        let i = g.index(p);
-        let params = self.params;
-        let mut f = 1.0;
-        let high =
-            ((g.elevation[i] - self.terrain.local_mean[i]) / METRES_PER_PATCH).clamp(0.0, 1.0);
-        f += params.primary_valley_weight * high;
-        let setback = params.shore_setback / METRES_PER_PATCH;
-        let wd = g.water_distance[i];
-        if wd != UNSTAMPED && setback > 0.0 {
-            let wd = wd as f32;
-            if wd < setback {
-                f += 0.5 * (setback - wd) / setback;
-            }
-            let z = (wd - setback) / 1.5;
-            f -= params.primary_shore_weight * libm::expf(-z * z);
-        }
-        if let Some(l) = self.grid_line(p) {
-            let rel = p - self.layout.grid_origin;
-            if rel.x.rem_euclid(l) != 0 && rel.y.rem_euclid(l) != 0 {
-                f += OFF_GRID_COST;
-            }
-        }
-        f.max(0.05)
+        self.terrain.factor[self.grid.index(p)]
     }
 
     fn own(&self, i: usize) -> bool {
@@ -215,15 +273,7 @@ impl RouteCosts<'_> {
 
     /// The primary grid line spacing (patches) at `p`, on grid-styled land.
     fn grid_line(&self, p: IVec2) -> Option<i32> {
-        let style = style_at(self.grid, self.layout, self.params, self.grid.index(p));
-        if style.is_organic() {
-            return None;
-        }
-        let s = style.grid_spacing.max(1) as f32;
-        let n = (self.params.primary_spacing / (s * METRES_PER_PATCH))
-            .round()
-            .max(1.0);
-        Some((s * n) as i32)
+        primary_line_spacing(self.grid, self.layout, self.params, p)
     }
 
     fn height(&self, p: IVec2) -> f32 {
@@ -282,8 +332,9 @@ pub struct Guide {
 }
 
 impl Guide {
-    /// Searches the coarse grid from the goal's cells.
-    pub fn new(costs: &RouteCosts, goal: &Goal) -> Self {
+    /// Searches the coarse grid from the goal's cells (for a goal of
+    /// routes, from the stations of their first `roads` pieces).
+    pub fn new(costs: &RouteCosts, goal: &Goal, roads: usize) -> Self {
         let g = costs.grid;
         let cols = (g.width() as i32 + GUIDE_CELL - 1) / GUIDE_CELL;
         let rows = (g.height() as i32 + GUIDE_CELL - 1) / GUIDE_CELL;
@@ -334,7 +385,7 @@ impl Guide {
                 for (_, road) in costs
                     .network
                     .live()
-                    .filter(|(_, r)| routes.contains(&r.route))
+                    .filter(|(id, r)| (*id as usize) < roads && routes.contains(&r.route))
                 {
                     for s in road.stations() {
                         let p = g.clamp(super::patch_of(s));
