@@ -78,11 +78,15 @@ pub enum ToolKind {
     Eraser,
     /// Click to place an extra city seed.
     Seed,
+    /// Click points on the terrain for a primary road; Enter lays it.
+    DrawPrimary,
+    /// Click a primary road to remove it.
+    RemovePrimary,
 }
 
 impl ToolKind {
     /// Every tool, in menu order.
-    pub const ALL: [ToolKind; 9] = [
+    pub const ALL: [ToolKind; 11] = [
         ToolKind::Inspect,
         ToolKind::ResidentialZone,
         ToolKind::CommercialZone,
@@ -92,6 +96,8 @@ impl ToolKind {
         ToolKind::Honey,
         ToolKind::Eraser,
         ToolKind::Seed,
+        ToolKind::DrawPrimary,
+        ToolKind::RemovePrimary,
     ];
 
     /// Menu label.
@@ -106,12 +112,17 @@ impl ToolKind {
             ToolKind::Honey => "Honey (attractor)",
             ToolKind::Eraser => "Eraser",
             ToolKind::Seed => "Place city seed",
+            ToolKind::DrawPrimary => "Draw a primary road",
+            ToolKind::RemovePrimary => "Remove a primary road",
         }
     }
 
     /// Whether the tool paints with a brush.
     pub fn is_brush(self) -> bool {
-        !matches!(self, ToolKind::Inspect | ToolKind::Seed)
+        !matches!(
+            self,
+            ToolKind::Inspect | ToolKind::Seed | ToolKind::DrawPrimary | ToolKind::RemovePrimary
+        )
     }
 }
 
@@ -162,6 +173,23 @@ pub struct UiState {
     pub export_path: String,
     /// Longitude and latitude of the map's south-west corner in the export.
     pub export_origin: (f64, f64),
+    /// The points (patches) of the primary road being drawn.
+    pub primary_draft: Vec<IVec2>,
+    /// Whether the drawn primary is routed along the terrain (else laid as drawn).
+    pub primary_routed: bool,
+    /// What the panel's buttons ask of the drawn primary this frame.
+    pub primary_action: Option<DraftAction>,
+}
+
+/// What to do with the primary road being drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DraftAction {
+    /// Lay it (Enter).
+    Lay,
+    /// Drop its last point (Backspace).
+    Back,
+    /// Drop it.
+    Cancel,
 }
 
 /// The street figures last measured from the panel, and the tick they were measured at.
@@ -192,6 +220,9 @@ impl Default for UiState {
             street_metrics: None,
             export_path: "exports/city.geojson".into(),
             export_origin: crate::io::geojson::DEFAULT_ORIGIN,
+            primary_draft: Vec::new(),
+            primary_routed: false,
+            primary_action: None,
         }
     }
 }

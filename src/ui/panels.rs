@@ -277,6 +277,35 @@ fn tools_section(
             });
             ui.add(egui::Slider::new(&mut state.honey_strength, 1..=255).text("strength"));
         }
+        ToolKind::DrawPrimary => {
+            ui.checkbox(&mut state.primary_routed, "route it along the terrain")
+                .on_hover_text("off: laid as the polyline through the points; on: a builder routes it from point to point, keeping the grade");
+            ui.label(format!("{} points", state.primary_draft.len()));
+            ui.horizontal(|ui| {
+                let n = state.primary_draft.len();
+                if ui
+                    .add_enabled(n >= 2, egui::Button::new("Lay (Enter)"))
+                    .clicked()
+                {
+                    state.primary_action = Some(crate::ui::DraftAction::Lay);
+                }
+                if ui
+                    .add_enabled(n > 0, egui::Button::new("Back (Backspace)"))
+                    .clicked()
+                {
+                    state.primary_action = Some(crate::ui::DraftAction::Back);
+                }
+                if ui.add_enabled(n > 0, egui::Button::new("Cancel")).clicked() {
+                    state.primary_action = Some(crate::ui::DraftAction::Cancel);
+                }
+            });
+            ui.small("Click points on the terrain. Ctrl+Z takes the road up again until the simulation runs on.");
+        }
+        ToolKind::RemovePrimary => {
+            ui.small(
+                "Click a primary road to remove its whole route (the streets that joined it stay).",
+            );
+        }
         _ => {}
     }
     if state.tool != ToolKind::Inspect {

@@ -103,7 +103,9 @@ fn paint_tool(ui: &UiState) -> Option<PaintTool> {
             strength: ui.honey_strength.max(1),
         },
         ToolKind::Eraser => PaintTool::Eraser,
-        ToolKind::Inspect | ToolKind::Seed => return None,
+        ToolKind::Inspect | ToolKind::Seed | ToolKind::DrawPrimary | ToolKind::RemovePrimary => {
+            return None;
+        }
     })
 }
 
@@ -122,6 +124,35 @@ fn use_tool(
 ) {
     if keys.just_pressed(KeyCode::Escape) {
         ui.tool = ToolKind::Inspect;
+        ui.primary_draft.clear();
+    }
+    let typing = egui.as_ref().is_some_and(|e| e.wants_any_keyboard_input());
+    if ui.tool == ToolKind::DrawPrimary && !typing {
+        if keys.just_pressed(KeyCode::Enter) {
+            ui.primary_action = Some(crate::ui::DraftAction::Lay);
+        }
+        if keys.just_pressed(KeyCode::Backspace) {
+            ui.primary_action = Some(crate::ui::DraftAction::Back);
+        }
+    }
+    match ui.primary_action.take() {
+        Some(crate::ui::DraftAction::Lay) if ui.primary_draft.len() >= 2 => {
+            let points = ui
+                .primary_draft
+                .iter()
+                .map(|p| crate::sim::primaries::centre_of(*p))
+                .collect();
+            requests
+                .0
+                .push(WorldRequest::LayPrimary(points, ui.primary_routed));
+            ui.primary_draft.clear();
+        }
+        Some(crate::ui::DraftAction::Lay) => ui.warn("a primary road needs two points at least"),
+        Some(crate::ui::DraftAction::Back) => {
+            ui.primary_draft.pop();
+        }
+        Some(crate::ui::DraftAction::Cancel) => ui.primary_draft.clear(),
+        None => {}
     }
     lock.left_button = ui.tool != ToolKind::Inspect;
     let over_ui = egui.is_some_and(|e| e.wants_any_pointer_input());
@@ -150,6 +181,16 @@ fn use_tool(
                 requests.0.push(WorldRequest::Seed(patch));
             }
         }
+        ToolKind::DrawPrimary => {
+            if buttons.just_pressed(MouseButton::Left) && ui.primary_draft.last() != Some(&patch) {
+                ui.primary_draft.push(patch);
+            }
+        }
+        ToolKind::RemovePrimary => {
+            if buttons.just_pressed(MouseButton::Left) {
+                requests.0.push(WorldRequest::RemovePrimary(patch));
+            }
+        }
         _ => {
             if buttons.pressed(MouseButton::Left)
                 && let Some(tool) = paint_tool(&ui)
@@ -165,6 +206,9 @@ fn use_tool(
 fn undo_keys(
     keys: Res<ButtonInput<KeyCode>>,
     egui: Option<Res<EguiWantsInput>>,
+    primary: Option<Res<crate::ui::requests::PrimaryUndo>>,
+    clock: Option<Res<crate::sim::SimClock>>,
+    mut requests: ResMut<WorldRequests>,
     mut history: ResMut<PaintHistory>,
     mut scene: ResMut<CityScene>,
     mut ui: ResMut<UiState>,
@@ -183,6 +227,12 @@ fn undo_keys(
     }
     let redo = (shift && keys.just_pressed(KeyCode::KeyZ)) || keys.just_pressed(KeyCode::KeyY);
     let undo = !shift && keys.just_pressed(KeyCode::KeyZ);
+    let tick = clock.map_or(0, |c| c.tick);
+    if undo && primary.is_some_and(|p| p.fresh(tick)) {
+        // The last edit was a primary road, and nothing has run since.
+        requests.0.push(WorldRequest::UndoPrimary);
+        return;
+    }
     if undo {
         if history.undo(&mut grid) {
             ui.say("undid the last painting");
@@ -207,10 +257,38 @@ fn draw_brush(
     grid: Option<Res<PatchGrid>>,
     layout: Option<Res<CityLayout>>,
 ) {
-    let (Some(grid), Some(layout), Some(p)) = (grid, layout, ui.hovered) else {
+    let (Some(grid), Some(layout)) = (grid, layout) else {
         return;
     };
     let water = world_height(layout.water_level);
+    if ui.tool == ToolKind::DrawPrimary {
+        // The road as it will be laid: straight legs through the points
+        // (a routed road follows the terrain between them).
+        let at = |q: IVec2| {
+            let y = corner_height(&grid, q.x, q.y).max(water) + 0.6;
+            Vec3::new(q.x as f32 + 0.5, y, q.y as f32 + 0.5)
+        };
+        let colour = if ui.primary_routed {
+            Color::srgb(0.3, 1.0, 0.4)
+        } else {
+            Color::srgb(1.0, 0.55, 0.1)
+        };
+        let mut points: Vec<IVec2> = ui.primary_draft.clone();
+        points.extend(ui.hovered);
+        for w in points.windows(2) {
+            let steps = (w[1] - w[0]).abs().max_element().max(1);
+            for k in 0..steps {
+                let a = w[0].as_vec2().lerp(w[1].as_vec2(), k as f32 / steps as f32);
+                let b = w[0]
+                    .as_vec2()
+                    .lerp(w[1].as_vec2(), (k + 1) as f32 / steps as f32);
+                gizmos.line(at(a.round().as_ivec2()), at(b.round().as_ivec2()), colour);
+            }
+        }
+    }
+    let Some(p) = ui.hovered else {
+        return;
+    };
     let centre = Vec3::new(p.x as f32 + 0.5, 0.0, p.y as f32 + 0.5);
     let colour = match ui.tool {
         ToolKind::ResidentialZone => Color::srgb(0.9, 0.3, 0.3),

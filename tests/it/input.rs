@@ -341,3 +341,130 @@ fn the_city_panel_exports_geojson() {
     let bytes = std::fs::read(&glb).expect("the glTF was written");
     assert_eq!(&bytes[0..4], b"glTF");
 }
+
+/// Points the cursor at open dry land that no road covers, among the
+/// screen positions given; returns the cursor position and the patch.
+fn open_land(game: &mut Game, spots: impl Iterator<Item = Vec2>) -> Option<(Vec2, IVec2)> {
+    for at in spots {
+        game.cursor(at);
+        if let Some(p) = game.ui().hovered {
+            let g = game.app.world().resource::<PatchGrid>();
+            let clear = g.window(p, 2).all(|q| {
+                let i = g.index(q);
+                g.is_buildable_land(i)
+                    && !g.is_road(i)
+                    && g.land_use[i] == sprawl::sim::grid::LandUse::Empty
+            });
+            if clear {
+                return Some((at, p));
+            }
+        }
+    }
+    None
+}
+
+#[test]
+fn the_primary_tool_lays_a_road_where_it_is_drawn_and_ctrl_z_takes_it_up() {
+    use sprawl::sim::grid::RoadClass;
+    use sprawl::sim::primaries::{PrimaryNetwork, PrimarySource, band_patches, centre_of};
+    let mut game = Game::new();
+    game.tap(KeyCode::KeyT);
+    game.tap(KeyCode::Space);
+    assert!(game.speed().paused);
+    game.app.world_mut().resource_mut::<UiState>().tool = ToolKind::DrawPrimary;
+    let spots = |y0: i32| {
+        (y0..y0 + 200).step_by(40).flat_map(|y| {
+            (200..1000)
+                .step_by(40)
+                .map(move |x| Vec2::new(x as f32, y as f32))
+        })
+    };
+    let (sa, a) = open_land(&mut game, spots(250)).expect("open land in view");
+    let (sb, b) = open_land(&mut game, spots(450).filter(|s| s.distance(sa) > 200.0))
+        .expect("more open land in view");
+    let before = game.app.world().resource::<PatchGrid>().digest();
+    game.cursor(sa);
+    game.button(MouseButton::Left, ButtonState::Pressed);
+    game.button(MouseButton::Left, ButtonState::Released);
+    game.cursor(sb);
+    game.button(MouseButton::Left, ButtonState::Pressed);
+    game.button(MouseButton::Left, ButtonState::Released);
+    assert_eq!(game.ui().primary_draft, vec![a, b], "two points drawn");
+    game.tap(KeyCode::Enter);
+    game.frames(1);
+    let points = vec![centre_of(a), centre_of(b)];
+    {
+        let world = game.app.world();
+        let g = world.resource::<PatchGrid>();
+        let n = world.resource::<PrimaryNetwork>();
+        let drawn: Vec<_> = n
+            .live()
+            .filter(|(_, r)| r.source == PrimarySource::Drawn)
+            .collect();
+        assert_eq!(drawn.len(), 1, "{:?}", game.ui().message);
+        // Laid where it was drawn: its ends are the points, and any vertex
+        // between lies on the line (where it crosses another primary).
+        let laid = &drawn[0].1.points;
+        assert_eq!((laid[0], laid[laid.len() - 1]), (points[0], points[1]));
+        for v in laid {
+            let d = sprawl::sim::streets::distance_to_segment(*v, points[0], points[1]);
+            assert!(d < 0.01, "vertex {v} is {d} m off the line");
+        }
+        let band = band_patches(g, &points);
+        assert!(
+            band.iter()
+                .all(|(p, ..)| g.road[g.index(*p)] == RoadClass::Primary)
+        );
+        println!(
+            "drew a primary from {a} to {b}: {} band patches; {:?}",
+            band.len(),
+            game.ui().message
+        );
+    }
+    // Ctrl+Z takes it up: the world is as it was.
+    game.key(KeyCode::ControlLeft, ButtonState::Pressed);
+    game.tap(KeyCode::KeyZ);
+    game.key(KeyCode::ControlLeft, ButtonState::Released);
+    game.frames(1);
+    assert_eq!(
+        game.app.world().resource::<PatchGrid>().digest(),
+        before,
+        "undone"
+    );
+    // Drawn again, and the simulation runs a tick: no undo, but the remove tool.
+    game.cursor(sa);
+    game.button(MouseButton::Left, ButtonState::Pressed);
+    game.button(MouseButton::Left, ButtonState::Released);
+    game.cursor(sb);
+    game.button(MouseButton::Left, ButtonState::Pressed);
+    game.button(MouseButton::Left, ButtonState::Released);
+    game.tap(KeyCode::Enter);
+    game.frames(1);
+    game.tap(KeyCode::KeyN);
+    game.key(KeyCode::ControlLeft, ButtonState::Pressed);
+    game.tap(KeyCode::KeyZ);
+    game.key(KeyCode::ControlLeft, ButtonState::Released);
+    game.frames(1);
+    let drawn = |game: &Game| {
+        game.app
+            .world()
+            .resource::<PrimaryNetwork>()
+            .live()
+            .filter(|(_, r)| r.source == PrimarySource::Drawn)
+            .count()
+    };
+    assert_eq!(drawn(&game), 1, "no undo once the simulation ran on");
+    game.app.world_mut().resource_mut::<UiState>().tool = ToolKind::RemovePrimary;
+    game.cursor(sa);
+    game.button(MouseButton::Left, ButtonState::Pressed);
+    game.button(MouseButton::Left, ButtonState::Released);
+    game.frames(1);
+    assert_eq!(
+        drawn(&game),
+        0,
+        "the remove tool took it up: {:?}",
+        game.ui().message
+    );
+    let g = game.app.world().resource::<PatchGrid>();
+    assert!(g.road[g.index(a)] != RoadClass::Primary);
+}
