@@ -76,6 +76,17 @@ fn apply_requests(world: &mut World) {
 }
 
 fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
+    // Only the overseer's last primary road can be taken up, and only while
+    // nothing else has changed the world since.
+    if !matches!(
+        request,
+        WorldRequest::UndoPrimary
+            | WorldRequest::Save(_)
+            | WorldRequest::ExportGeoJson(..)
+            | WorldRequest::ExportGltf(_)
+    ) {
+        world.remove_resource::<PrimaryUndo>();
+    }
     match request {
         WorldRequest::Found(level, path) => {
             found_city(world, &level)?;

@@ -110,6 +110,7 @@ fn paint_tool(ui: &UiState) -> Option<PaintTool> {
 }
 
 fn use_tool(
+    mut commands: Commands,
     buttons: Res<ButtonInput<MouseButton>>,
     keys: Res<ButtonInput<KeyCode>>,
     egui: Option<Res<EguiWantsInput>>,
@@ -163,6 +164,8 @@ fn use_tool(
         && let Some(done) = stroke.0.take()
     {
         history.push(done.finish());
+        // A stroke since the last primary road: Ctrl+Z undoes the stroke.
+        commands.remove_resource::<crate::ui::requests::PrimaryUndo>();
     }
     let Some(patch) = ui.hovered else {
         return;
