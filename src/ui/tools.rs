@@ -253,12 +253,25 @@ fn undo_keys(
     }
 }
 
-/// Outlines the brush (or the picked patch) on the ground.
+/// The routed preview of the primary being drawn, kept while its points
+/// stay the same.
+#[derive(Default)]
+struct RoutedPreview {
+    draft: Vec<IVec2>,
+    legs: Vec<Vec<IVec2>>,
+}
+
+/// Outlines the brush (or the picked patch) on the ground, and the primary
+/// road being drawn: its straight legs, or with "route it along the
+/// terrain" the way a builder would route it now.
 fn draw_brush(
     mut gizmos: Gizmos,
     ui: Res<UiState>,
     grid: Option<Res<PatchGrid>>,
     layout: Option<Res<CityLayout>>,
+    params: Option<Res<crate::sim::params::SimParams>>,
+    network: Option<Res<crate::sim::primaries::PrimaryNetwork>>,
+    mut preview: Local<RoutedPreview>,
 ) {
     let (Some(grid), Some(layout)) = (grid, layout) else {
         return;
@@ -276,7 +289,36 @@ fn draw_brush(
         } else {
             Color::srgb(1.0, 0.55, 0.1)
         };
-        let mut points: Vec<IVec2> = ui.primary_draft.clone();
+        if ui.primary_routed
+            && let (Some(params), Some(network)) = (params, network)
+            && ui.primary_draft.len() >= 2
+        {
+            if preview.draft != ui.primary_draft {
+                let terrain =
+                    crate::sim::primaries::route::RouteTerrain::new(&grid, &layout, &params);
+                preview.legs = ui
+                    .primary_draft
+                    .windows(2)
+                    .map(|w| {
+                        crate::sim::primaries::plan::preview_route(
+                            &grid, &layout, &params, &network, &terrain, w[0], w[1],
+                        )
+                    })
+                    .collect();
+                preview.draft = ui.primary_draft.clone();
+            }
+            for leg in &preview.legs {
+                for w in leg.windows(2) {
+                    gizmos.line(at(w[0]), at(w[1]), colour);
+                }
+            }
+        }
+        let mut points: Vec<IVec2> = if ui.primary_routed && ui.primary_draft.len() >= 2 {
+            // The routed legs are drawn above; the straight line to the cursor.
+            ui.primary_draft[ui.primary_draft.len() - 1..].to_vec()
+        } else {
+            ui.primary_draft.clone()
+        };
         points.extend(ui.hovered);
         for w in points.windows(2) {
             let steps = (w[1] - w[0]).abs().max_element().max(1);

@@ -368,3 +368,28 @@ fn a_band_patch_is_never_a_street_junction() {
         }
     }
 }
+
+#[test]
+fn the_routed_preview_finds_the_way_a_builder_would() {
+    use sprawl::sim::primaries::plan::preview_route;
+    use sprawl::sim::primaries::route::RouteTerrain;
+    let level = small_level();
+    let app = grow(&level, 100);
+    let (g, n, l) = (grid(&app), network(&app), layout(&app));
+    let terrain = RouteTerrain::new(g, l, &level.params);
+    let (a, b) = (IVec2::new(20, 20), IVec2::new(100, 90));
+    let path = preview_route(g, l, &level.params, n, &terrain, a, b);
+    println!("preview of {} patches from {a} to {b}", path.len());
+    assert_eq!(path[0], a);
+    assert!((path[path.len() - 1] - b).abs().max_element() <= 1);
+    // Neighbours but for bridges, and never far round: at most twice the straight way.
+    let steps: f32 = path
+        .windows(2)
+        .map(|w| (w[1] - w[0]).as_vec2().length())
+        .sum();
+    assert!(steps <= 2.0 * (b - a).as_vec2().length(), "{steps}");
+    for w in path.windows(2) {
+        let d = (w[1] - w[0]).abs();
+        assert!(d.max_element() <= 1 || g.water[g.index(w[0] + (w[1] - w[0]).signum())]);
+    }
+}

@@ -718,3 +718,45 @@ pub fn border_along(grid: &PatchGrid, from: IVec2, dir: Vec2) -> Option<IVec2> {
             .find(|p| dry(*p))
     })
 }
+
+/// The way a builder would route a primary from patch `from` to patch `to`
+/// on the world as it stands (for the overseer's preview): the pieces
+/// searched one after another, up to the length limit a builder keeps.
+/// Empty when no way is found.
+pub fn preview_route(
+    grid: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    network: &PrimaryNetwork,
+    terrain: &RouteTerrain,
+    from: IVec2,
+    to: IVec2,
+) -> Vec<IVec2> {
+    let costs = RouteCosts {
+        grid,
+        layout,
+        params,
+        network,
+        terrain,
+        route: u32::MAX,
+    };
+    let goal = Goal::Point(to);
+    let guide = Guide::new(&costs, &goal, network.roads.len());
+    let most = 4 * (grid.width() + grid.height()) / params.primary_search_radius.max(1) + 4;
+    let mut path = vec![from];
+    let mut head = from;
+    for _ in 0..most {
+        match search_piece(&costs, &guide, &goal, head, from) {
+            Piece::Reached(p, _) => {
+                path.extend_from_slice(&p[1..]);
+                return path;
+            }
+            Piece::Partial(p) => {
+                path.extend_from_slice(&p[1..]);
+                head = *path.last().expect("a path");
+            }
+            Piece::Blocked => break,
+        }
+    }
+    Vec::new()
+}
