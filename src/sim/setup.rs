@@ -10,8 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::sim::agents::{AgentCounts, AgentId, AgentRegistry};
 use crate::sim::grid::{PatchGrid, RoadClass};
 use crate::sim::level::{Area, Level};
-use crate::sim::primaries::route::Goal;
-use crate::sim::primaries::{PrimaryJob, PrimaryNetwork, PrimaryRoad, PrimarySource, patch_of};
+use crate::sim::primaries::{PrimaryJob, PrimaryNetwork, PrimaryRoad, PrimarySource};
 use crate::sim::roads::{lay_road, style_at};
 use crate::sim::schedule::SimClock;
 use crate::sim::stats::{CityStats, StatsHistory};
@@ -134,19 +133,8 @@ fn level_primaries(
         let points: Vec<Vec2> = road.points.iter().map(|&(x, y)| Vec2::new(x, y)).collect();
         let route = network.new_route();
         if road.routed {
-            for w in points.windows(2) {
-                let (a, b) = (patch_of(w[0]), patch_of(w[1]));
-                network.plan.queue.push_back(PrimaryJob {
-                    source: PrimarySource::Level,
-                    route,
-                    start: a,
-                    goal: Goal::Point(b),
-                    seed: None,
-                    head: a,
-                    pieces: 0,
-                    guide_for: None,
-                });
-            }
+            let legs = PrimaryJob::legs(PrimarySource::Level, route, &points);
+            network.plan.queue.extend(legs);
             continue;
         }
         PrimaryNetwork::check_literal(
@@ -156,15 +144,7 @@ fn level_primaries(
             params.max_primary_bridge,
         )
         .map_err(|e| format!("primary_roads[{n}]: {e}"))?;
-        let road = PrimaryRoad {
-            points,
-            route,
-            source: PrimarySource::Level,
-            routed: false,
-            tick: 0,
-            steep_stations: 0,
-            removed: false,
-        };
+        let road = PrimaryRoad::new(points, route, PrimarySource::Level, false, 0);
         network.lay(grid, layout, stats, road, params);
     }
     Ok(network)

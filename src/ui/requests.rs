@@ -227,8 +227,7 @@ fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
 
 /// Lays (or queues for routing) the overseer's primary road.
 fn lay_primary(world: &mut World, points: Vec<Vec2>, routed: bool) -> Result<String, String> {
-    use crate::sim::primaries::route::Goal;
-    use crate::sim::primaries::{PrimaryJob, PrimaryNetwork, PrimaryRoad, PrimarySource, patch_of};
+    use crate::sim::primaries::{PrimaryJob, PrimaryNetwork, PrimaryRoad, PrimarySource};
     if world
         .get_resource::<crate::sim::grid::PatchGrid>()
         .is_none()
@@ -250,18 +249,9 @@ fn lay_primary(world: &mut World, points: Vec<Vec2>, routed: bool) -> Result<Str
             if params.primary_builders == 0 {
                 return Err("no primary builders to route it (primary_builders is 0)".to_string());
             }
-            for w in points.windows(2) {
-                let (a, b) = (patch_of(w[0]), patch_of(w[1]));
-                network.plan.queue.push_front(PrimaryJob {
-                    source: PrimarySource::Drawn,
-                    route,
-                    start: a,
-                    goal: Goal::Point(b),
-                    seed: None,
-                    head: a,
-                    pieces: 0,
-                    guide_for: None,
-                });
+            // Ahead of the builders' own plan (each leg to the front, as drawn).
+            for job in PrimaryJob::legs(PrimarySource::Drawn, route, &points) {
+                network.plan.queue.push_front(job);
             }
             return Ok(format!(
                 "a builder will route the primary road through {} points",
@@ -277,15 +267,7 @@ fn lay_primary(world: &mut World, points: Vec<Vec2>, routed: bool) -> Result<Str
             )
             .map_err(|e| format!("cannot lay the primary road: {e}"))?;
             let mut stats = world.resource_mut::<crate::sim::stats::CityStats>();
-            let road = PrimaryRoad {
-                points: points.clone(),
-                route,
-                source: PrimarySource::Drawn,
-                routed: false,
-                tick,
-                steep_stations: 0,
-                removed: false,
-            };
+            let road = PrimaryRoad::new(points.clone(), route, PrimarySource::Drawn, false, tick);
             let length = road.length();
             network.lay(&mut grid, &layout, &mut stats, road, &params);
             Ok(format!("laid a primary road of {length:.0} m"))

@@ -66,6 +66,17 @@ fn junctions(g: &PatchGrid, n: &PrimaryNetwork) -> Vec<(IVec2, Vec2)> {
         .collect()
 }
 
+/// [`junctions`] but those of a town's seed cross, which keeps its
+/// streets where its primaries start.
+fn junctions_off_seeds(app: &App, level: &Level) -> Vec<(IVec2, Vec2)> {
+    let reach = level.params.seed_road_length as i32 + 2;
+    let seeds = &layout(app).spawn_points;
+    junctions(grid(app), network(app))
+        .into_iter()
+        .filter(|(p, _)| seeds.iter().all(|s| (*p - *s).abs().max_element() > reach))
+        .collect()
+}
+
 /// The closest two distinct junctions (farther apart than the two sides
 /// of one crossing), metres.
 fn closest_junctions(list: &[(IVec2, Vec2)]) -> f32 {
@@ -90,14 +101,7 @@ fn street_junctions_along_a_primary_keep_their_spacing() {
         let mut level = small_level();
         level.seed = seed;
         let app = grow(&level, 1500);
-        let (g, n) = (grid(&app), network(&app));
-        // A town's seed cross keeps its streets where its primaries start.
-        let reach = level.params.seed_road_length as i32 + 2;
-        let seeds = layout(&app).spawn_points.clone();
-        let list: Vec<(IVec2, Vec2)> = junctions(g, n)
-            .into_iter()
-            .filter(|(p, _)| seeds.iter().all(|s| (*p - *s).abs().max_element() > reach))
-            .collect();
+        let list = junctions_off_seeds(&app, &level);
         let closest = closest_junctions(&list);
         let spacing = level.params.primary_junction_spacing;
         println!(
@@ -118,15 +122,10 @@ fn on_a_grid_primaries_take_grid_lines_and_every_grid_street_crosses() {
         level.params.road_style.grid_deviation = 0.0;
         level.params.min_intersection_spacing = 0;
         let app = grow(&level, 1500);
-        let (g, n) = (grid(&app), network(&app));
+        let g = grid(&app);
         let origin = layout(&app).grid_origin;
-        // Junctions are the grid spacing apart at least (but at the seed cross).
-        let reach = level.params.seed_road_length as i32 + 2;
-        let seeds = layout(&app).spawn_points.clone();
-        let list: Vec<(IVec2, Vec2)> = junctions(g, n)
-            .into_iter()
-            .filter(|(p, _)| seeds.iter().all(|s| (*p - *s).abs().max_element() > reach))
-            .collect();
+        // Junctions are the grid spacing apart at least.
+        let list = junctions_off_seeds(&app, &level);
         let closest = closest_junctions(&list);
         // Band patches on a grid line or next to one (the band is two wide).
         let band: Vec<IVec2> = (0..g.len())

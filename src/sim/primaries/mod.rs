@@ -115,6 +115,25 @@ pub struct ProfilePoint {
 }
 
 impl PrimaryRoad {
+    /// A road through `points` (metres), standing, with no steep stations counted yet.
+    pub fn new(
+        points: Vec<Vec2>,
+        route: u32,
+        source: PrimarySource,
+        routed: bool,
+        tick: u32,
+    ) -> Self {
+        Self {
+            points,
+            route,
+            source,
+            routed,
+            tick,
+            steep_stations: 0,
+            removed: false,
+        }
+    }
+
     /// Length of the centreline, metres.
     pub fn length(&self) -> f32 {
         crate::sim::streets::polyline_length(&self.points)
@@ -369,24 +388,12 @@ impl BandIndex {
             .flat_map(|s| s.on.iter().map(|(r, _)| *r))
     }
 
-    /// Whether patch `i` lies in the band of road `r`.
-    pub fn in_band_of(&self, i: usize, r: u32) -> bool {
-        self.candidates
-            .get(&(i as u32))
-            .is_some_and(|c| c.iter().any(|x| x.2 == r))
-    }
-
     /// The roads whose band covers patch `i`.
     pub fn roads_covering(&self, i: usize) -> impl Iterator<Item = u32> + '_ {
         self.candidates
             .get(&(i as u32))
             .into_iter()
             .flat_map(|c| c.iter().map(|x| x.2))
-    }
-
-    /// Number of band patches.
-    pub fn band_len(&self) -> usize {
-        self.candidates.len()
     }
 
     fn add(&mut self, grid: &PatchGrid, r: u32, road: &PrimaryRoad) -> Vec<IVec2> {

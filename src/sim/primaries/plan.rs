@@ -79,6 +79,34 @@ pub struct PrimaryJob {
     pub guide_for: Option<(Goal, u32)>,
 }
 
+impl PrimaryJob {
+    /// A route of `source` from `start` toward `goal`, not begun.
+    pub fn new(source: PrimarySource, route: u32, start: IVec2, goal: Goal) -> Self {
+        Self {
+            source,
+            route,
+            start,
+            goal,
+            seed: None,
+            head: start,
+            pieces: 0,
+            guide_for: None,
+        }
+    }
+
+    /// The legs of one route through `points` (metres), each from a
+    /// point's patch to the next one's, in order.
+    pub fn legs(source: PrimarySource, route: u32, points: &[Vec2]) -> Vec<Self> {
+        points
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (super::patch_of(w[0]), super::patch_of(w[1]));
+                Self::new(source, route, a, Goal::Point(b))
+            })
+            .collect()
+    }
+}
+
 /// The builders' plan (see the module docs).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Planner {
@@ -291,16 +319,9 @@ fn plan(
                         .max(1.0);
                     ((s * n) as i32 / 2 + 1).max(12)
                 };
-                network.plan.queue.push_back(PrimaryJob {
-                    source: PrimarySource::Exit,
-                    route,
-                    start: seeds[from],
-                    goal: Goal::Edge { at, span },
-                    seed: None,
-                    head: seeds[from],
-                    pieces: 0,
-                    guide_for: None,
-                });
+                let goal = Goal::Edge { at, span };
+                let job = PrimaryJob::new(PrimarySource::Exit, route, seeds[from], goal);
+                network.plan.queue.push_back(job);
             }
         } else {
             // A seed placed since: joined to the nearest seed before it.
@@ -345,14 +366,8 @@ fn plan(
 
 fn link_job(seeds: &[IVec2], a: usize, b: usize, route: u32) -> PrimaryJob {
     PrimaryJob {
-        source: PrimarySource::Link,
-        route,
-        start: seeds[a],
-        goal: Goal::Point(seeds[b]),
         seed: Some(b as u32),
-        head: seeds[a],
-        pieces: 0,
-        guide_for: None,
+        ..PrimaryJob::new(PrimarySource::Link, route, seeds[a], Goal::Point(seeds[b]))
     }
 }
 
@@ -390,16 +405,8 @@ fn grow(grid: &PatchGrid, params: &SimParams, network: &mut PrimaryNetwork) {
         return;
     }
     let route = network.new_route();
-    network.plan.queue.push_back(PrimaryJob {
-        source: PrimarySource::Arterial,
-        route,
-        start: at,
-        goal: Goal::Routes(routes),
-        seed: None,
-        head: at,
-        pieces: 0,
-        guide_for: None,
-    });
+    let job = PrimaryJob::new(PrimarySource::Arterial, route, at, Goal::Routes(routes));
+    network.plan.queue.push_back(job);
 }
 
 /// Lays the next piece of `job`. Returns whether the job is over (built,
@@ -459,15 +466,7 @@ fn build_piece(
         points.push(centre_of(*t));
     }
     let simple = simplify(&points, ROUTE_TOLERANCE);
-    let road = |pts: Vec<Vec2>| PrimaryRoad {
-        points: pts,
-        route: job.route,
-        source: job.source,
-        routed: true,
-        tick,
-        steep_stations: 0,
-        removed: false,
-    };
+    let road = |pts: Vec<Vec2>| PrimaryRoad::new(pts, job.route, job.source, true, tick);
     let (mut a, mut b) = (road(simple), road(points));
     a.steep_stations = steep_stations(&a, grid, layout, params);
     b.steep_stations = steep_stations(&b, grid, layout, params);

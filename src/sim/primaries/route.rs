@@ -103,21 +103,22 @@ pub struct RouteTerrain {
     /// Per patch: the land's cost factor.
     pub factor: Vec<f32>,
     /// The parameters the factors were computed for.
-    pub made_for: String,
+    pub made_for: TerrainKey,
 }
 
+/// The parameters the land's cost factors depend on: valley and shore
+/// weights, the shore setback, the primary spacing and the road style.
+pub type TerrainKey = (f32, f32, f32, f32, crate::sim::params::RoadStyle);
+
 impl RouteTerrain {
-    /// The parameters the land's cost factors depend on, as a key.
-    pub fn key(params: &SimParams) -> String {
-        format!(
-            "{:?}",
-            (
-                params.primary_valley_weight.to_bits(),
-                params.primary_shore_weight.to_bits(),
-                params.shore_setback.to_bits(),
-                params.primary_spacing.to_bits(),
-                params.road_style,
-            )
+    /// The parameters the land's cost factors depend on.
+    pub fn key(params: &SimParams) -> TerrainKey {
+        (
+            params.primary_valley_weight,
+            params.primary_shore_weight,
+            params.shore_setback,
+            params.primary_spacing,
+            params.road_style,
         )
     }
 
