@@ -675,12 +675,11 @@ fn write_export_map(
         MapColour::Elevation => Overlay::Elevation,
         MapColour::Zones => Overlay::Zones,
     };
-    let stats = world.resource::<CityStats>();
     let ctx = crate::sim::value::ValueContext {
         grid,
         params,
         layout,
-        city_elevation: stats.mean_built_elevation(layout.seed_elevation),
+        elevation_reference: layout.seed_elevation,
     };
     let img = crate::io::map::render_scaled(grid, scale, |i| {
         overlay_colour(&ctx, overlay, i).unwrap_or_else(|| {

@@ -48,16 +48,12 @@ pub fn city_metrics(world: &mut World) -> Option<CityMetrics> {
     let params = world
         .get_resource::<crate::sim::params::SimParams>()
         .unwrap_or(&default_params);
-    let seeds = world
-        .get_resource::<crate::sim::setup::CityLayout>()
-        .map(|l| l.spawn_points.clone())
-        .unwrap_or_default();
     let empty = PrimaryNetwork::default();
     Some(measure_with(
         world.resource::<PatchGrid>(),
         world.resource::<StreetGraph>(),
         world.get_resource::<PrimaryNetwork>().unwrap_or(&empty),
-        &seeds,
+        world.get_resource::<crate::sim::setup::CityLayout>(),
         params,
         tick,
     ))

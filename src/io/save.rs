@@ -931,6 +931,7 @@ pub fn load_into(
             path: path.to_path_buf(),
             message,
         })?;
+    crate::sim::access::refresh(&mut grid, &save.params, &save.layout);
     let mut notes = std::mem::take(&mut save.notes)
         .into_iter()
         .chain(notes)

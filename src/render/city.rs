@@ -16,7 +16,6 @@ use crate::scene::geometry::{self, MeshData, Overlay, world_height};
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
 use crate::sim::setup::{CityEpoch, CityLayout};
-use crate::sim::stats::CityStats;
 use crate::sim::value::ValueContext;
 
 /// Time a frame may spend rebuilding dirty chunks before the rest wait for
@@ -72,12 +71,10 @@ fn recolour_terrain(
     grid: Option<Res<PatchGrid>>,
     layout: Option<Res<CityLayout>>,
     params: Option<Res<SimParams>>,
-    stats: Option<Res<CityStats>>,
     mut scene: ResMut<CityScene>,
     mut meshes: ResMut<Assets<Mesh>>,
 ) {
-    let (Some(grid), Some(layout), Some(params), Some(stats)) = (grid, layout, params, stats)
-    else {
+    let (Some(grid), Some(layout), Some(params)) = (grid, layout, params) else {
         return;
     };
     let Some(handle) = scene.terrain.clone() else {
@@ -96,7 +93,7 @@ fn recolour_terrain(
         grid: &grid,
         params: &params,
         layout: &layout,
-        city_elevation: stats.mean_built_elevation(layout.seed_elevation),
+        elevation_reference: layout.seed_elevation,
     };
     let colours = geometry::terrain_colours(&ctx, settings.overlay, scene.terrain_step);
     if let Some(mut mesh) = meshes.get_mut(&handle) {

@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, RoadClass};
 use crate::sim::params::SimParams;
 use crate::sim::primaries::PrimaryNetwork;
+use crate::sim::setup::CityLayout;
 use crate::sim::streets::{StreetGraph, VertexKey};
 use crate::sim::units::{METRES_PER_PATCH, square_metres};
 
@@ -52,6 +53,33 @@ pub struct CityMetrics {
     /// Primary roads: their share of the network and how near built land lies.
     #[serde(default)]
     pub primaries: PrimaryFigures,
+    /// What each value term steers: the outcomes its ablation moves.
+    #[serde(default)]
+    pub value: ValueFigures,
+}
+
+/// The outcome of each value term, as the README's ablation table and
+/// `tests/it/value.rs` measure it, over built patches (residential and
+/// commercial).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ValueFigures {
+    /// Water: share of built patches within 50 m (5 patches) of water.
+    pub water_share_50m: f64,
+    /// Elevation: mean elevation of built patches above the elevation
+    /// term's reference, metres (0 without a layout).
+    pub height_above_reference_m: f64,
+    /// Cluster: of the pairs of 4-adjacent built patches on different plots
+    /// (the join counts), the share of the same use.
+    pub same_use_join_share: f64,
+    /// Disparity: mean absolute difference of a built patch's density to
+    /// the mean density of the built patches of its neighbourhood
+    /// (`neighbourhood_radius`).
+    pub disparity_mean: f64,
+    /// Road terms (Figure 3): commercial over residential mean distance to
+    /// the nearest road (`None` without both uses).
+    pub road_distance_ratio: Option<f64>,
+    /// Road terms (Figure 3): commercial over residential mean road density.
+    pub road_density_ratio: Option<f64>,
 }
 
 /// Primary roads.
@@ -182,6 +210,15 @@ pub struct DensityFigures {
     pub rings: Vec<DensityRing>,
     /// Mean density within 0.2 R over the mean at 0.8 R and beyond.
     pub centre_to_edge: Option<f64>,
+    /// Share of the counted patches within 0.2 R that are commercial.
+    #[serde(default)]
+    pub commercial_share_centre: Option<f64>,
+    /// Share of the counted patches at 0.8 R and beyond that are commercial.
+    #[serde(default)]
+    pub commercial_share_edge: Option<f64>,
+    /// `commercial_share_centre` over `commercial_share_edge`.
+    #[serde(default)]
+    pub commercial_centre_to_edge: Option<f64>,
     /// Clark's law fitted to the same patches: density falling exponentially
     /// with distance from the centre; `None` with fewer than 3 patches or
     /// all at one distance.
@@ -287,6 +324,18 @@ impl CityMetrics {
                 opt(d.clark.as_ref().map(|c| c.gradient_per_km)),
             ),
             ("density.clark.r2", opt(d.clark.as_ref().map(|c| c.r2))),
+            (
+                "density.commercial_share_centre",
+                opt(d.commercial_share_centre),
+            ),
+            (
+                "density.commercial_share_edge",
+                opt(d.commercial_share_edge),
+            ),
+            (
+                "density.commercial_centre_to_edge",
+                opt(d.commercial_centre_to_edge),
+            ),
             ("people.residents", self.people.residents as f64),
             ("people.jobs", self.people.jobs as f64),
             ("people.residents_per_ha", self.people.residents_per_ha),
@@ -315,6 +364,21 @@ impl CityMetrics {
                 "primaries.seed_networks",
                 self.primaries.seed_networks as f64,
             ),
+            ("value.water_share_50m", self.value.water_share_50m),
+            (
+                "value.height_above_reference_m",
+                self.value.height_above_reference_m,
+            ),
+            ("value.same_use_join_share", self.value.same_use_join_share),
+            ("value.disparity_mean", self.value.disparity_mean),
+            (
+                "value.road_distance_ratio",
+                opt(self.value.road_distance_ratio),
+            ),
+            (
+                "value.road_density_ratio",
+                opt(self.value.road_density_ratio),
+            ),
         ]
     }
 
@@ -338,7 +402,7 @@ pub fn measure(
     params: &SimParams,
     tick: u32,
 ) -> CityMetrics {
-    measure_with(grid, graph, &PrimaryNetwork::default(), &[], params, tick)
+    measure_with(grid, graph, &PrimaryNetwork::default(), None, params, tick)
 }
 
 /// [`measure`] with the primaries and the city seeds (patches).
@@ -346,11 +410,12 @@ pub fn measure_with(
     grid: &PatchGrid,
     graph: &StreetGraph,
     network: &PrimaryNetwork,
-    seeds: &[bevy::math::IVec2],
+    layout: Option<&CityLayout>,
     params: &SimParams,
     tick: u32,
 ) -> CityMetrics {
     let streets = street_figures(grid, graph);
+    let seeds = layout.map_or(&[][..], |l| &l.spawn_points[..]);
     CityMetrics {
         model_version: crate::sim::MODEL_VERSION,
         tick,
@@ -360,6 +425,66 @@ pub fn measure_with(
         blocks: block_figures(grid, graph),
         density: density_figures(grid),
         people: people_figures(grid, params),
+        value: value_figures(grid, layout, params),
+    }
+}
+
+/// The outcomes of the value terms (see [`ValueFigures`]): a scan of the
+/// map, for metrics, never for the tick.
+pub fn value_figures(
+    grid: &PatchGrid,
+    layout: Option<&CityLayout>,
+    params: &SimParams,
+) -> ValueFigures {
+    let built = |i: usize| matches!(grid.land_use[i], LandUse::Residential | LandUse::Commercial);
+    let (mut n, mut wet, mut height) = (0u32, 0u32, 0f64);
+    let (mut joins, mut same) = (0u32, 0u32);
+    let (mut gaps, mut gap_n) = (0f64, 0u32);
+    let r = params.neighbourhood_radius as i32;
+    let reference = layout.map(|l| l.seed_elevation);
+    for i in (0..grid.len()).filter(|&i| built(i)) {
+        n += 1;
+        if grid.water_distance[i] <= 5 {
+            wet += 1;
+        }
+        if let Some(e) = reference {
+            height += (grid.elevation[i] - e) as f64;
+        }
+        let p = grid.position(i);
+        for d in [bevy::math::IVec2::X, bevy::math::IVec2::Y] {
+            if let Some(j) = grid.try_index(p + d)
+                && built(j)
+                && grid.plot_id[j] != grid.plot_id[i]
+            {
+                joins += 1;
+                same += (grid.land_use[j] == grid.land_use[i]) as u32;
+            }
+        }
+        let (mut k, mut sum) = (0u32, 0u32);
+        for q in grid.window(p, r) {
+            let j = grid.index(q);
+            if q != p && built(j) {
+                k += 1;
+                sum += grid.density[j] as u32;
+            }
+        }
+        if k > 0 {
+            gaps += (grid.density[i] as f64 - sum as f64 / k as f64).abs();
+            gap_n += 1;
+        }
+    }
+    let radius = layout.map_or(params.road_density_radius as i32, |l| l.density_radius);
+    let res = crate::sim::metrics::siting(grid, LandUse::Residential, radius);
+    let com = crate::sim::metrics::siting(grid, LandUse::Commercial, radius);
+    let both = res.patches > 0 && com.patches > 0;
+    let ratio = |a: f32, b: f32| (both && b > 0.0).then(|| (a / b) as f64);
+    ValueFigures {
+        water_share_50m: share(wet as usize, n as usize),
+        height_above_reference_m: if n > 0 { height / n as f64 } else { 0.0 },
+        same_use_join_share: share(same as usize, joins as usize),
+        disparity_mean: if gap_n > 0 { gaps / gap_n as f64 } else { 0.0 },
+        road_distance_ratio: ratio(com.mean_road_distance, res.mean_road_distance),
+        road_density_ratio: ratio(com.mean_road_density, res.mean_road_density),
     }
 }
 
@@ -855,6 +980,10 @@ pub fn density_figures(grid: &PatchGrid) -> DensityFigures {
             )
         })
         .collect();
+    let commercial: Vec<bool> = (0..grid.len())
+        .filter(|&i| matches!(grid.land_use[i], LandUse::Residential | LandUse::Commercial))
+        .map(|i| grid.land_use[i] == LandUse::Commercial)
+        .collect();
     let weight: f64 = built.iter().map(|b| b.1).sum();
     let centre = if weight > 0.0 {
         let (sx, sy) = built.iter().fold((0f64, 0f64), |(x, y), (p, d)| {
@@ -874,7 +1003,8 @@ pub fn density_figures(grid: &PatchGrid) -> DensityFigures {
     };
     let mut sums = [(0u32, 0f64); DENSITY_RINGS + 1];
     let (mut inner, mut outer) = ((0u32, 0f64), (0u32, 0f64));
-    for (p, d) in &built {
+    let (mut inner_com, mut outer_com) = (0u32, 0u32);
+    for ((p, d), com) in built.iter().zip(&commercial) {
         let x = if r > 0.0 {
             (*p - centre).length() / r
         } else {
@@ -892,10 +1022,12 @@ pub fn density_figures(grid: &PatchGrid) -> DensityFigures {
         if x <= 0.2 {
             inner.0 += 1;
             inner.1 += d;
+            inner_com += *com as u32;
         }
         if x >= 0.8 {
             outer.0 += 1;
             outer.1 += d;
+            outer_com += *com as u32;
         }
     }
     let mean = |(n, s): (u32, f64)| (n > 0).then(|| s / n as f64);
@@ -918,6 +1050,10 @@ pub fn density_figures(grid: &PatchGrid) -> DensityFigures {
             (Some(a), Some(b)) if b > 0.0 => Some(a / b),
             _ => None,
         },
+        commercial_share_centre: (inner.0 > 0).then(|| inner_com as f64 / inner.0 as f64),
+        commercial_share_edge: (outer.0 > 0).then(|| outer_com as f64 / outer.0 as f64),
+        commercial_centre_to_edge: (inner.0 > 0 && outer_com > 0)
+            .then(|| (inner_com as f64 / inner.0 as f64) / (outer_com as f64 / outer.0 as f64)),
         clark: clark_fit(
             &built
                 .iter()

@@ -1,7 +1,10 @@
 //! Building developers, section 4 of the paper: residential and commercial
 //! agents roam near the roads, propose plots on empty land and commit them
 //! only when building raises the land's value; on a plot of their own kind
-//! they raise its density when that raises the value.
+//! they raise its density when that raises the value. Model version 7 makes
+//! value steer: hops are chosen by the value they gain, a plot must be
+//! worth the going value of the built land nearby, and the land goes to the
+//! use that bids the most for it (see the README's Land value).
 
 use bevy::math::IVec2;
 use bevy::prelude::*;
@@ -51,9 +54,8 @@ pub fn run_developers(
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
     order.sort_unstable_by_key(|(id, ..)| **id);
-    // The city's mean elevation (the elevation term's reference) as the
-    // phase began: one reference for every developer of the tick.
-    let city_elevation = stats.mean_built_elevation(layout.seed_elevation);
+    // The elevation term's fixed reference, set when the city was founded.
+    let elevation_reference = layout.seed_elevation;
     let starts: Vec<DeveloperStart> = order
         .iter()
         .map(|(_, pos, rng, dev)| DeveloperStart {
@@ -66,7 +68,7 @@ pub fn run_developers(
         grid: &grid,
         params: &params,
         layout: &layout,
-        city_elevation,
+        elevation_reference,
     };
     let started = std::time::Instant::now();
     let threads = adaptive.threads(thread_count(threads.map(|t| t.0)));
@@ -88,7 +90,7 @@ pub fn run_developers(
                 grid: &grid,
                 params: &params,
                 layout: &layout,
-                city_elevation,
+                elevation_reference,
             }
             .plan(starts[k].clone()),
         };
@@ -101,7 +103,7 @@ pub fn run_developers(
             &mut written,
             clock.tick,
             &plan.action,
-            city_elevation,
+            elevation_reference,
         );
         debug_assert_eq!(built, !matches!(plan.action, Action::Nothing));
         pos.0 = plan.pos;
@@ -178,42 +180,26 @@ impl WrittenPatches {
     }
 }
 
-/// A random hop that keeps the developer within its roaming distance of a
-/// road. Of a few candidate hops it takes the one with the most honey for
-/// its kind, so painted honey draws developers in.
-fn hop(
-    grid: &PatchGrid,
-    params: &SimParams,
-    kind: LandUse,
-    pos: IVec2,
-    rng: &mut impl Rng,
-) -> IVec2 {
-    let r = params.developer_hop as i32;
-    let honey = Zone::honey_index(kind).map(|h| &grid.honey[h]);
-    let mut best: Option<(u8, IVec2)> = None;
-    for _ in 0..params.developer_hop_candidates {
-        let next = pos + IVec2::new(rng.random_range(-r..=r), rng.random_range(-r..=r));
-        let Some(i) = grid.try_index(next) else {
-            continue;
-        };
-        if grid.water[i] || grid.road_distance[i] as u32 > params.developer_roam_distance {
-            continue;
-        }
-        let sweet = honey.map_or(0, |h| h[i]);
-        if best.is_none_or(|(b, _)| sweet > b) {
-            best = Some((sweet, next));
-        }
-    }
-    best.map_or(pos, |(_, p)| p)
-}
-
-/// A road patch somewhere in the city for a restless developer: the
+/// A street patch somewhere in the city for a restless developer: the
 /// sweetest of a few random ones, so honey draws developers from afar.
+/// Primaries are passed over (up to a few draws per candidate): land is
+/// served by streets, and a long primary out to the map's edge would
+/// otherwise strand developers in open country.
 fn relocate(grid: &PatchGrid, params: &SimParams, kind: LandUse, rng: &mut impl Rng) -> IVec2 {
     let honey = Zone::honey_index(kind).map(|h| &grid.honey[h]);
     let mut best = (0u8, grid.road_patches[0]);
+    let draw = |rng: &mut dyn rand::RngCore| {
+        let mut i = grid.road_patches[rng.random_range(0..grid.road_patches.len())];
+        for _ in 0..RELOCATE_DRAWS {
+            if grid.road[i as usize] == crate::sim::grid::RoadClass::Tertiary {
+                break;
+            }
+            i = grid.road_patches[rng.random_range(0..grid.road_patches.len())];
+        }
+        i
+    };
     for n in 0..params.developer_relocate_candidates {
-        let i = grid.road_patches[rng.random_range(0..grid.road_patches.len())];
+        let i = draw(rng);
         let sweet = grid
             .window(grid.position(i as usize), 3)
             .map(|q| honey.map_or(0, |h| h[grid.index(q)]))
@@ -225,6 +211,9 @@ fn relocate(grid: &PatchGrid, params: &SimParams, kind: LandUse, rng: &mut impl 
     }
     grid.position(best.1 as usize)
 }
+
+/// Draws past primaries per relocation candidate.
+const RELOCATE_DRAWS: u32 = 8;
 
 /// Whether `p` lies within `reach` patches straight ahead of a dead-end road:
 /// that corridor is kept free so the road can always be extended.
@@ -246,12 +235,21 @@ fn reserved_for_grid(grid: &PatchGrid, layout: &CityLayout, params: &SimParams, 
     style.grid_deviation == 0.0 && style.grid_offset(rel.x, rel.y) == 0
 }
 
+/// The built land around a proposed plot.
+#[derive(Clone, Copy)]
+struct BuiltNearby {
+    /// Mean land terms (water, elevation).
+    land_value: f32,
+    /// Share that is commercial.
+    commercial_share: f32,
+}
+
 /// Everything a developer reads to plan its step (never writes).
 struct Planner<'a> {
     grid: &'a PatchGrid,
     params: &'a SimParams,
     layout: &'a CityLayout,
-    city_elevation: f32,
+    elevation_reference: f32,
 }
 
 impl Planner<'_> {
@@ -268,8 +266,10 @@ impl Planner<'_> {
             pos = relocate(grid, params, dev.kind, &mut rng);
             dev.idle_ticks = 0;
         }
-        pos = hop(grid, params, dev.kind, pos, &mut rng);
-        let (action, window) = self.develop(pos, dev.kind, &mut rng);
+        let (next, hop_window) = self.hop(dev.kind, pos, &mut rng);
+        pos = next;
+        let (action, window) = self.develop(pos, dev.kind, dev.idle_ticks, &mut rng);
+        let window = (window.0.min(hop_window.0), window.1.max(hop_window.1));
         if matches!(action, Action::Nothing) {
             dev.idle_ticks = dev.idle_ticks.saturating_add(1);
         } else {
@@ -289,8 +289,51 @@ impl Planner<'_> {
             grid: self.grid,
             params: self.params,
             layout: self.layout,
-            city_elevation: self.city_elevation,
+            elevation_reference: self.elevation_reference,
         }
+    }
+
+    /// A random hop that keeps the developer within its roaming distance of
+    /// a road. Of `developer_hop_candidates` sampled hops it takes the one
+    /// where building gains its kind the most value: a new building
+    /// (density 1) on open land it may build, over the bare land, or one
+    /// more storey on a plot of its own kind (honey and zones are terms of
+    /// that value). Returns the new
+    /// position and the window of patches the choice read.
+    fn hop(&self, kind: LandUse, pos: IVec2, rng: &mut impl Rng) -> (IVec2, (IVec2, IVec2)) {
+        let (grid, params) = (self.grid, self.params);
+        let r = params.developer_hop as i32;
+        let ctx = self.context();
+        let mut best: Option<(f32, IVec2)> = None;
+        let mut window = (pos, pos);
+        for _ in 0..params.developer_hop_candidates {
+            let next = pos + IVec2::new(rng.random_range(-r..=r), rng.random_range(-r..=r));
+            let Some(i) = grid.try_index(next) else {
+                continue;
+            };
+            if grid.water[i] || grid.road_distance[i] as u32 > params.developer_roam_distance {
+                continue;
+            }
+            window = (window.0.min(next), window.1.max(next));
+            let worth = if grid.land_use[i] == kind {
+                let (d, id) = (grid.density[i], grid.plot_id[i]);
+                if d < params.max_density {
+                    ctx.terms(next, kind, d + 1, id).total() - ctx.terms(next, kind, d, id).total()
+                } else {
+                    f32::MIN
+                }
+            } else if self.may_build(next, kind) {
+                ctx.terms(next, kind, 1, 0).total() - ctx.land_terms(i).total()
+            } else {
+                f32::MIN
+            };
+            if best.is_none_or(|(b, _)| worth > b) {
+                best = Some((worth, next));
+            }
+        }
+        let reach = IVec2::splat(params.neighbourhood_radius as i32 + 1);
+        let window = (window.0 - reach, window.1 + reach);
+        (best.map_or(pos, |(_, p)| p), window)
     }
 
     /// The window of patches read when looking at `plot` and its neighbours.
@@ -302,7 +345,13 @@ impl Planner<'_> {
     }
 
     /// Builds or densifies at `p`, if that raises the value.
-    fn develop(&self, p: IVec2, kind: LandUse, rng: &mut impl Rng) -> (Action, (IVec2, IVec2)) {
+    fn develop(
+        &self,
+        p: IVec2,
+        kind: LandUse,
+        idle: u32,
+        rng: &mut impl Rng,
+    ) -> (Action, (IVec2, IVec2)) {
         let i = self.grid.index(p);
         let here = (p, p);
         if self.grid.land_use[i] == kind {
@@ -326,7 +375,7 @@ impl Planner<'_> {
         let (proposed, plot) = self.propose_plot(p, kind, rng);
         let (lo, hi) = self.window_around(p, &proposed);
         let (lo2, hi2) = self.window_around(p, &plot);
-        (self.build(plot), (lo.min(lo2), hi.max(hi2)))
+        (self.build(plot, idle), (lo.min(lo2), hi.max(hi2)))
     }
 
     /// Whether a developer of `kind` may put a new building on `p`.
@@ -371,19 +420,96 @@ impl Planner<'_> {
         }
     }
 
-    /// Building `plot`, if the building raises the value of its land.
-    fn build(&self, plot: Plot) -> Action {
+    /// Building `plot`, if the building raises the value of its land and
+    /// is worth at least the going value of comparable land nearby, less
+    /// `going_value_slack` for every tick the developer has gone without
+    /// building and one more (a developer short of good land lowers its
+    /// asking price, so the city never stops at land a little worse than
+    /// what it built).
+    ///
+    /// The going value is what the same building (same use, density and
+    /// neighbours) would be worth on the built land around the plot: it
+    /// differs from the plot's own value only by the land's own terms
+    /// (water, elevation), so a plot is built when its land is about as
+    /// good as the land already built nearby. Those terms, which cancel
+    /// against the bare patch, steer here.
+    fn build(&self, plot: Plot, idle: u32) -> Action {
         let ctx = self.context();
-        let (mut before, mut after) = (0.0, 0.0);
+        let (mut before, mut after, mut land) = (0.0, 0.0, 0.0);
         for q in plot.patches() {
             let i = ctx.grid.index(q);
-            before += ctx.land_terms(i).total();
+            let bare = ctx.land_terms(i).total();
+            before += bare;
+            land += bare;
             after += ctx.terms(q, plot.land_use, 1, 0).total();
         }
         if after <= before {
             return Action::Nothing;
         }
+        // The land goes to the use that bids the most for it, give or take
+        // a slack: `rival_bid_slack` for commerce against housing, and the
+        // wider `housing_yield_slack` for housing, the city's default use,
+        // against commerce, and only where commerce has taken root (most of
+        // the built land nearby) or honey painted for it calls it, so
+        // housing is never shut out of a town.
+        let nearby = self.built_land_near(&plot);
+        let (rival, slack) = match plot.land_use {
+            LandUse::Commercial => (LandUse::Residential, self.params.value.rival_bid_slack),
+            _ => (LandUse::Commercial, self.params.value.housing_yield_slack),
+        };
+        let sweet_for_rival = Zone::honey_index(rival).is_some_and(|h| {
+            plot.patches()
+                .any(|q| ctx.grid.honey[h][ctx.grid.index(q)] > 0)
+        });
+        let contested = plot.land_use == LandUse::Commercial
+            || sweet_for_rival
+            || nearby.is_some_and(|n| n.commercial_share > 0.5);
+        if contested && ctx.grid.zone[ctx.grid.index(plot.min)].allows(rival) {
+            let bid: f32 = plot
+                .patches()
+                .map(|q| ctx.terms(q, rival, 1, 0).total())
+                .sum();
+            if after < bid - slack * plot.area() as f32 {
+                return Action::Nothing;
+            }
+        }
+        if let Some(nearby) = nearby {
+            let area = plot.area() as f32;
+            let going = after - land + nearby.land_value * area;
+            let slack = self.params.value.going_value_slack * (1 + idle.min(1000)) as f32;
+            if after < going - slack * area {
+                return Action::Nothing;
+            }
+        }
         Action::Build(plot, before, after)
+    }
+
+    /// The built patches within the neighbourhood radius of `plot`, outside
+    /// it: their mean land terms (water, elevation) and commercial share;
+    /// `None` if none is built.
+    fn built_land_near(&self, plot: &Plot) -> Option<BuiltNearby> {
+        let ctx = self.context();
+        let r = IVec2::splat(self.params.neighbourhood_radius as i32);
+        let lo = self.grid.clamp(plot.min - r);
+        let hi = self.grid.clamp(plot.min + plot.size - IVec2::ONE + r);
+        let (mut n, mut sum, mut commercial) = (0u32, 0.0f32, 0u32);
+        for y in lo.y..=hi.y {
+            for x in lo.x..=hi.x {
+                let q = IVec2::new(x, y);
+                let inside = q.cmpge(plot.min).all() && q.cmplt(plot.min + plot.size).all();
+                let j = self.grid.index(q);
+                if inside || self.grid.land_use[j] == LandUse::Empty {
+                    continue;
+                }
+                n += 1;
+                commercial += (self.grid.land_use[j] == LandUse::Commercial) as u32;
+                sum += ctx.land_terms(j).total();
+            }
+        }
+        (n > 0).then(|| BuiltNearby {
+            land_value: sum / n as f32,
+            commercial_share: commercial as f32 / n as f32,
+        })
     }
 
     /// Raising the plot at `i` by one, if that raises its value.
@@ -416,7 +542,7 @@ fn commit(
     written: &mut WrittenPatches,
     tick: u32,
     action: &Action,
-    city_elevation: f32,
+    elevation_reference: f32,
 ) -> bool {
     let (plot, id, density, (before, after)) = match *action {
         Action::Nothing => return false,
@@ -464,7 +590,7 @@ fn commit(
             grid,
             params,
             layout,
-            city_elevation,
+            elevation_reference,
         };
         journal.buildings.push(BuildingRecord {
             tick,

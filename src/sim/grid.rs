@@ -216,6 +216,10 @@ pub struct PatchGrid {
     /// [`UNSTAMPED`]; derived from the primary patches.
     #[serde(skip)]
     pub primary_distance: Vec<u16>,
+    /// Travel times along the roads to the city seeds (see
+    /// [`crate::sim::access`]); derived from the roads and the seeds.
+    #[serde(skip)]
+    pub access: crate::sim::access::AccessField,
 }
 
 impl PatchGrid {
@@ -244,6 +248,7 @@ impl PatchGrid {
             dirty_chunks: Vec::new(),
             free_plots: BinaryHeap::new(),
             street_changes: Vec::new(),
+            access: Default::default(),
             primary_distance: vec![UNSTAMPED; n],
         }
     }
@@ -471,6 +476,15 @@ impl PatchGrid {
         }
         self.rebuild_free_plots();
         self.primary_distance = vec![UNSTAMPED; self.len()];
+        self.access = Default::default();
+    }
+
+    /// Notes that the road on patch `i` was laid, taken up or changed in
+    /// class, for the derived structures that follow the roads (the street
+    /// graph and the accessibility field).
+    pub fn note_road_change(&mut self, i: u32) {
+        self.street_changes.push(i);
+        self.access.changes.push(i);
     }
 
     /// Adds one to the road count of every patch in the window of half-size

@@ -1,6 +1,7 @@
 //! The simulation of the paper, as a Bevy plugin that runs the same under
 //! `MinimalPlugins` (tests, CLI) and `DefaultPlugins` (the game).
 
+pub mod access;
 pub mod agents;
 pub mod city_metrics;
 pub mod developers;
@@ -56,7 +57,13 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///    edge and follow the city's growth with arterials (`sim::primaries`);
 ///    a primary's band is never a street junction, and streets join it only
 ///    `primary_junction_spacing` apart.
-pub const MODEL_VERSION: u32 = 6;
+/// 7. Land value steers siting: developers take the best of the hops they
+///    sample by its value to their use, build only where the land is about
+///    as good as the built land nearby (the going value) and, for commerce,
+///    where it outbids housing; accessibility (travel time along the roads
+///    to the seeds, `sim::access`) is a value term and sets the density
+///    demand; the elevation term's reference is fixed at founding.
+pub const MODEL_VERSION: u32 = 7;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every
@@ -146,7 +153,9 @@ impl Plugin for SimPlugin {
                 primaries::run_primary_builders.in_set(SimSystems::Primaries),
                 roads::run_extenders.in_set(SimSystems::Extenders),
                 roads::run_connectors.in_set(SimSystems::Connectors),
-                developers::run_developers.in_set(SimSystems::Developers),
+                (access::update_access, developers::run_developers)
+                    .chain()
+                    .in_set(SimSystems::Developers),
                 streets::update_street_graph.in_set(SimSystems::Streets),
                 stats::record_history.in_set(SimSystems::Statistics),
             ),

@@ -95,6 +95,40 @@ pub struct ValueWeights {
     pub zone: f32,
     /// Pull of painted honey on the developer kind it attracts, at full strength. Default 1.5.
     pub honey: f32,
+    /// Worth of accessibility to commercial land (a departure: see
+    /// [`crate::sim::access`]). Default 5.0.
+    pub commercial_access: f32,
+    /// Worth of accessibility to residential land: less than commerce's,
+    /// so commerce outbids housing where the city is quickest to reach (the
+    /// steeper bid-rent curve). Default 0.5.
+    pub residential_access: f32,
+    /// Travel time to the city's seeds, seconds, over which accessibility
+    /// halves. Default 25.
+    pub access_halving_s: f32,
+    /// Share of a site's density demand that comes from its accessibility
+    /// (the rest from its neighbourhood). Default 1.0.
+    pub access_demand: f32,
+    /// How much the land's own terms (water, elevation) raise its density
+    /// demand: prized land is built denser. Default 0.5.
+    pub land_demand: f32,
+    /// Street speed for accessibility, km/h. Default 30.
+    pub street_speed_kmh: f32,
+    /// Primary road speed for accessibility, km/h. Default 60.
+    pub primary_speed_kmh: f32,
+    /// How far below the going value of comparable land nearby a new
+    /// building may still be built (value units), for every tick its
+    /// developer has gone without building and one more. Default 0.05.
+    pub going_value_slack: f32,
+    /// How far below the other use's bid for the same plot a building may
+    /// still be built (value units): land goes to the use that values it
+    /// most, give or take this. Default 0.1.
+    pub rival_bid_slack: f32,
+    /// How far below commerce's bid for a plot housing may still be built
+    /// (value units): wide, as housing is the default use. Default 1.0.
+    pub housing_yield_slack: f32,
+    /// Share of commercial frontage's worth that scales with accessibility
+    /// (what passes by): 0 keeps the paper's constant frontage. Default 1.0.
+    pub frontage_access: f32,
 }
 
 impl Default for ValueWeights {
@@ -117,6 +151,17 @@ impl Default for ValueWeights {
             density_demand: 1.0,
             zone: 1.0,
             honey: 1.5,
+            commercial_access: 5.0,
+            residential_access: 0.5,
+            access_halving_s: 25.0,
+            access_demand: 1.0,
+            land_demand: 0.5,
+            street_speed_kmh: 30.0,
+            primary_speed_kmh: 60.0,
+            going_value_slack: 0.05,
+            rival_bid_slack: 0.1,
+            housing_yield_slack: 1.0,
+            frontage_access: 1.0,
         }
     }
 }
@@ -525,6 +570,17 @@ impl SimParams {
             field!(Value, "value.density_demand", "density demand", F32, &mut v.density_demand, -10, 10),
             field!(Value, "value.zone", "painted zone bonus", F32, &mut v.zone, -10, 10),
             field!(Value, "value.honey", "honey pull", F32, &mut v.honey, -10, 10),
+            field!(Value, "value.commercial_access", "commercial: accessibility", F32, &mut v.commercial_access, -10, 10),
+            field!(Value, "value.residential_access", "residential: accessibility", F32, &mut v.residential_access, -10, 10),
+            field!(Value, "value.access_halving_s", "accessibility halves over (s)", F32, &mut v.access_halving_s, 5, 3600),
+            field!(Value, "value.access_demand", "demand from accessibility", F32, &mut v.access_demand, 0, 1),
+            field!(Value, "value.land_demand", "demand from water and elevation", F32, &mut v.land_demand, 0, 10),
+            field!(Value, "value.street_speed_kmh", "street speed (km/h)", F32, &mut v.street_speed_kmh, 5, 120),
+            field!(Value, "value.primary_speed_kmh", "primary speed (km/h)", F32, &mut v.primary_speed_kmh, 5, 130),
+            field!(Value, "value.going_value_slack", "below going value allowed", F32, &mut v.going_value_slack, 0, 10),
+            field!(Value, "value.rival_bid_slack", "below the other use's bid allowed", F32, &mut v.rival_bid_slack, 0, 10),
+            field!(Value, "value.housing_yield_slack", "housing below commerce's bid allowed", F32, &mut v.housing_yield_slack, 0, 10),
+            field!(Value, "value.frontage_access", "commercial frontage from accessibility", F32, &mut v.frontage_access, 0, 1),
             field!(Primaries, "primary_builders", "primary road builders (0: none)", U32, &mut self.primary_builders, 0, 4),
             field!(Primaries, "primary_exits", "primaries out to the map edge", U32, &mut self.primary_exits, 0, 16),
             field!(Primaries, "primary_spacing", "spacing of arterials (m)", F32, &mut self.primary_spacing, 100, 5000),

@@ -125,7 +125,7 @@ pub fn lay_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2, class: Road
     }
     grid.count_road_around(p, layout.density_radius);
     grid.road_patches.push(i as u32);
-    grid.street_changes.push(i as u32);
+    grid.note_road_change(i as u32);
     grid.mark_dirty(p);
 }
 
@@ -138,7 +138,7 @@ pub(crate) fn raise_to_primary_unstamped(grid: &mut PatchGrid, p: IVec2) -> bool
         return false;
     }
     grid.road[i] = RoadClass::Primary;
-    grid.street_changes.push(i as u32);
+    grid.note_road_change(i as u32);
     grid.mark_dirty(p);
     true
 }
@@ -159,7 +159,7 @@ pub(crate) fn take_up_street_unstamped(
     grid.road[i] = RoadClass::None;
     grid.road_patches.retain(|r| *r as usize != i);
     grid.uncount_road_around(p, layout.density_radius);
-    grid.street_changes.push(i as u32);
+    grid.note_road_change(i as u32);
     grid.mark_dirty(p);
     true
 }
@@ -212,7 +212,7 @@ pub(crate) fn take_up_road(grid: &mut PatchGrid, layout: &CityLayout, p: IVec2) 
     if street {
         restamp_around(grid, layout, p);
     }
-    grid.street_changes.push(i as u32);
+    grid.note_road_change(i as u32);
     grid.mark_dirty(p);
     true
 }

@@ -41,9 +41,19 @@ pub struct CityLayout {
     pub relief: f32,
     /// Water surface, metres.
     pub water_level: f32,
-    /// Mean land elevation around the seeds: the city's mean before anything is built.
+    /// The elevation term's fixed reference, metres: the mean elevation of
+    /// the land within [`ELEVATION_REFERENCE_RADIUS`] of the level's seeds
+    /// at founding (the land within the city's first reach). It never
+    /// climbs with what is built, so the term steers instead of chasing
+    /// itself. Saves of model version 6 and before keep the mean within
+    /// 80 m of the first seed they were founded with.
     pub seed_elevation: f32,
 }
+
+/// Half-size, in patches (300 m), of the land around each seed whose mean
+/// elevation is the elevation term's reference: half the primary spacing,
+/// the land a young town reaches.
+pub const ELEVATION_REFERENCE_RADIUS: i32 = 30;
 
 /// Builds a new city from `level` into `world`, replacing any city there.
 ///
@@ -73,7 +83,7 @@ pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
         .grid_origin
         .map(|(x, y)| IVec2::new(x, y))
         .unwrap_or(seeds[0]);
-    let seed_elevation = mean_land_elevation(&grid, seeds[0], 8);
+    let seed_elevation = mean_land_elevation(&grid, &seeds, ELEVATION_REFERENCE_RADIUS);
     let layout = CityLayout {
         level_name: level.name.clone(),
         grid_origin: origin,
@@ -107,6 +117,7 @@ pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
     world.insert_resource(StatsHistory::new(every));
     world.insert_resource(SimClock::default());
     world.insert_resource(params.clone());
+    crate::sim::access::refresh(&mut grid, params, &layout);
     world.insert_resource(layout);
     grid.street_changes.clear();
     world.insert_resource(crate::sim::streets::StreetGraph::build_with(

@@ -309,7 +309,7 @@ fn mean_value_now(
         grid,
         params,
         layout,
-        city_elevation: stats.mean_built_elevation(layout.seed_elevation),
+        elevation_reference: layout.seed_elevation,
     };
     sampled_mean_value(&ctx, stats.total_built_patches(), seed)
 }

@@ -179,14 +179,20 @@ fn heightmap(hm: &HeightmapTerrain, width: u32, height: u32) -> Result<Heightfie
     })
 }
 
-/// Mean elevation of the land patches within `radius` of `centre` (used as the city's first mean).
-pub fn mean_land_elevation(grid: &PatchGrid, centre: IVec2, radius: i32) -> f32 {
-    let (sum, n) = grid
-        .window(centre, radius)
-        .map(|p| grid.index(p))
-        .filter(|&i| !grid.water[i])
-        .fold((0.0f64, 0u32), |(s, n), i| {
-            (s + grid.elevation[i] as f64, n + 1)
-        });
+/// Mean elevation of the land patches within `radius` (a square window) of
+/// any of `centres`, each patch counted once: the elevation term's fixed
+/// reference, taken when a city is founded.
+pub fn mean_land_elevation(grid: &PatchGrid, centres: &[IVec2], radius: i32) -> f32 {
+    let mut seen = std::collections::HashSet::new();
+    let (mut sum, mut n) = (0.0f64, 0u32);
+    for &c in centres {
+        for p in grid.window(c, radius) {
+            let i = grid.index(p);
+            if !grid.water[i] && seen.insert(i) {
+                sum += grid.elevation[i] as f64;
+                n += 1;
+            }
+        }
+    }
     if n == 0 { 0.0 } else { (sum / n as f64) as f32 }
 }

@@ -4,7 +4,10 @@
 //! Commercial land gains with road density and closeness to roads;
 //! residential land loses with road density. Both gain from neighbours of
 //! their own kind, lose from density disparities, and prize land near water
-//! and slightly above the city's mean elevation.
+//! and slightly above the city's mean elevation at founding. A departure,
+//! accessibility ([`crate::sim::access`]), is worth more to commerce than
+//! to housing and sets the density a site demands, so a downtown grows where
+//! the city is quickest to reach.
 
 use bevy::math::IVec2;
 use serde::{Deserialize, Serialize};
@@ -25,6 +28,10 @@ pub struct ValueTerms {
     pub road_density: f32,
     /// Closeness to the nearest road.
     pub road_proximity: f32,
+    /// Accessibility: how quickly the city's seeds are reached along the
+    /// roads (a departure from the paper, see [`crate::sim::access`]).
+    #[serde(default)]
+    pub access: f32,
     /// Neighbours of the same use (positive) and of the other use (negative).
     pub cluster: f32,
     /// Penalty for differing from the neighbourhood's density.
@@ -52,6 +59,7 @@ impl ValueTerms {
     pub fn use_terms(&self) -> f32 {
         self.road_density
             + self.road_proximity
+            + self.access
             + self.cluster
             + self.disparity
             + self.demand
@@ -68,8 +76,11 @@ pub struct ValueContext<'a> {
     pub params: &'a SimParams,
     /// City-wide constants.
     pub layout: &'a CityLayout,
-    /// Mean elevation of the city's built land, metres.
-    pub city_elevation: f32,
+    /// The elevation term's fixed reference, metres: the mean elevation of
+    /// the land within the city's reach at founding
+    /// ([`CityLayout::seed_elevation`]), which does not climb with what is
+    /// built.
+    pub elevation_reference: f32,
 }
 
 /// What the neighbourhood of a site looks like to a developer.
@@ -91,7 +102,7 @@ impl ValueContext<'_> {
             w.water * halving(water_d, w.water_falloff)
         };
         let relief = self.layout.relief.max(1e-3);
-        let preferred = self.city_elevation + w.elevation_preference * relief;
+        let preferred = self.elevation_reference + w.elevation_preference * relief;
         let off = (self.grid.elevation[i] - preferred).abs() / (w.elevation_tolerance * relief);
         ValueTerms {
             water,
@@ -115,17 +126,22 @@ impl ValueContext<'_> {
         let set_back = (1.0 - (dist - 2.0).abs() / reach).clamp(0.0, 1.0);
         let hood = self.neighbourhood(p, kind, own_plot);
         let max_density = self.params.max_density as f32;
+        let access = self.accessibility(p);
         let demand;
         match kind {
             LandUse::Commercial => {
                 let pivot = w.commercial_road_pivot.max(1e-3);
                 t.road_density =
                     w.commercial_road_density * ((rd - pivot) / pivot).clamp(-1.5, 1.5);
-                t.road_proximity = w.commercial_road_proximity * frontage;
+                // Frontage is worth what passes by it: most where the city
+                // is quickest to reach.
+                let passing = 1.0 - w.frontage_access + w.frontage_access * access;
+                t.road_proximity = w.commercial_road_proximity * frontage * passing;
                 // Agglomeration: dense neighbours raise the demand, so downtowns grow up
                 // where the network is densest.
                 let crowd = hood.mean_density.unwrap_or(0.0) / max_density;
                 demand = (rd / (1.25 * pivot)).min(1.0) * (0.4 * hood.built + 0.6 * crowd);
+                t.access = w.commercial_access * access;
             }
             _ => {
                 let pivot = w.residential_road_pivot.max(1e-3);
@@ -134,6 +150,7 @@ impl ValueContext<'_> {
                 t.road_proximity = w.residential_road_proximity * set_back;
                 let crowd = hood.mean_density.unwrap_or(0.0) / max_density;
                 demand = 0.3 * hood.built * hood.built + 0.3 * crowd;
+                t.access = w.residential_access * access;
             }
         }
         t.cluster = w.cluster * hood.same - w.mixing * hood.other;
@@ -146,8 +163,12 @@ impl ValueContext<'_> {
         }
         let sweet = crate::sim::grid::Zone::honey_index(kind)
             .map_or(0.0, |h| self.grid.honey[h][i] as f32 / 255.0);
-        // Honey also raises the demand for density: painted honey grows a dense district.
-        let demand = (demand + 0.5 * sweet).min(1.0);
+        // Accessible land is bid up and built denser (the bid-rent gradient);
+        // honey also raises the demand: painted honey grows a dense district.
+        let share = w.access_demand.clamp(0.0, 1.0);
+        // Land the land terms prize (water, elevation) is bid up too.
+        let prized = w.land_demand * t.land().max(0.0);
+        let demand = (share * access + (1.0 - share) * demand + prized + 0.5 * sweet).min(1.0);
         let target = 1.0 + demand * (max_density - 1.0);
         t.demand = w.density_demand * (1.0 - (d - target).abs() / max_density);
         if self.grid.zone[i].favours(kind) {
@@ -155,6 +176,21 @@ impl ValueContext<'_> {
         }
         t.honey = w.honey * sweet;
         t
+    }
+
+    /// Accessibility of patch `p`, 0 to 1: one half for every
+    /// `access_halving_s` of travel time to the city's seeds along the
+    /// roads, 0 where no road within the roaming distance reaches one.
+    pub fn accessibility(&self, p: IVec2) -> f32 {
+        let i = self.grid.index(p);
+        let roam = self.params.developer_roam_distance as i32 + 1;
+        let radius = (self.grid.road_distance[i] as i32 + 1).min(roam);
+        let t = crate::sim::access::time_at(self.grid, p, radius);
+        if t == crate::sim::access::UNREACHED {
+            return 0.0;
+        }
+        let halving = self.params.value.access_halving_s.max(1.0) * 10.0;
+        libm::powf(0.5, t as f32 / halving)
     }
 
     /// The value patch `i` has now: for a building, that of its use at its

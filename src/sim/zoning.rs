@@ -363,7 +363,6 @@ pub fn inspect(
     grid: &PatchGrid,
     params: &SimParams,
     layout: &CityLayout,
-    stats: &CityStats,
     p: IVec2,
 ) -> Option<PatchReport> {
     let i = grid.try_index(p)?;
@@ -371,7 +370,7 @@ pub fn inspect(
         grid,
         params,
         layout,
-        city_elevation: stats.mean_built_elevation(layout.seed_elevation),
+        elevation_reference: layout.seed_elevation,
     };
     let density = grid.density[i].max(1);
     let plot = grid.plot_id[i];

@@ -13,7 +13,7 @@ use crate::scene::geometry::Overlay;
 use crate::sim::grid::{LandUse, PatchGrid};
 use crate::sim::params::{ParamGroup, ParamSlot, SimParams};
 use crate::sim::setup::{CityEpoch, CityLayout};
-use crate::sim::stats::{CityStats, StatsHistory, StatsRow};
+use crate::sim::stats::{StatsHistory, StatsRow};
 use crate::sim::zoning::{PaintHistory, inspect};
 use crate::ui::requests::{WorldRequest, WorldRequests};
 use crate::ui::{LevelBaseline, ToolKind, UiState};
@@ -37,7 +37,6 @@ fn draw_panel(
     mut requests: ResMut<WorldRequests>,
     mut grid: Option<ResMut<PatchGrid>>,
     layout: Option<Res<CityLayout>>,
-    stats: Option<Res<CityStats>>,
     stats_history: Option<Res<StatsHistory>>,
     mut plot_cache: Local<PlotCache>,
     city_epoch: Option<Res<CityEpoch>>,
@@ -96,16 +95,13 @@ fn draw_panel(
                         streets_section(ui, graph, grid, params, &mut ui_state, &mut view);
                     });
                 }
-                if let (Some(grid), Some(layout), Some(stats), Some(params)) = (
-                    grid.as_deref(),
-                    layout.as_deref(),
-                    stats.as_deref(),
-                    params.as_deref(),
-                ) {
+                if let (Some(grid), Some(layout), Some(params)) =
+                    (grid.as_deref(), layout.as_deref(), params.as_deref())
+                {
                     egui::CollapsingHeader::new("Inspector")
                         .default_open(true)
                         .show(ui, |ui| {
-                            inspector_section(ui, &ui_state, grid, params, layout, stats);
+                            inspector_section(ui, &ui_state, grid, params, layout);
                         });
                 }
                 ui.separator();
@@ -636,13 +632,12 @@ fn inspector_section(
     grid: &PatchGrid,
     params: &SimParams,
     layout: &CityLayout,
-    stats: &CityStats,
 ) {
     let Some(p) = state.inspected.or(state.hovered) else {
         ui.label("Point at the terrain (click with Inspect to pin a patch).");
         return;
     };
-    let Some(r) = inspect(grid, params, layout, stats, p) else {
+    let Some(r) = inspect(grid, params, layout, p) else {
         return;
     };
     let pinned = if state.inspected == Some(p) {
@@ -712,6 +707,7 @@ fn inspector_section(
             ("elevation", a.elevation, b.elevation),
             ("road density", a.road_density, b.road_density),
             ("road proximity", a.road_proximity, b.road_proximity),
+            ("accessibility", a.access, b.access),
             ("neighbours", a.cluster, b.cluster),
             ("disparity", a.disparity, b.disparity),
             ("demand", a.demand, b.demand),

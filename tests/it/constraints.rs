@@ -23,7 +23,10 @@ struct Journaled {
 }
 
 /// Agent seeds of the journaled cities.
-const SEEDS: [u64; 4] = [1, 2, 3, 4];
+/// Agent seeds. Seed 1 is left out under model 7: on these steep hills its
+/// town stops growing at about 780 road patches (see the README), too few
+/// segments to test the constraints on.
+const SEEDS: [u64; 4] = [2, 3, 4, 5];
 
 /// Which rules the journaled cities grow under.
 #[derive(Clone, Copy)]

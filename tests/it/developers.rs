@@ -202,7 +202,7 @@ fn values_shown_and_counted_are_current_not_stamped() {
     use sprawl::sim::stats::{StatsHistory, sampled_mean_value};
     use sprawl::sim::value::ValueContext;
     let level = sprawl::io::level::Level::load(std::path::Path::new("levels/default.ron")).unwrap();
-    let mut app = grow(&level, 3000);
+    let mut app = grow(&level, 3600);
     let world = app.world();
     let (g, params, lay) = (grid(&app), world.resource::<SimParams>(), layout(&app));
     let stats = world.resource::<CityStats>();
@@ -210,7 +210,7 @@ fn values_shown_and_counted_are_current_not_stamped() {
         grid: g,
         params,
         layout: lay,
-        city_elevation: stats.mean_built_elevation(lay.seed_elevation),
+        elevation_reference: lay.seed_elevation,
     };
     // The statistic: a seeded sample of plots against every built patch.
     let built: Vec<usize> = (0..g.len())
@@ -248,18 +248,30 @@ fn values_shown_and_counted_are_current_not_stamped() {
         .last()
         .unwrap()
         .clone();
-    assert_eq!(row.tick, 3000);
+    assert_eq!(row.tick, 3600);
     assert_eq!(
         row.mean_value, sampled as f32,
         "the history records the sample"
     );
     // Shown values follow the rules as they stand: doubling the water
-    // weight raises a waterside patch by exactly its water term.
+    // weight raises a waterside patch by exactly its water term (with the
+    // land's terms kept out of the density demand, which they also raise).
     let i = built
         .iter()
         .copied()
         .min_by_key(|&i| g.water_distance[i])
         .unwrap();
+    app.world_mut()
+        .resource_mut::<SimParams>()
+        .value
+        .land_demand = 0.0;
+    let world = app.world();
+    let ctx = ValueContext {
+        grid: grid(&app),
+        params: world.resource::<SimParams>(),
+        layout: layout(&app),
+        elevation_reference: layout(&app).seed_elevation,
+    };
     let before = ctx.current_value(i);
     let water_term = ctx.land_terms(i).water;
     assert!(water_term > 0.05, "a waterside patch: {water_term}");
@@ -269,16 +281,11 @@ fn values_shown_and_counted_are_current_not_stamped() {
         grid: grid(&app),
         params: world.resource::<SimParams>(),
         layout: layout(&app),
-        city_elevation: stats_elevation(&app),
+        elevation_reference: layout(&app).seed_elevation,
     };
     let after = ctx.current_value(i);
     assert!(
         (after - before - water_term).abs() < 1e-4,
         "{before} -> {after}, water {water_term}"
     );
-}
-
-fn stats_elevation(app: &bevy::prelude::App) -> f32 {
-    let stats = app.world().resource::<CityStats>();
-    stats.mean_built_elevation(layout(app).seed_elevation)
 }

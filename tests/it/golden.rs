@@ -11,20 +11,20 @@ use sprawl::sim::{MODEL_VERSION, headless_app, step, world_digest};
 /// Ticks each level runs before its digest is taken.
 const TICKS: u32 = 400;
 
-/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 6.
+/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 7.
 const GOLDEN: [(&str, u64); 6] = [
-    ("levels/default.ron", 0xa033ea38deb80603),
-    ("levels/diagonal.ron", 0x8039003e98ba8868),
-    ("levels/grid.ron", 0xec2004750c543714),
-    ("levels/heightmap.ron", 0x0d543528ff416d1b),
-    ("levels/lax.ron", 0xadea3a3efde675ae),
-    ("levels/mixed.ron", 0xca302757153e834d),
+    ("levels/default.ron", 0x4e5264a2f2b934d4),
+    ("levels/diagonal.ron", 0x30fdbff1a540b8bf),
+    ("levels/grid.ron", 0xc913d0b2d5fd8b95),
+    ("levels/heightmap.ron", 0x3ff4fd7377ba43e2),
+    ("levels/lax.ron", 0xf4e0d3ac53bb1dee),
+    ("levels/mixed.ron", 0x3ee710218192d8c1),
 ];
 
 #[test]
 fn shipped_levels_grow_exactly_the_pinned_worlds() {
     assert_eq!(
-        MODEL_VERSION, 6,
+        MODEL_VERSION, 7,
         "the model version changed: re-pin the digests below for the new version"
     );
     let mut wrong = Vec::new();

@@ -22,6 +22,7 @@ mod render;
 mod roads;
 mod saves;
 mod streets;
+mod value;
 #[cfg(feature = "gui")]
 mod view;
 #[cfg(feature = "gui")]

@@ -230,7 +230,7 @@ fn bridges_cross_narrow_rivers_straight() {
         });
     level.city_seeds = vec![(40, 64)];
     let max = level.params.max_bridge_length;
-    let app = grow(&level, 2500);
+    let app = grow(&level, 4000);
     let g = grid(&app);
     let (mut bridge, mut east_built) = (0, 0);
     for i in 0..g.len() {

@@ -5,7 +5,6 @@ use bevy::math::IVec2;
 use sprawl::sim::grid::{LandUse, PatchGrid, Zone};
 use sprawl::sim::params::{RoadStyle, SimParams};
 use sprawl::sim::setup::{CityLayout, found_city};
-use sprawl::sim::stats::CityStats;
 use sprawl::sim::zoning::{PaintHistory, PaintTool, Stroke, inspect, plant_city_seed};
 use sprawl::sim::{headless_app, step};
 
@@ -283,7 +282,6 @@ fn the_inspector_explains_the_value() {
         g,
         world.resource::<SimParams>(),
         world.resource::<CityLayout>(),
-        world.resource::<CityStats>(),
         g.position(i),
     )
     .unwrap();
@@ -294,6 +292,7 @@ fn the_inspector_explains_the_value() {
         + t.elevation
         + t.road_density
         + t.road_proximity
+        + t.access
         + t.cluster
         + t.disparity
         + t.demand

@@ -810,7 +810,7 @@ impl PrimaryNetwork {
             let old = self.roads[r as usize].clone();
             let changed = self.index.remove(grid, r, &old);
             for p in changed {
-                grid.street_changes.push(grid.index(p) as u32);
+                grid.note_road_change(grid.index(p) as u32);
             }
             insert_points(
                 &mut self.roads[r as usize].points,
@@ -818,7 +818,7 @@ impl PrimaryNetwork {
             );
             let new = self.roads[r as usize].clone();
             for p in self.index.add(grid, r, &new) {
-                grid.street_changes.push(grid.index(p) as u32);
+                grid.note_road_change(grid.index(p) as u32);
             }
         }
         self.roads.push(road.clone());
@@ -938,7 +938,7 @@ impl PrimaryNetwork {
         let mut freed = Vec::new();
         for p in band {
             let i = grid.index(p);
-            grid.street_changes.push(i as u32);
+            grid.note_road_change(i as u32);
             if self.index.station_of(i).is_none() && grid.road[i] == RoadClass::Primary {
                 crate::sim::roads::take_up_road(grid, layout, p);
                 freed.push(p);
