@@ -675,12 +675,7 @@ fn write_export_map(
         MapColour::Elevation => Overlay::Elevation,
         MapColour::Zones => Overlay::Zones,
     };
-    let ctx = crate::sim::value::ValueContext {
-        grid,
-        params,
-        layout,
-        elevation_reference: layout.seed_elevation,
-    };
+    let ctx = crate::sim::value::ValueContext::new(grid, params, layout);
     let img = crate::io::map::render_scaled(grid, scale, |i| {
         overlay_colour(&ctx, overlay, i).unwrap_or_else(|| {
             crate::scene::palette::patch_colour(

@@ -89,12 +89,7 @@ fn recolour_terrain(
     }
     scene.shown_overlay = Some(settings.overlay);
     scene.overlay_time = now;
-    let ctx = ValueContext {
-        grid: &grid,
-        params: &params,
-        layout: &layout,
-        elevation_reference: layout.seed_elevation,
-    };
+    let ctx = ValueContext::new(&grid, &params, &layout);
     let colours = geometry::terrain_colours(&ctx, settings.overlay, scene.terrain_step);
     if let Some(mut mesh) = meshes.get_mut(&handle) {
         mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, colours);

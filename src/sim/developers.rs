@@ -54,8 +54,6 @@ pub fn run_developers(
 ) {
     let mut order: Vec<_> = agents.iter_mut().collect();
     order.sort_unstable_by_key(|(id, ..)| **id);
-    // The elevation term's fixed reference, set when the city was founded.
-    let elevation_reference = layout.seed_elevation;
     let starts: Vec<DeveloperStart> = order
         .iter()
         .map(|(_, pos, rng, dev)| DeveloperStart {
@@ -68,7 +66,6 @@ pub fn run_developers(
         grid: &grid,
         params: &params,
         layout: &layout,
-        elevation_reference,
     };
     let started = std::time::Instant::now();
     let threads = adaptive.threads(thread_count(threads.map(|t| t.0)));
@@ -90,7 +87,6 @@ pub fn run_developers(
                 grid: &grid,
                 params: &params,
                 layout: &layout,
-                elevation_reference,
             }
             .plan(starts[k].clone()),
         };
@@ -103,7 +99,6 @@ pub fn run_developers(
             &mut written,
             clock.tick,
             &plan.action,
-            elevation_reference,
         );
         debug_assert_eq!(built, !matches!(plan.action, Action::Nothing));
         pos.0 = plan.pos;
@@ -249,7 +244,6 @@ struct Planner<'a> {
     grid: &'a PatchGrid,
     params: &'a SimParams,
     layout: &'a CityLayout,
-    elevation_reference: f32,
 }
 
 impl Planner<'_> {
@@ -285,12 +279,7 @@ impl Planner<'_> {
     }
 
     fn context(&self) -> ValueContext<'_> {
-        ValueContext {
-            grid: self.grid,
-            params: self.params,
-            layout: self.layout,
-            elevation_reference: self.elevation_reference,
-        }
+        ValueContext::new(self.grid, self.params, self.layout)
     }
 
     /// A random hop that keeps the developer within its roaming distance of
@@ -542,7 +531,6 @@ fn commit(
     written: &mut WrittenPatches,
     tick: u32,
     action: &Action,
-    elevation_reference: f32,
 ) -> bool {
     let (plot, id, density, (before, after)) = match *action {
         Action::Nothing => return false,
@@ -586,12 +574,7 @@ fn commit(
         }
     };
     if journal.enabled {
-        let ctx = ValueContext {
-            grid,
-            params,
-            layout,
-            elevation_reference,
-        };
+        let ctx = ValueContext::new(grid, params, layout);
         journal.buildings.push(BuildingRecord {
             tick,
             plot: id,

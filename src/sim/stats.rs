@@ -78,14 +78,6 @@ impl CityStats {
         self.population.iter().sum()
     }
 
-    /// Mean elevation of built land, or `fallback` before anything is built.
-    pub fn mean_built_elevation(&self, fallback: f32) -> f32 {
-        match self.total_built_patches() {
-            0 => fallback,
-            n => (self.built_elevation_sum / n as f64) as f32,
-        }
-    }
-
     /// Counts a rejected segment.
     pub fn reject(&mut self, why: Rejection) {
         self.rejections[why as usize] = self.rejections[why as usize].saturating_add(1);
@@ -305,12 +297,7 @@ fn mean_value_now(
     stats: &CityStats,
     seed: u64,
 ) -> f32 {
-    let ctx = ValueContext {
-        grid,
-        params,
-        layout,
-        elevation_reference: layout.seed_elevation,
-    };
+    let ctx = ValueContext::new(grid, params, layout);
     sampled_mean_value(&ctx, stats.total_built_patches(), seed)
 }
 

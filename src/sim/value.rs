@@ -74,13 +74,22 @@ pub struct ValueContext<'a> {
     pub grid: &'a PatchGrid,
     /// Model parameters.
     pub params: &'a SimParams,
-    /// City-wide constants.
+    /// City-wide constants, among them the elevation term's fixed
+    /// reference ([`CityLayout::seed_elevation`]: the mean elevation of the
+    /// land within the city's reach at founding, which does not climb with
+    /// what is built).
     pub layout: &'a CityLayout,
-    /// The elevation term's fixed reference, metres: the mean elevation of
-    /// the land within the city's reach at founding
-    /// ([`CityLayout::seed_elevation`]), which does not climb with what is
-    /// built.
-    pub elevation_reference: f32,
+}
+
+impl<'a> ValueContext<'a> {
+    /// The value functions on `grid` under `params` and `layout`.
+    pub fn new(grid: &'a PatchGrid, params: &'a SimParams, layout: &'a CityLayout) -> Self {
+        Self {
+            grid,
+            params,
+            layout,
+        }
+    }
 }
 
 /// What the neighbourhood of a site looks like to a developer.
@@ -102,7 +111,7 @@ impl ValueContext<'_> {
             w.water * halving(water_d, w.water_falloff)
         };
         let relief = self.layout.relief.max(1e-3);
-        let preferred = self.elevation_reference + w.elevation_preference * relief;
+        let preferred = self.layout.seed_elevation + w.elevation_preference * relief;
         let off = (self.grid.elevation[i] - preferred).abs() / (w.elevation_tolerance * relief);
         ValueTerms {
             water,

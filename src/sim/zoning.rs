@@ -366,12 +366,7 @@ pub fn inspect(
     p: IVec2,
 ) -> Option<PatchReport> {
     let i = grid.try_index(p)?;
-    let ctx = ValueContext {
-        grid,
-        params,
-        layout,
-        elevation_reference: layout.seed_elevation,
-    };
+    let ctx = ValueContext::new(grid, params, layout);
     let density = grid.density[i].max(1);
     let plot = grid.plot_id[i];
     Some(PatchReport {

@@ -206,12 +206,7 @@ fn values_shown_and_counted_are_current_not_stamped() {
     let world = app.world();
     let (g, params, lay) = (grid(&app), world.resource::<SimParams>(), layout(&app));
     let stats = world.resource::<CityStats>();
-    let ctx = ValueContext {
-        grid: g,
-        params,
-        layout: lay,
-        elevation_reference: lay.seed_elevation,
-    };
+    let ctx = ValueContext::new(g, params, lay);
     // The statistic: a seeded sample of plots against every built patch.
     let built: Vec<usize> = (0..g.len())
         .filter(|&i| g.land_use[i] != LandUse::Empty)
@@ -266,23 +261,13 @@ fn values_shown_and_counted_are_current_not_stamped() {
         .value
         .land_demand = 0.0;
     let world = app.world();
-    let ctx = ValueContext {
-        grid: grid(&app),
-        params: world.resource::<SimParams>(),
-        layout: layout(&app),
-        elevation_reference: layout(&app).seed_elevation,
-    };
+    let ctx = ValueContext::new(grid(&app), world.resource::<SimParams>(), layout(&app));
     let before = ctx.current_value(i);
     let water_term = ctx.land_terms(i).water;
     assert!(water_term > 0.05, "a waterside patch: {water_term}");
     app.world_mut().resource_mut::<SimParams>().value.water *= 2.0;
     let world = app.world();
-    let ctx = ValueContext {
-        grid: grid(&app),
-        params: world.resource::<SimParams>(),
-        layout: layout(&app),
-        elevation_reference: layout(&app).seed_elevation,
-    };
+    let ctx = ValueContext::new(grid(&app), world.resource::<SimParams>(), layout(&app));
     let after = ctx.current_value(i);
     assert!(
         (after - before - water_term).abs() < 1e-4,
