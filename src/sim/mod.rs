@@ -63,7 +63,12 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///    where it outbids housing; accessibility (travel time along the roads
 ///    to the seeds, `sim::access`) is a value term and sets the density
 ///    demand; the elevation term's reference is fixed at founding.
-pub const MODEL_VERSION: u32 = 7;
+/// 8. Extenders read value: their walk is a Metropolis walk up the land's
+///    own value (water, elevation: `extender_value_bias`), 12 steps a tick,
+///    so streets reach prized land first; the disparity term's free band is
+///    narrower (`disparity_tolerance`, `disparity_tolerance_share`), the
+///    elevation weight 0.5 and the land's density demand 0.3.
+pub const MODEL_VERSION: u32 = 8;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every

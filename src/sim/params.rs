@@ -65,7 +65,7 @@ pub struct ValueWeights {
     pub water: f32,
     /// Distance (patches of 10 m) over which the water bonus halves. Default 10.
     pub water_falloff: f32,
-    /// Worth of land at the preferred elevation. Default 0.3.
+    /// Worth of land at the preferred elevation. Default 0.5.
     pub elevation: f32,
     /// Preferred height above the city's mean elevation, as a fraction of the terrain relief. Default 0.05.
     pub elevation_preference: f32,
@@ -77,6 +77,12 @@ pub struct ValueWeights {
     pub mixing: f32,
     /// Penalty per unit of density difference to the neighbourhood mean, relative to the max density. Default 2.0.
     pub disparity: f32,
+    /// Density difference to the neighbourhood mean (storeys) that costs
+    /// nothing. Default 0.5.
+    pub disparity_tolerance: f32,
+    /// Further free difference per storey of the neighbourhood mean (taller
+    /// districts tolerate taller steps). Default 0.1.
+    pub disparity_tolerance_share: f32,
     /// How much commercial developers like road density. Default 2.5.
     pub commercial_road_density: f32,
     /// Road density (fraction of road patches nearby) at which commercial land breaks even. Default 0.2.
@@ -109,7 +115,7 @@ pub struct ValueWeights {
     /// (the rest from its neighbourhood). Default 1.0.
     pub access_demand: f32,
     /// How much the land's own terms (water, elevation) raise its density
-    /// demand: prized land is built denser. Default 0.5.
+    /// demand: prized land is built denser. Default 0.3.
     pub land_demand: f32,
     /// Street speed for accessibility, km/h. Default 30.
     pub street_speed_kmh: f32,
@@ -136,12 +142,14 @@ impl Default for ValueWeights {
         Self {
             water: 0.4,
             water_falloff: 10.0,
-            elevation: 0.3,
+            elevation: 0.5,
             elevation_preference: 0.05,
             elevation_tolerance: 0.15,
             cluster: 1.0,
             mixing: 0.4,
             disparity: 2.0,
+            disparity_tolerance: 0.5,
+            disparity_tolerance_share: 0.1,
             commercial_road_density: 2.5,
             commercial_road_pivot: 0.2,
             commercial_road_proximity: 1.0,
@@ -155,7 +163,7 @@ impl Default for ValueWeights {
             residential_access: 0.5,
             access_halving_s: 25.0,
             access_demand: 1.0,
-            land_demand: 0.5,
+            land_demand: 0.3,
             street_speed_kmh: 30.0,
             primary_speed_kmh: 60.0,
             going_value_slack: 0.05,
@@ -185,8 +193,14 @@ pub struct SimParams {
     pub service_distance: u32,
     /// Extenders never roam farther than this (patches of 10 m) from developed land. Default 6.
     pub extender_roam_distance: u32,
-    /// Patches an extender walks per tick. Default 3.
+    /// Patches an extender walks per tick. Default 12.
     pub extender_steps: u32,
+    /// How strongly extenders walk towards land the land terms prize
+    /// (water, elevation): a step that loses `dv` of land value is taken
+    /// with probability `exp(-bias * dv)`, so extenders linger, and streets
+    /// grow first, where land is worth most (a departure: the paper's
+    /// extenders read no value). 0 walks at random. Default 6.
+    pub extender_value_bias: f32,
     /// Longest road segment (patches of 10 m) an agent may propose. Default 24.
     pub max_segment_length: u32,
     /// Longest allowed ratio of a segment's length to the straight distance between its ends. Default 2.0.
@@ -331,7 +345,8 @@ impl Default for SimParams {
             road_stamp_radius: 16,
             service_distance: 4,
             extender_roam_distance: 6,
-            extender_steps: 3,
+            extender_steps: 12,
+            extender_value_bias: 6.0,
             max_segment_length: 24,
             max_detour: 2.0,
             max_road_density: 0.3,
@@ -537,6 +552,7 @@ impl SimParams {
             field!(Roads, "service_distance", "service distance", U32, &mut self.service_distance, 1, 12),
             field!(Roads, "extender_roam_distance", "extender roam distance", U32, &mut self.extender_roam_distance, 0, 30),
             field!(Roads, "extender_steps", "extender steps per tick", U32, &mut self.extender_steps, 1, 20),
+            field!(Roads, "extender_value_bias", "extenders' pull to valuable land", F32, &mut self.extender_value_bias, 0, 50),
             field!(Roads, "max_segment_length", "max segment length", U32, &mut self.max_segment_length, 1, 64),
             field!(Roads, "max_detour", "max detour", F32, &mut self.max_detour, 1, 5),
             field!(Roads, "max_road_density", "max road density", F32, &mut self.max_road_density, 0, 1),
@@ -561,6 +577,8 @@ impl SimParams {
             field!(Value, "value.cluster", "same-use neighbours", F32, &mut v.cluster, -10, 10),
             field!(Value, "value.mixing", "other-use neighbours (penalty)", F32, &mut v.mixing, -10, 10),
             field!(Value, "value.disparity", "density disparity (penalty)", F32, &mut v.disparity, -10, 10),
+            field!(Value, "value.disparity_tolerance", "disparity: free difference", F32, &mut v.disparity_tolerance, 0, 24),
+            field!(Value, "value.disparity_tolerance_share", "disparity: free share of mean", F32, &mut v.disparity_tolerance_share, 0, 2),
             field!(Value, "value.commercial_road_density", "commercial: road density", F32, &mut v.commercial_road_density, -10, 10),
             field!(Value, "value.commercial_road_pivot", "commercial: break-even road density", F32, &mut v.commercial_road_pivot, 0.01, 1),
             field!(Value, "value.commercial_road_proximity", "commercial: frontage", F32, &mut v.commercial_road_proximity, -10, 10),

@@ -21,6 +21,7 @@ use crate::sim::schedule::SimClock;
 use crate::sim::setup::CityLayout;
 use crate::sim::stats::{CityStats, Rejection};
 use crate::sim::units::grade_percent;
+use crate::sim::value::ValueContext;
 use rand_chacha::ChaCha8Rng;
 
 /// The road style that governs patch `i`.
@@ -684,7 +685,10 @@ fn plan_extender(
 }
 
 /// One random step of an extender: onto dry land, never farther from
-/// development than allowed (but always allowed to come closer).
+/// development than allowed (but always allowed to come closer), and
+/// down the land's value only with probability `exp(-extender_value_bias *
+/// loss)` (a Metropolis walk, so extenders linger, and streets reach first,
+/// where water and elevation make land worth most).
 fn roam_step(
     grid: &PatchGrid,
     params: &SimParams,
@@ -704,6 +708,15 @@ fn roam_step(
     let wet = grid.water[i] && !bridgeable(grid, next, params.max_bridge_length);
     if wet || (d as u32 > params.extender_roam_distance && d > here) {
         return pos;
+    }
+    // Metropolis: a step down the land's value is taken with probability
+    // exp(-bias * loss), so the walk lingers where land is worth most.
+    if params.extender_value_bias > 0.0 {
+        let value = ValueContext::new(grid, params, layout);
+        let loss = value.land_terms(grid.index(pos)).land() - value.land_terms(i).land();
+        if loss > 0.0 && rng.random::<f32>() >= libm::expf(-params.extender_value_bias * loss) {
+            return pos;
+        }
     }
     next
 }

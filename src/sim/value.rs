@@ -165,9 +165,11 @@ impl ValueContext<'_> {
         t.cluster = w.cluster * hood.same - w.mixing * hood.other;
         let d = density as f32;
         if let Some(mean) = hood.mean_density {
-            // Small steps are fine, and taller districts tolerate taller steps;
-            // developers avoid standing far above or below their neighbours.
-            let gap = ((d - mean).abs() - (2.0 + 0.35 * mean)).max(0.0);
+            // Steps within the tolerance are free, and taller districts
+            // tolerate taller steps; beyond it developers avoid standing
+            // above or below their neighbours.
+            let tolerance = w.disparity_tolerance + w.disparity_tolerance_share * mean;
+            let gap = ((d - mean).abs() - tolerance).max(0.0);
             t.disparity = -w.disparity * gap / max_density;
         }
         let sweet = crate::sim::grid::Zone::honey_index(kind)

@@ -22,11 +22,10 @@ struct Journaled {
     buildings: Vec<BuildingRecord>,
 }
 
-/// Agent seeds of the journaled cities.
-/// Agent seeds. Seed 1 is left out under model 7: on these steep hills its
-/// town stops growing at about 780 road patches (see the README), too few
-/// segments to test the constraints on.
-const SEEDS: [u64; 4] = [2, 3, 4, 5];
+/// Agent seeds of the journaled cities (under model 7 seed 1's town
+/// stalled on these hills at about 780 road patches and seeds 2 to 5 were
+/// used; under model 8 it grows 1 588).
+const SEEDS: [u64; 4] = [1, 2, 3, 4];
 
 /// Which rules the journaled cities grow under.
 #[derive(Clone, Copy)]

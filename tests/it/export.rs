@@ -624,6 +624,9 @@ fn terrain_far_from_the_city_is_exported_coarser() {
     level.city_seeds = vec![(20, 20)];
     // A village alone: no primaries leading out across the map.
     level.params.primary_builders = 0;
+    // Extenders that walk as far a tick as before model 8 keep the village
+    // to its corner chunks.
+    level.params.extender_steps = 3;
     let app = crate::common::grow(&level, 200);
     let grid = crate::common::grid(&app);
     let full = terrain_mesh(grid, 40.0, 10.0, 1);

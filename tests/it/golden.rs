@@ -11,20 +11,20 @@ use sprawl::sim::{MODEL_VERSION, headless_app, step, world_digest};
 /// Ticks each level runs before its digest is taken.
 const TICKS: u32 = 400;
 
-/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 7.
+/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 8.
 const GOLDEN: [(&str, u64); 6] = [
-    ("levels/default.ron", 0x4e5264a2f2b934d4),
-    ("levels/diagonal.ron", 0x30fdbff1a540b8bf),
-    ("levels/grid.ron", 0xc913d0b2d5fd8b95),
-    ("levels/heightmap.ron", 0x3ff4fd7377ba43e2),
-    ("levels/lax.ron", 0xf4e0d3ac53bb1dee),
-    ("levels/mixed.ron", 0x3ee710218192d8c1),
+    ("levels/default.ron", 0x6bdc9f6bd20a6914),
+    ("levels/diagonal.ron", 0xcea743635d1a68a9),
+    ("levels/grid.ron", 0xc34315b07a448dd0),
+    ("levels/heightmap.ron", 0x62218a7bc727b7c1),
+    ("levels/lax.ron", 0x7835ba3db3628f81),
+    ("levels/mixed.ron", 0x6c40d8b15fcb2dfe),
 ];
 
 #[test]
 fn shipped_levels_grow_exactly_the_pinned_worlds() {
     assert_eq!(
-        MODEL_VERSION, 7,
+        MODEL_VERSION, 8,
         "the model version changed: re-pin the digests below for the new version"
     );
     let mut wrong = Vec::new();

@@ -228,7 +228,7 @@ fn well_formed_files_with_wrong_values_are_refused_naming_the_field() {
         ),
         (set_number(&text, "tick: ", "4000000000"), "tick 4000000000"),
         (
-            edited(&text, "extender_steps: 3,", "extender_steps: 1000000000,"),
+            edited(&text, "extender_steps: 12,", "extender_steps: 1000000000,"),
             "params.extender_steps",
         ),
         (

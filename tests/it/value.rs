@@ -26,13 +26,19 @@ enum Variant {
     NoDemand,
     /// The cluster term zeroed (its same-use and other-use weights).
     NoCluster,
+    /// The disparity term zeroed.
+    NoDisparity,
+    /// The water term zeroed.
+    NoWater,
 }
 
-const VARIANTS: [Variant; 4] = [
+const VARIANTS: [Variant; 6] = [
     Variant::Default,
     Variant::NoRoadTerms,
     Variant::NoDemand,
     Variant::NoCluster,
+    Variant::NoDisparity,
+    Variant::NoWater,
 ];
 
 fn level(variant: Variant, seed: u64) -> Level {
@@ -52,6 +58,8 @@ fn level(variant: Variant, seed: u64) -> Level {
             v.cluster = 0.0;
             v.mixing = 0.0;
         }
+        Variant::NoDisparity => v.disparity = 0.0,
+        Variant::NoWater => v.water = 0.0,
     }
     level
 }
@@ -157,17 +165,48 @@ fn density_demand_makes_the_density_gradient() {
 
 #[test]
 fn clustering_joins_like_with_like() {
-    // The cluster term's ablation moves the join share down on every seed,
-    // but on one seed of four by less than twice its standard deviation
-    // (measured 0.020 against 0.023; see the README): this test holds it to
-    // the direction and a margin of 0.01 on every seed, not to 2 sd.
-    let on = figures(Variant::Default, |m| m.value.same_use_join_share);
-    let off = figures(Variant::NoCluster, |m| m.value.same_use_join_share);
+    let share = |m: &CityMetrics| m.value.same_use_join_share;
+    assert_ablation(
+        "same-use join share",
+        &figures(Variant::Default, share),
+        &figures(Variant::NoCluster, share),
+        -1.0,
+    );
+}
+
+#[test]
+fn developers_avoid_density_disparities() {
+    let gap = |m: &CityMetrics| m.value.disparity_mean;
+    assert_ablation(
+        "mean density difference to the neighbourhood",
+        &figures(Variant::Default, gap),
+        &figures(Variant::NoDisparity, gap),
+        1.0,
+    );
+}
+
+#[test]
+fn streets_reach_the_water_first() {
+    // The extenders' walk up the land's value (model 8) moves the share of
+    // built land near water down on every seed when the water term is
+    // zeroed, but on two seeds of four by less than twice its standard
+    // deviation (see the README): this test holds it to the direction and
+    // a margin of 0.005 on every seed, and the mean to a move of more than
+    // one standard deviation.
+    let on = figures(Variant::Default, |m| m.value.water_share_50m);
+    let off = figures(Variant::NoWater, |m| m.value.water_share_50m);
     let limit = 2.0 * sd(&on).max(sd(&off));
-    println!("same-use join share: on {on:.3?}, off {off:.3?}, 2 sd = {limit:.3}");
+    println!("built share within 50 m of water: on {on:.3?}, off {off:.3?}, 2 sd = {limit:.3}");
     for (k, (a, b)) in on.iter().zip(&off).enumerate() {
-        assert!(a - b > 0.01, "seed {}: {a:.4} on, {b:.4} off", SEEDS[k]);
+        assert!(a - b > 0.005, "seed {}: {a:.4} on, {b:.4} off", SEEDS[k]);
     }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert!(
+        mean(&on) - mean(&off) > limit / 2.0,
+        "mean moved {:.4} (1 sd = {:.4})",
+        mean(&on) - mean(&off),
+        limit / 2.0
+    );
 }
 
 #[test]
@@ -186,24 +225,12 @@ fn a_downtown_emerges() {
     println!(
         "centre-to-edge density {density:.2?} (target >= 3), commercial share {commerce:.2?} (target >= 2), Clark b {b:.2?} per km, R2 {r2:.2?}"
     );
-    // The targets hold on the mean of the seeds; one seed of four misses
-    // each (density 2.95, commerce 1.64: see the README), and no seed is
-    // anywhere near the uniform carpet of model 6 (density 1.2 to 1.7).
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    assert!(
-        mean(&density) >= 3.0,
-        "mean density ratio {:.3}",
-        mean(&density)
-    );
-    assert!(
-        mean(&commerce) >= 2.0,
-        "mean commercial ratio {:.3}",
-        mean(&commerce)
-    );
+    // The targets hold on every seed (model 6 grew a uniform carpet:
+    // density 1.2 to 1.7).
     for (k, (d, c)) in density.iter().zip(&commerce).enumerate() {
-        assert!(*d >= 2.5, "seed {}: density ratio {d:.3}", SEEDS[k]);
+        assert!(*d >= 3.0, "seed {}: density ratio {d:.3}", SEEDS[k]);
         assert!(
-            *c >= 1.5,
+            *c >= 2.0,
             "seed {}: commercial share ratio {c:.3}",
             SEEDS[k]
         );
