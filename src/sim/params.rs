@@ -75,7 +75,8 @@ pub struct ValueWeights {
     pub cluster: f32,
     /// Penalty for neighbours of the other built land use. Default 0.4.
     pub mixing: f32,
-    /// Penalty per unit of density difference to the neighbourhood mean, relative to the max density. Default 2.0.
+    /// Penalty per unit of density difference to the neighbourhood mean beyond
+    /// the free band (`disparity_tolerance`), relative to the max density. Default 2.0.
     pub disparity: f32,
     /// Density difference to the neighbourhood mean (storeys) that costs
     /// nothing. Default 0.5.

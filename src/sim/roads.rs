@@ -685,10 +685,11 @@ fn plan_extender(
 }
 
 /// One random step of an extender: onto dry land, never farther from
-/// development than allowed (but always allowed to come closer), and
-/// down the land's value only with probability `exp(-extender_value_bias *
-/// loss)` (a Metropolis walk, so extenders linger, and streets reach first,
-/// where water and elevation make land worth most).
+/// development than allowed (a step that comes closer passes that test
+/// even from beyond it), and down the land's value only with probability
+/// `exp(-extender_value_bias * loss)` (a Metropolis walk, so extenders
+/// linger, and streets reach first, where water and elevation make land
+/// worth most; the value test applies to every step).
 fn roam_step(
     grid: &PatchGrid,
     params: &SimParams,

@@ -189,7 +189,7 @@ fn developers_avoid_density_disparities() {
 fn streets_reach_the_water_first() {
     // The extenders' walk up the land's value (model 8) moves the share of
     // built land near water down on every seed when the water term is
-    // zeroed, but on two seeds of four by less than twice its standard
+    // zeroed, but on three seeds of four by less than twice its standard
     // deviation (see the README): this test holds it to the direction and
     // a margin of 0.005 on every seed, and the mean to a move of more than
     // one standard deviation.
