@@ -230,18 +230,25 @@ pub fn time_at(grid: &PatchGrid, p: IVec2, radius: i32) -> u32 {
         return UNREACHED;
     }
     let step = field.built_for.1;
+    let lo = grid.clamp(p - IVec2::splat(radius));
+    let hi = grid.clamp(p + IVec2::splat(radius));
+    let width = grid.width() as usize;
     let mut best = UNREACHED;
-    for q in grid.window(p, radius) {
-        let j = grid.index(q);
-        if grid.road[j] != RoadClass::Tertiary {
-            continue;
+    // Row by row over slices: this is asked for every value a developer
+    // weighs, so it avoids a bounds check per patch.
+    for y in lo.y..=hi.y {
+        let start = y as usize * width + lo.x as usize;
+        let end = y as usize * width + hi.x as usize + 1;
+        let dy = (y - p.y).unsigned_abs();
+        let roads = &grid.road[start..end];
+        let times = &field.time[start..end];
+        for (k, (road, &t)) in roads.iter().zip(times).enumerate() {
+            if *road != RoadClass::Tertiary || t == UNREACHED {
+                continue;
+            }
+            let dx = (lo.x + k as i32 - p.x).unsigned_abs();
+            best = best.min(t.saturating_add(dx.max(dy) * step));
         }
-        let t = field.time[j];
-        if t == UNREACHED {
-            continue;
-        }
-        let walk = (q - p).abs().max_element() as u32 * step;
-        best = best.min(t.saturating_add(walk));
     }
     best
 }

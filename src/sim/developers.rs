@@ -307,7 +307,8 @@ impl Planner<'_> {
             let worth = if grid.land_use[i] == kind {
                 let (d, id) = (grid.density[i], grid.plot_id[i]);
                 if d < params.max_density {
-                    ctx.terms(next, kind, d + 1, id).total() - ctx.terms(next, kind, d, id).total()
+                    let (now, one_more) = ctx.terms_and_one_more(next, kind, d, id);
+                    one_more.total() - now.total()
                 } else {
                     f32::MIN
                 }
@@ -511,8 +512,9 @@ impl Planner<'_> {
         let ctx = self.context();
         let (mut before, mut after) = (0.0, 0.0);
         for q in plot.patches() {
-            before += ctx.terms(q, kind, density, id).total();
-            after += ctx.terms(q, kind, density + 1, id).total();
+            let (now, one_more) = ctx.terms_and_one_more(q, kind, density, id);
+            before += now.total();
+            after += one_more.total();
         }
         if after <= before {
             return Action::Nothing;

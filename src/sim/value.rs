@@ -92,6 +92,37 @@ impl<'a> ValueContext<'a> {
     }
 }
 
+/// The value terms of a site that do not depend on the density built
+/// there, and what the rest is computed from.
+struct Site {
+    terms: ValueTerms,
+    mean_density: Option<f32>,
+    target: f32,
+    max_density: f32,
+    disparity: f32,
+    tolerance: f32,
+    tolerance_share: f32,
+    density_demand: f32,
+}
+
+impl Site {
+    /// The site's terms at `density`.
+    fn at(&self, density: u16) -> ValueTerms {
+        let mut t = self.terms;
+        let d = density as f32;
+        if let Some(mean) = self.mean_density {
+            // Steps within the tolerance are free, and taller districts
+            // tolerate taller steps; beyond it developers avoid standing
+            // above or below their neighbours.
+            let tolerance = self.tolerance + self.tolerance_share * mean;
+            let gap = ((d - mean).abs() - tolerance).max(0.0);
+            t.disparity = -self.disparity * gap / self.max_density;
+        }
+        t.demand = self.density_demand * (1.0 - (d - self.target).abs() / self.max_density);
+        t
+    }
+}
+
 /// What the neighbourhood of a site looks like to a developer.
 struct Neighbourhood {
     same: f32,
@@ -123,6 +154,26 @@ impl ValueContext<'_> {
     /// Value of patch `p` to a developer of `kind` building at `density`;
     /// patches of plot `own_plot` are ignored when looking at the neighbours.
     pub fn terms(&self, p: IVec2, kind: LandUse, density: u16, own_plot: u32) -> ValueTerms {
+        self.site(p, kind, own_plot).at(density)
+    }
+
+    /// The value of patch `p` to a developer of `kind` at `density` and at
+    /// one storey more (the same as two calls of [`Self::terms`], reading
+    /// the neighbourhood and the roads once).
+    pub fn terms_and_one_more(
+        &self,
+        p: IVec2,
+        kind: LandUse,
+        density: u16,
+        own_plot: u32,
+    ) -> (ValueTerms, ValueTerms) {
+        let site = self.site(p, kind, own_plot);
+        (site.at(density), site.at(density + 1))
+    }
+
+    /// Everything of the value of `p` to `kind` that does not depend on the
+    /// density built there.
+    fn site(&self, p: IVec2, kind: LandUse, own_plot: u32) -> Site {
         let w = &self.params.value;
         let i = self.grid.index(p);
         let mut t = self.land_terms(i);
@@ -163,15 +214,6 @@ impl ValueContext<'_> {
             }
         }
         t.cluster = w.cluster * hood.same - w.mixing * hood.other;
-        let d = density as f32;
-        if let Some(mean) = hood.mean_density {
-            // Steps within the tolerance are free, and taller districts
-            // tolerate taller steps; beyond it developers avoid standing
-            // above or below their neighbours.
-            let tolerance = w.disparity_tolerance + w.disparity_tolerance_share * mean;
-            let gap = ((d - mean).abs() - tolerance).max(0.0);
-            t.disparity = -w.disparity * gap / max_density;
-        }
         let sweet = crate::sim::grid::Zone::honey_index(kind)
             .map_or(0.0, |h| self.grid.honey[h][i] as f32 / 255.0);
         // Accessible land is bid up and built denser (the bid-rent gradient);
@@ -181,12 +223,20 @@ impl ValueContext<'_> {
         let prized = w.land_demand * t.land().max(0.0);
         let demand = (share * access + (1.0 - share) * demand + prized + 0.5 * sweet).min(1.0);
         let target = 1.0 + demand * (max_density - 1.0);
-        t.demand = w.density_demand * (1.0 - (d - target).abs() / max_density);
         if self.grid.zone[i].favours(kind) {
             t.zone = w.zone;
         }
         t.honey = w.honey * sweet;
-        t
+        Site {
+            terms: t,
+            mean_density: hood.mean_density,
+            target,
+            max_density,
+            disparity: w.disparity,
+            tolerance: w.disparity_tolerance,
+            tolerance_share: w.disparity_tolerance_share,
+            density_demand: w.density_demand,
+        }
     }
 
     /// Accessibility of patch `p`, 0 to 1: one half for every
@@ -201,7 +251,7 @@ impl ValueContext<'_> {
             return 0.0;
         }
         let halving = self.params.value.access_halving_s.max(1.0) * 10.0;
-        libm::powf(0.5, t as f32 / halving)
+        access_halving(t, halving)
     }
 
     /// The value patch `i` has now: for a building, that of its use at its
@@ -227,21 +277,34 @@ impl ValueContext<'_> {
     fn neighbourhood(&self, p: IVec2, kind: LandUse, own_plot: u32) -> Neighbourhood {
         let r = self.params.neighbourhood_radius as i32;
         let (mut cells, mut same, mut other, mut density_sum) = (0u32, 0u32, 0u32, 0u32);
-        for q in self.grid.window(p, r) {
-            let j = self.grid.index(q);
-            if q == p || (own_plot != 0 && self.grid.plot_id[j] == own_plot) {
-                continue;
-            }
-            cells += 1;
-            match self.grid.land_use[j] {
-                LandUse::Empty => {}
-                u if u == kind => {
-                    same += 1;
-                    density_sum += self.grid.density[j] as u32;
+        let grid = self.grid;
+        let lo = grid.clamp(p - IVec2::splat(r));
+        let hi = grid.clamp(p + IVec2::splat(r));
+        let width = grid.width() as usize;
+        let centre = grid.index(p);
+        // Row by row over slices (asked for every value a developer weighs).
+        for y in lo.y..=hi.y {
+            let start = y as usize * width + lo.x as usize;
+            let end = y as usize * width + hi.x as usize + 1;
+            let rows = grid.land_use[start..end]
+                .iter()
+                .zip(&grid.plot_id[start..end])
+                .zip(&grid.density[start..end]);
+            for (k, ((&use_, &plot), &density)) in rows.enumerate() {
+                if start + k == centre || (own_plot != 0 && plot == own_plot) {
+                    continue;
                 }
-                _ => {
-                    other += 1;
-                    density_sum += self.grid.density[j] as u32;
+                cells += 1;
+                match use_ {
+                    LandUse::Empty => {}
+                    u if u == kind => {
+                        same += 1;
+                        density_sum += density as u32;
+                    }
+                    _ => {
+                        other += 1;
+                        density_sum += density as u32;
+                    }
                 }
             }
         }
@@ -264,6 +327,33 @@ thread_local! {
     /// (as bits) it was made for: the water term is asked for constantly,
     /// with few distinct distances.
     static HALVINGS: std::cell::RefCell<(u32, Vec<f32>)> = const { std::cell::RefCell::new((u32::MAX, Vec::new())) };
+}
+
+/// Travel times (tenths of a second) [`access_halving`] keeps a table for.
+const ACCESS_TABLE: usize = 16384;
+
+thread_local! {
+    /// `0.5^(t / halving)` for t below [`ACCESS_TABLE`], for the halving
+    /// (as bits) it was made for.
+    static ACCESS_HALVINGS: std::cell::RefCell<(u32, Vec<f32>)> = const { std::cell::RefCell::new((u32::MAX, Vec::new())) };
+}
+
+/// `0.5^(t / halving)`, from the pinned `libm` (through a table of the same
+/// values, so the result is the same bits either way): accessibility is
+/// asked for with every value a developer weighs.
+fn access_halving(t: u32, halving: f32) -> f32 {
+    let exact = |t: u32| libm::powf(0.5, t as f32 / halving);
+    if t as usize >= ACCESS_TABLE {
+        return exact(t);
+    }
+    ACCESS_HALVINGS.with(|cell| {
+        let mut table = cell.borrow_mut();
+        if table.0 != halving.to_bits() {
+            table.1 = (0..ACCESS_TABLE as u32).map(exact).collect();
+            table.0 = halving.to_bits();
+        }
+        table.1[t as usize]
+    })
 }
 
 /// `0.5^(d / falloff)`, from the pinned `libm` (through a table of the same
