@@ -30,15 +30,18 @@ enum Variant {
     NoDisparity,
     /// The water term zeroed.
     NoWater,
+    /// No primary road builders (issue 11's comparison).
+    NoPrimaries,
 }
 
-const VARIANTS: [Variant; 6] = [
+const VARIANTS: [Variant; 7] = [
     Variant::Default,
     Variant::NoRoadTerms,
     Variant::NoDemand,
     Variant::NoCluster,
     Variant::NoDisparity,
     Variant::NoWater,
+    Variant::NoPrimaries,
 ];
 
 fn level(variant: Variant, seed: u64) -> Level {
@@ -60,6 +63,7 @@ fn level(variant: Variant, seed: u64) -> Level {
         }
         Variant::NoDisparity => v.disparity = 0.0,
         Variant::NoWater => v.water = 0.0,
+        Variant::NoPrimaries => level.params.primary_builders = 0,
     }
     level
 }
@@ -302,4 +306,22 @@ fn accessibility_kept_up_to_date_equals_a_rebuild() {
         );
     }
     assert!(removed > 20, "streets were taken up: {removed}");
+}
+
+#[test]
+fn primaries_shorten_trips_across_the_city() {
+    // Issue 11: trip circuity with primaries lower than without them, on
+    // the same seeds (under model versions 6 and 7 primaries lengthened
+    // trips: 1.59 against 1.50).
+    let circuity = |m: &CityMetrics| m.streets.trip_circuity.unwrap();
+    let on = figures(Variant::Default, circuity);
+    let off = figures(Variant::NoPrimaries, circuity);
+    println!("trip circuity: with primaries {on:.3?}, without {off:.3?}");
+    for (k, (a, b)) in on.iter().zip(&off).enumerate() {
+        assert!(
+            a < b,
+            "seed {}: {a:.4} with primaries, {b:.4} without",
+            SEEDS[k]
+        );
+    }
 }
