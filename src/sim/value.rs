@@ -338,37 +338,36 @@ thread_local! {
     static ACCESS_HALVINGS: std::cell::RefCell<(u32, Vec<f32>)> = const { std::cell::RefCell::new((u32::MAX, Vec::new())) };
 }
 
-/// `0.5^(t / halving)`, from the pinned `libm` (through a table of the same
-/// values, so the result is the same bits either way): accessibility is
-/// asked for with every value a developer weighs.
+/// `0.5^(t / halving)` (see [`tabled_halving`]): accessibility is asked for
+/// with every value a developer weighs.
 fn access_halving(t: u32, halving: f32) -> f32 {
-    let exact = |t: u32| libm::powf(0.5, t as f32 / halving);
-    if t as usize >= ACCESS_TABLE {
-        return exact(t);
-    }
-    ACCESS_HALVINGS.with(|cell| {
-        let mut table = cell.borrow_mut();
-        if table.0 != halving.to_bits() {
-            table.1 = (0..ACCESS_TABLE as u32).map(exact).collect();
-            table.0 = halving.to_bits();
-        }
-        table.1[t as usize]
-    })
+    tabled_halving(&ACCESS_HALVINGS, ACCESS_TABLE, t, halving)
 }
 
-/// `0.5^(d / falloff)`, from the pinned `libm` (through a table of the same
-/// values, so the result is the same bits either way).
+/// `0.5^(d / falloff)` (see [`tabled_halving`]).
 fn halving(d: u16, falloff: f32) -> f32 {
-    let exact = |d: u16| libm::powf(0.5, d as f32 / falloff);
-    if d as usize >= HALVING_TABLE {
-        return exact(d);
+    tabled_halving(&HALVINGS, HALVING_TABLE, d as u32, falloff)
+}
+
+/// `0.5^(x / scale)`, from the pinned `libm`, through `table` (the values
+/// below `size` for the scale, as bits, it was made for), so the result is
+/// the same bits either way.
+fn tabled_halving(
+    table: &'static std::thread::LocalKey<std::cell::RefCell<(u32, Vec<f32>)>>,
+    size: usize,
+    x: u32,
+    scale: f32,
+) -> f32 {
+    let exact = |x: u32| libm::powf(0.5, x as f32 / scale);
+    if x as usize >= size {
+        return exact(x);
     }
-    HALVINGS.with(|cell| {
+    table.with(|cell| {
         let mut table = cell.borrow_mut();
-        if table.0 != falloff.to_bits() {
-            table.1 = (0..HALVING_TABLE as u16).map(exact).collect();
-            table.0 = falloff.to_bits();
+        if table.0 != scale.to_bits() {
+            table.1 = (0..size as u32).map(exact).collect();
+            table.0 = scale.to_bits();
         }
-        table.1[d as usize]
+        table.1[x as usize]
     })
 }
