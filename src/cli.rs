@@ -375,7 +375,16 @@ pub fn city_app(
     if let Some(s) = seed {
         level.seed = s;
     }
-    city_app_from_level(&level, level_path, threads)
+    let app = city_app_from_level(&level, level_path, threads)?;
+    if let Some(notes) = app
+        .world()
+        .get_resource::<crate::sim::setup::TerrainNotes>()
+    {
+        for note in &notes.0 {
+            eprintln!("note: {}: {note}", level_path.display());
+        }
+    }
+    Ok(app)
 }
 
 /// Founds `level`'s city in a fresh headless app; `path` names it in errors.
@@ -587,7 +596,7 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
             let files = crate::io::gltf::chunk_glbs(
                 grid,
                 rect,
-                layout.relief,
+                layout.colour_top(),
                 layout.water_level,
                 max_density,
                 |k, n| {
@@ -632,7 +641,7 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
                 path,
                 grid,
                 rect,
-                layout.relief,
+                layout.colour_top(),
                 layout.water_level,
                 max_density,
             )?;
@@ -681,7 +690,7 @@ fn write_export_map(
             crate::scene::palette::patch_colour(
                 grid,
                 i,
-                layout.relief,
+                layout.colour_top(),
                 layout.water_level,
                 params.max_density,
             )
@@ -761,8 +770,8 @@ pub fn write_map_of(app: &App, path: &Path, scale: u32) -> Result<(), CliError> 
     write_map(
         path,
         grid,
-        layout.relief,
-        layout.water_level,
+        layout.colour_top(),
+        layout.colour_floor(),
         params.max_density,
         scale,
     )?;

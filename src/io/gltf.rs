@@ -489,7 +489,14 @@ pub fn rect_glb(
         0,
         None,
     );
-    b.add("water", &water_surface(lo, hi, water_level), 1, None);
+    let mut water = water_surface(lo, hi, water_level);
+    water.append(&crate::scene::geometry::lake_mesh(
+        grid,
+        lo,
+        hi,
+        water_level,
+    ));
+    b.add("water", &water, 1, None);
     let table = |plot_id: u32| building_of(grid, plot_id);
     let (cw, ch) = grid.chunk_counts();
     let side = CHUNK_SIDE as i32;

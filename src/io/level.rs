@@ -1,5 +1,6 @@
 //! Level files (`levels/*.ron`): reading and checking them, and the
-//! heightmap images they name, into the model's [`Level`].
+//! elevation images and water masks they name (through [`crate::io::dem`]),
+//! into the model's [`Level`].
 //!
 //! Loading never panics: every problem becomes a [`LevelError`] whose
 //! `Display` is one line naming the file (and line:column for RON syntax).
@@ -45,60 +46,84 @@ pub enum LevelError {
 }
 
 impl Level {
-    /// Reads and validates a level file. Relative heightmap paths resolve against the file's folder.
+    /// Reads and validates a level file, and the elevation image and water
+    /// mask it names (relative paths resolve against the file's folder); a
+    /// heightmap level that gives no size gets its image's extent.
     pub fn load(path: &Path) -> Result<Level, LevelError> {
         let text = std::fs::read_to_string(path).map_err(|source| LevelError::Read {
             path: path.to_path_buf(),
             source,
         })?;
         let mut level = Level::parse(&text, path)?;
+        let invalid = |message: String| LevelError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
         if let TerrainSource::Heightmap(h) = &mut level.terrain {
+            let base = path.parent().unwrap_or(Path::new("."));
             if h.path.is_relative() {
-                let base = path.parent().unwrap_or(Path::new("."));
                 h.path = base.join(&h.path);
             }
-            let samples = read_heightmap(&h.path).map_err(|message| LevelError::Invalid {
-                path: path.to_path_buf(),
-                message,
-            })?;
+            let samples =
+                crate::io::dem::read_elevation(&h.path, h.encoding, h.metres).map_err(invalid)?;
+            level.notes.extend(samples.notes.iter().cloned());
+            crate::sim::terrain::crop_rect(h, &samples).map_err(invalid)?;
             h.samples = Some(samples);
+            if let Some(mask) = &mut h.water_mask {
+                if mask.is_relative() {
+                    *mask = base.join(&*mask);
+                }
+                h.mask = Some(crate::io::dem::read_mask(mask).map_err(invalid)?);
+            }
+            if level.size == SIZE_FROM_TERRAIN {
+                let (size, notes) = crate::sim::terrain::heightmap_size(h).map_err(invalid)?;
+                level.size = size;
+                level.notes.extend(notes);
+            } else {
+                let (w, hgt) = level.size;
+                let notes = crate::sim::terrain::stretch_notes(h, w, hgt);
+                level.notes.extend(notes);
+            }
+            level.validate().map_err(invalid)?;
         }
         Ok(level)
     }
 
-    /// Parses and validates level text; `path` is only used in error messages.
+    /// Parses and validates level text; `path` is only used in error
+    /// messages. A heightmap level that leaves its size to the image has
+    /// its terrain checked now and the rest once [`Level::load`] has read
+    /// the image.
     pub fn parse(text: &str, path: &Path) -> Result<Level, LevelError> {
-        let mut level: Level = ron::from_str(text).map_err(|e| LevelError::Syntax {
+        // `Some(x)` may be written as plain `x` (older levels give plain values).
+        let options = ron::Options::default()
+            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+        let mut level: Level = options.from_str(text).map_err(|e| LevelError::Syntax {
             path: path.to_path_buf(),
             line: e.span.start.line,
             column: e.span.start.col,
             message: e.code.to_string(),
         })?;
         level.notes = level.params.migrate();
-        level.validate().map_err(|message| LevelError::Invalid {
+        let invalid = |message: String| LevelError::Invalid {
             path: path.to_path_buf(),
             message,
-        })?;
+        };
+        if level.size == SIZE_FROM_TERRAIN {
+            if let TerrainSource::Heightmap(_) = &level.terrain {
+                let probe = Level {
+                    size: DEFAULT_SIZE,
+                    terrain: level.terrain.clone(),
+                    params: level.params.clone(),
+                    ..Level::default()
+                };
+                probe.validate().map_err(invalid)?;
+                return Ok(level);
+            }
+            level.size = DEFAULT_SIZE;
+        }
+        level.validate().map_err(invalid)?;
         Ok(level)
     }
-}
-
-/// Reads a heightmap image (8- or 16-bit grayscale PNG, or any image by
-/// luminance) into heights; the error is one line naming the image.
-pub fn read_heightmap(path: &Path) -> Result<HeightSamples, String> {
-    let name = path.display();
-    let bytes = std::fs::read(path).map_err(|e| format!("heightmap {name}: cannot read: {e}"))?;
-    let image = image::load_from_memory(&bytes)
-        .map_err(|e| format!("heightmap {name}: not a readable image: {e}"))?;
-    if image.width() == 0 || image.height() == 0 {
-        return Err(format!("heightmap {name}: image has no pixels"));
-    }
-    let gray = image.to_luma16();
-    Ok(HeightSamples {
-        width: gray.width(),
-        height: gray.height(),
-        pixels: gray.into_raw(),
-    })
 }
 
 /// Founds `level`'s city in `world`; a refusal names the level file `path`.

@@ -1,7 +1,8 @@
-//! Files in and out: level files, atomic writes, the map image, the stats
+//! Files in and out: level files, elevation images, atomic writes, the map image, the stats
 //! CSV, `metrics.json` and the GeoJSON and glTF exports.
 
 pub mod atomic;
+pub mod dem;
 pub mod geojson;
 pub mod gltf;
 pub mod level;

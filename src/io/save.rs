@@ -186,6 +186,15 @@ pub struct Layers {
         deserialize_with = "some"
     )]
     developed: Option<String>,
+    /// Written where lakes or rivers stand at their own heights (a water
+    /// mask, filled basins): each patch's water surface, f32 metres.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "plain",
+        deserialize_with = "some"
+    )]
+    water_surface: Option<String>,
     /// Version 1 only: the value each patch had when last built (values are
     /// now computed when shown, never stored); read and dropped.
     #[serde(
@@ -288,6 +297,8 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
         }),
         road_patches: encode(&grid.road_patches, |v| v.to_le_bytes().to_vec()),
         developed: Some(BASE64.encode(pack_bits(grid.len(), grid.developed_centres()))),
+        water_surface: (!grid.water_surface.is_empty())
+            .then(|| encode(&grid.water_surface, |v| v.to_le_bytes().to_vec())),
         value: None,
         water_distance: None,
         road_distance: None,
@@ -501,6 +512,11 @@ fn grid_from(save: &WorldSave) -> Result<(PatchGrid, Vec<String>), String> {
     grid.water = decode("water", &l.water, n, 1, |c| {
         (c[0] <= 1).then_some(c[0] == 1)
     })?;
+    if let Some(text) = &l.water_surface {
+        grid.water_surface = decode("water_surface", text, n, 4, |c| {
+            le_f32(c).filter(|v| v.abs() <= MAX_ELEVATION)
+        })?;
+    }
     grid.road = decode("road", &l.road, n, 1, |c| RoadClass::from_byte(c[0]))?;
     grid.land_use = decode("land_use", &l.land_use, n, 1, |c| LandUse::from_byte(c[0]))?;
     grid.density = decode("density", &l.density, n, 2, |c| {
@@ -858,6 +874,7 @@ fn check_save(save: &WorldSave) -> Result<(), String> {
     for (name, v) in [
         ("layout.relief", layout.relief),
         ("layout.water_level", layout.water_level),
+        ("layout.datum", layout.datum),
         ("layout.seed_elevation", layout.seed_elevation),
     ] {
         if !v.is_finite() || v.abs() > MAX_ELEVATION {

@@ -185,7 +185,7 @@ fn rebuild_scene_on_new_city(
 
     let (w, h) = (grid.width() as f32, grid.height() as f32);
     let step = grid.width().max(grid.height()).div_ceil(768).max(1);
-    let terrain = geometry::terrain_mesh(&grid, layout.relief, layout.water_level, step);
+    let terrain = geometry::terrain_mesh(&grid, layout.colour_top(), layout.colour_floor(), step);
     let ground = materials.add(StandardMaterial {
         base_color: Color::WHITE,
         perceptual_roughness: 0.95,
@@ -213,9 +213,15 @@ fn rebuild_scene_on_new_city(
             parent.spawn((Mesh3d(terrain_handle), MeshMaterial3d(ground)));
             parent.spawn((
                 Mesh3d(meshes.add(Plane3d::new(Vec3::Y, Vec2::new(w / 2.0, h / 2.0)))),
-                MeshMaterial3d(water),
+                MeshMaterial3d(water.clone()),
                 Transform::from_xyz(w / 2.0, water_y, h / 2.0),
             ));
+            // Lakes and rivers above the sea, at their own surfaces.
+            let size = IVec2::new(grid.width() as i32, grid.height() as i32);
+            let lakes = geometry::lake_mesh(&grid, IVec2::ZERO, size, layout.water_level);
+            if !lakes.indices.is_empty() {
+                parent.spawn((Mesh3d(meshes.add(to_mesh(lakes))), MeshMaterial3d(water)));
+            }
             let cascades = CascadeShadowConfigBuilder {
                 first_cascade_far_bound: w.max(h) * 0.15,
                 maximum_distance: w.max(h) * 2.0,

@@ -323,7 +323,7 @@ pub fn rect_parts(
     max_density: u16,
     water_level: f32,
 ) -> ChunkParts {
-    let deck = world_height(water_level);
+    let sea_deck = world_height(water_level);
     let mut parts = ChunkParts::default();
     let (x0, y0, x1, y1) = (lo.x, lo.y, hi.x, hi.y);
     for y in y0..y1 {
@@ -334,6 +334,12 @@ pub fn rect_parts(
                 RoadClass::None => {}
                 class => {
                     let k = usize::from(class == RoadClass::Primary);
+                    // A bridge over a lake or river rests on its own surface.
+                    let deck = if grid.water[i] && !grid.water_surface.is_empty() {
+                        world_height(grid.surface(i, water_level))
+                    } else {
+                        sea_deck
+                    };
                     road_quad(&mut parts.roads[k], grid, p, class, deck);
                     continue;
                 }
@@ -360,6 +366,53 @@ pub fn rect_parts(
         }
     }
     parts
+}
+
+/// Water standing above the sea (lakes and rivers at their own heights)
+/// over the patches from `lo` to `hi`: a flat quad per run of such patches
+/// along a row, at its surface, reaching half a patch under the banks so
+/// no gap shows at the shore. Empty where all water is the sea (the view
+/// draws the sea as one plane at `water_level`).
+pub fn lake_mesh(grid: &PatchGrid, lo: IVec2, hi: IVec2, water_level: f32) -> MeshData {
+    let mut mesh = MeshData::default();
+    if grid.water_surface.is_empty() {
+        return mesh;
+    }
+    let above = |i: usize| grid.water[i] && grid.water_surface[i] > water_level + 0.01;
+    let white = [1.0, 1.0, 1.0, 1.0];
+    for y in lo.y..hi.y {
+        let mut x = lo.x;
+        while x < hi.x {
+            let i = grid.index(IVec2::new(x, y));
+            if !above(i) {
+                x += 1;
+                continue;
+            }
+            let level = grid.water_surface[i];
+            let start = x;
+            while x < hi.x {
+                let j = grid.index(IVec2::new(x, y));
+                if !above(j) || grid.water_surface[j] != level {
+                    break;
+                }
+                x += 1;
+            }
+            let h = world_height(level) + 0.02;
+            let (x0, x1) = (start as f32 - 0.5, x as f32 + 0.5);
+            let (z0, z1) = (y as f32 - 0.5, y as f32 + 1.5);
+            mesh.quad(
+                [
+                    Vec3::new(x0, h, z0),
+                    Vec3::new(x1, h, z0),
+                    Vec3::new(x1, h, z1),
+                    Vec3::new(x0, h, z1),
+                ],
+                Vec3::Y,
+                white,
+            );
+        }
+    }
+    mesh
 }
 
 fn road_quad(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, class: RoadClass, deck: f32) {
@@ -526,7 +579,7 @@ fn ramp(colours: [[u8; 3]; 3], t: f32) -> [u8; 3] {
 /// Colour of patch `i` under `overlay` (sRGB), or `None` for the natural
 /// ground colour. Land value is computed now, for this patch.
 pub fn overlay_colour(ctx: &ValueContext, overlay: Overlay, i: usize) -> Option<[u8; 3]> {
-    let (grid, relief, max_density) = (ctx.grid, ctx.layout.relief, ctx.params.max_density);
+    let (grid, relief, max_density) = (ctx.grid, ctx.layout.colour_top(), ctx.params.max_density);
     let water = [38, 78, 140];
     Some(match overlay {
         Overlay::None => return None,
@@ -537,7 +590,10 @@ pub fn overlay_colour(ctx: &ValueContext, overlay: Overlay, i: usize) -> Option<
             DENSITY_RAMP,
             grid.density[i] as f32 / max_density.max(1) as f32,
         ),
-        Overlay::Elevation => ramp(ELEVATION_RAMP, grid.elevation[i] / relief.max(1e-3)),
+        Overlay::Elevation => ramp(
+            ELEVATION_RAMP,
+            (grid.elevation[i] - ctx.layout.datum) / (relief - ctx.layout.datum).max(1e-3),
+        ),
         Overlay::Zones => {
             let base = match grid.zone[i] {
                 crate::sim::grid::Zone::Residential => ZONE_RESIDENTIAL,
@@ -561,7 +617,8 @@ pub fn overlay_colour(ctx: &ValueContext, overlay: Overlay, i: usize) -> Option<
 
 /// Vertex colours of [`terrain_mesh`] (same `step`) under an overlay.
 pub fn terrain_colours(ctx: &ValueContext, overlay: Overlay, step: u32) -> Vec<[f32; 4]> {
-    let (grid, relief, water_level) = (ctx.grid, ctx.layout.relief, ctx.layout.water_level);
+    let (grid, relief, water_level) =
+        (ctx.grid, ctx.layout.colour_top(), ctx.layout.colour_floor());
     let step = step.max(1) as i32;
     let (w, h) = (grid.width() as i32, grid.height() as i32);
     let cols = w / step + 1 + (w % step != 0) as i32;

@@ -56,6 +56,32 @@ pub struct CityMetrics {
     /// What each value term steers: the outcomes its ablation moves.
     #[serde(default)]
     pub value: ValueFigures,
+    /// How the city sits on its terrain: slopes and valley floors, built
+    /// land against the land within its reach.
+    #[serde(default)]
+    pub terrain: TerrainFigures,
+}
+
+/// How the built land sits on the terrain, against the land within the
+/// city's reach: the land patches within [`TerrainFigures::reach_m`] of a
+/// city seed, that radius holding 95 % of the built patches (each measured
+/// to its nearest seed). Slopes are percent ([`crate::sim::terrain::slope_percent`]);
+/// a valley floor is land lower than the mean of the 21 x 21 patches (about
+/// 200 m) around it, as the primaries' route costs read it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TerrainFigures {
+    /// Radius of the city's reach around its seeds, metres.
+    pub reach_m: f64,
+    /// Mean ground slope of the built patches, percent.
+    pub built_slope_percent: f64,
+    /// Mean ground slope of the land within reach, percent.
+    pub reach_slope_percent: f64,
+    /// Built over reach mean slope (`None` on flat land).
+    pub slope_ratio: Option<f64>,
+    /// Share of the built patches on valley floors.
+    pub built_valley_share: f64,
+    /// Share of the land within reach on valley floors.
+    pub reach_valley_share: f64,
 }
 
 /// The outcome of each value term, as the README's ablation table and
@@ -379,6 +405,24 @@ impl CityMetrics {
                 "value.road_density_ratio",
                 opt(self.value.road_density_ratio),
             ),
+            ("terrain.reach_m", self.terrain.reach_m),
+            (
+                "terrain.built_slope_percent",
+                self.terrain.built_slope_percent,
+            ),
+            (
+                "terrain.reach_slope_percent",
+                self.terrain.reach_slope_percent,
+            ),
+            ("terrain.slope_ratio", opt(self.terrain.slope_ratio)),
+            (
+                "terrain.built_valley_share",
+                self.terrain.built_valley_share,
+            ),
+            (
+                "terrain.reach_valley_share",
+                self.terrain.reach_valley_share,
+            ),
         ]
     }
 
@@ -426,6 +470,57 @@ pub fn measure_with(
         density: density_figures(grid),
         people: people_figures(grid, params),
         value: value_figures(grid, layout, params),
+        terrain: terrain_figures(grid, seeds),
+    }
+}
+
+/// Share of built patches the city's reach holds (see [`TerrainFigures`]).
+pub const REACH_SHARE: f64 = 0.95;
+
+/// The terrain figures of a city whose seeds are `seeds` (patches).
+pub fn terrain_figures(grid: &PatchGrid, seeds: &[bevy::math::IVec2]) -> TerrainFigures {
+    let built: Vec<usize> = (0..grid.len())
+        .filter(|&i| matches!(grid.land_use[i], LandUse::Residential | LandUse::Commercial))
+        .collect();
+    if built.is_empty() || seeds.is_empty() {
+        return TerrainFigures::default();
+    }
+    let to_seed = |i: usize| {
+        let p = grid.position(i).as_vec2();
+        seeds
+            .iter()
+            .map(|s| (s.as_vec2() - p).length())
+            .fold(f32::MAX, f32::min)
+    };
+    let mut d: Vec<f32> = built.iter().map(|&i| to_seed(i)).collect();
+    d.sort_by(f32::total_cmp);
+    let k = ((d.len() as f64 * REACH_SHARE).ceil() as usize).clamp(1, d.len()) - 1;
+    let reach = d[k];
+    let slope = crate::sim::terrain::slope_percent(grid);
+    let mean = crate::sim::terrain::local_mean_elevation(
+        grid,
+        crate::sim::primaries::route::VALLEY_RADIUS,
+    );
+    let valley = |i: usize| grid.elevation[i] < mean[i];
+    let (mut rn, mut rs, mut rv) = (0u64, 0f64, 0u64);
+    for (i, &s) in slope.iter().enumerate() {
+        if !grid.water[i] && to_seed(i) <= reach {
+            rn += 1;
+            rs += s as f64;
+            rv += valley(i) as u64;
+        }
+    }
+    let bn = built.len() as f64;
+    let bs = built.iter().map(|&i| slope[i] as f64).sum::<f64>() / bn;
+    let bv = built.iter().filter(|&&i| valley(i)).count() as f64 / bn;
+    let rs = rs / rn.max(1) as f64;
+    TerrainFigures {
+        reach_m: reach as f64 * METRES_PER_PATCH as f64,
+        built_slope_percent: bs,
+        reach_slope_percent: rs,
+        slope_ratio: (rs > 1e-6).then(|| bs / rs),
+        built_valley_share: bv,
+        reach_valley_share: rv as f64 / rn.max(1) as f64,
     }
 }
 

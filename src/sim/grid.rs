@@ -166,6 +166,12 @@ pub struct PatchGrid {
     pub elevation: Vec<f32>,
     /// Whether a patch is under water.
     pub water: Vec<bool>,
+    /// Water surface of each patch in metres, where lakes and rivers stand
+    /// at their own heights (a water mask or filled basins); empty when all
+    /// water is the sea, at [`crate::sim::setup::CityLayout::water_level`].
+    /// Read it through [`PatchGrid::surface`].
+    #[serde(default)]
+    pub water_surface: Vec<f32>,
     /// Distance to the nearest water patch, in patches, capped at [`UNSTAMPED`].
     pub water_distance: Vec<u16>,
     /// Road class of each patch.
@@ -231,6 +237,7 @@ impl PatchGrid {
             height,
             elevation: vec![0.0; n],
             water: vec![false; n],
+            water_surface: Vec::new(),
             water_distance: vec![UNSTAMPED; n],
             road: vec![RoadClass::None; n],
             road_distance: vec![UNSTAMPED; n],
@@ -250,6 +257,21 @@ impl PatchGrid {
             street_changes: Vec::new(),
             access: Default::default(),
             primary_distance: vec![UNSTAMPED; n],
+        }
+    }
+
+    /// Height of what stands at patch `i`, metres: the ground, or on water
+    /// its surface (`sea` for the sea, a lake's or river's own where
+    /// [`PatchGrid::water_surface`] holds them). Bridges rest on it.
+    pub fn surface(&self, i: usize, sea: f32) -> f32 {
+        if self.water[i] {
+            self.water_surface
+                .get(i)
+                .copied()
+                .unwrap_or(sea)
+                .max(self.elevation[i])
+        } else {
+            self.elevation[i]
         }
     }
 
@@ -584,6 +606,10 @@ impl PatchGrid {
             h.write_u32(self.tick_built[i]);
             h.write_u8(self.honey[0][i]);
             h.write_u8(self.honey[1][i]);
+        }
+        // Lakes' own surfaces (absent, and not hashed, where all water is sea).
+        for v in &self.water_surface {
+            h.write_u32(v.to_bits());
         }
         for plot in &self.plots {
             h.write_u32(plot.min.x as u32);

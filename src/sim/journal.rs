@@ -115,7 +115,7 @@ pub struct SegmentDraft<'a> {
     pub joins: &'a [IVec2],
     /// Half-size of the road-density window.
     pub density_radius: i32,
-    /// Water surface, metres.
+    /// The sea's surface, metres (lakes keep their own in the grid).
     pub water_level: f32,
 }
 
@@ -131,7 +131,7 @@ pub fn measure_segment(grid: &PatchGrid, d: &SegmentDraft) -> SegmentRecord {
     let side = (2 * d.density_radius + 1) as u32;
     let road_density = roads as f32 / (side * side) as f32;
     let last = *d.joins.last().expect("a segment joins the network");
-    let surface = |p: IVec2| grid.elevation[grid.index(p)].max(d.water_level);
+    let surface = |p: IVec2| grid.surface(grid.index(p), d.water_level);
     let mut chain: Vec<IVec2> = Vec::with_capacity(d.patches.len() + 2);
     if d.builder == AgentKind::Connector {
         chain.push(d.joins[0]);

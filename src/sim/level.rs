@@ -17,7 +17,10 @@ use crate::sim::params::{MAX_CITY_SEEDS, MAX_COORDINATE, RoadStyle, SimParams, c
 pub struct Level {
     /// Display name. Default: "Untitled".
     pub name: String,
-    /// Grid size in patches, (width, height). Default (256, 256); each side 8 to 4096.
+    /// Grid size in patches, (width, height); each side 8 to 4096. Default
+    /// (256, 256), or for a heightmap its extent in metres over 10 m a
+    /// patch, keeping its aspect.
+    #[serde(default = "size_from_terrain")]
     pub size: (u32, u32),
     /// Seed of every random choice the agents make. Default 1.
     pub seed: u64,
@@ -44,7 +47,7 @@ impl Default for Level {
     fn default() -> Self {
         Self {
             name: "Untitled".into(),
-            size: (256, 256),
+            size: DEFAULT_SIZE,
             seed: 1,
             terrain: TerrainSource::Generated(GeneratedTerrain::default()),
             city_seeds: Vec::new(),
@@ -55,6 +58,18 @@ impl Default for Level {
             notes: Vec::new(),
         }
     }
+}
+
+/// The size a level file leaves out: filled in from the terrain when the
+/// level is read ([`DEFAULT_SIZE`] for generated terrain, the image's
+/// extent for a heightmap).
+pub const SIZE_FROM_TERRAIN: (u32, u32) = (0, 0);
+
+/// Map size of a level with generated terrain that gives none.
+pub const DEFAULT_SIZE: (u32, u32) = (256, 256);
+
+fn size_from_terrain() -> (u32, u32) {
+    SIZE_FROM_TERRAIN
 }
 
 /// Most primary roads a level may give, and most points in one.
@@ -80,8 +95,8 @@ pub struct LevelPrimary {
 pub enum TerrainSource {
     /// Terrain generated from fractal noise.
     Generated(GeneratedTerrain),
-    /// Terrain read from a grayscale PNG heightmap.
-    Heightmap(HeightmapTerrain),
+    /// Terrain read from an elevation image (boxed: it is much the larger).
+    Heightmap(Box<HeightmapTerrain>),
 }
 
 /// Fractal-noise terrain, with optional coast, lakes and river.
@@ -157,37 +172,191 @@ impl Default for River {
     }
 }
 
-/// Terrain from a grayscale heightmap image (8 or 16 bit PNG), resampled to
-/// the grid size. The model never reads files: `io::level` reads the image
-/// into [`HeightmapTerrain::samples`] when it loads the level.
+/// Terrain from an elevation image: a grayscale or RGB picture, a web
+/// elevation tile (Terrarium or Mapbox Terrain-RGB) or a 32-bit float
+/// GeoTIFF, in its own units, cropped and resampled to the grid. The model
+/// never reads files: `io::dem` reads the image (and the water mask) into
+/// [`HeightmapTerrain::samples`] when `io::level` loads the level.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HeightmapTerrain {
     /// Path of the image, relative to the level file.
     pub path: PathBuf,
-    /// The image's heights, once read (not part of the level file).
+    /// How the pixels encode height. Default `Auto`: a TIFF is read as a
+    /// GeoTIFF, any other image as grayscale (RGB by luminance).
+    #[serde(default)]
+    pub encoding: HeightEncoding,
+    /// Metres of white in a plain grayscale image (black is 0 m): its
+    /// relief scale. Leave it out for data in metres (Terrarium,
+    /// Terrain-RGB, GeoTIFF, or `metres: true`). Default 60 for plain images.
+    #[serde(default)]
+    pub relief: Option<f32>,
+    /// A grayscale image whose values are metres (one unit, one metre)
+    /// rather than a picture scaled by `relief`. Default false.
+    #[serde(default)]
+    pub metres: bool,
+    /// Ground size of one pixel, metres. Default: from the GeoTIFF's pixel
+    /// scale, or from `tile`, or 10 (one pixel a patch).
+    #[serde(default)]
+    pub metres_per_pixel: Option<f32>,
+    /// The web map tile the image is (Terrarium and Terrain-RGB tiles): its
+    /// zoom and latitude give the metres per pixel.
+    #[serde(default)]
+    pub tile: Option<WebTile>,
+    /// The part of the image to use, in pixels: (x0, y0, x1, y1), x1 and y1
+    /// exclusive. Default: the whole image.
+    #[serde(default)]
+    pub crop: Option<(u32, u32, u32, u32)>,
+    /// Sea level as a fraction of the height range: of the relief for plain
+    /// images (0 black, 1 white), of the lowest to highest point for data
+    /// in metres. Give this or `sea_level`. Default 0.3 for plain images.
+    #[serde(default)]
+    pub water_level: Option<f32>,
+    /// Sea level in metres (data in metres only). Default 0 m for data in
+    /// metres: land below it is sea.
+    #[serde(default)]
+    pub sea_level: Option<f32>,
+    /// A water mask image (any size; resampled by nearest pixel; light is
+    /// water), relative to the level file: its water stands at the height
+    /// the elevation data gives there (the surface, as real DEMs record
+    /// it), above the sea or not. Default: none.
+    #[serde(default)]
+    pub water_mask: Option<PathBuf>,
+    /// Fill the elevation data's closed basins with lakes at their spill
+    /// height. Default: none.
+    #[serde(default)]
+    pub lakes: Option<Lakes>,
+    /// The image's samples, once read (not part of the level file).
     #[serde(skip)]
     pub samples: Option<HeightSamples>,
-    /// Height (0..1 of the relief) below which land is water.
-    pub water_level: f32,
-    /// Height in metres of white. Default 60.
-    #[serde(default = "default_relief")]
-    pub relief: f32,
+    /// The water mask's samples, once read (not part of the level file).
+    #[serde(skip)]
+    pub mask: Option<MaskSamples>,
 }
 
-fn default_relief() -> f32 {
-    60.0
+impl HeightmapTerrain {
+    /// A plain grayscale image scaled by `relief`, sea at `water_level`.
+    pub fn plain(path: PathBuf, water_level: f32, relief: f32) -> Self {
+        Self {
+            path,
+            encoding: HeightEncoding::Auto,
+            relief: Some(relief),
+            metres: false,
+            metres_per_pixel: None,
+            tile: None,
+            crop: None,
+            water_level: Some(water_level),
+            sea_level: None,
+            water_mask: None,
+            lakes: None,
+            samples: None,
+            mask: None,
+        }
+    }
+
+    /// Whether the elevations are metres as stored, not a picture scaled by a relief.
+    pub fn in_metres(&self) -> bool {
+        self.metres
+            || matches!(
+                self.encoding,
+                HeightEncoding::Terrarium | HeightEncoding::TerrainRgb | HeightEncoding::GeoTiff
+            )
+            || self.samples.as_ref().is_some_and(|s| s.metres)
+    }
 }
 
-/// Heights of a heightmap image, row by row, 0 (black) to 65535 (white).
+/// How an elevation image stores height.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum HeightEncoding {
+    /// A TIFF is a GeoTIFF; any other image is `Gray`.
+    #[default]
+    Auto,
+    /// Grayscale (8 or 16 bit), or RGB by luminance: black 0, white the relief.
+    Gray,
+    /// Mapzen Terrarium tiles: metres = R × 256 + G + B / 256 − 32768.
+    Terrarium,
+    /// Mapbox Terrain-RGB tiles: metres = −10000 + (R × 65536 + G × 256 + B) × 0.1.
+    TerrainRgb,
+    /// A single-band GeoTIFF of elevations in metres (32-bit float, or integers).
+    GeoTiff,
+}
+
+/// A web mercator map tile: its zoom and latitude give its ground resolution.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WebTile {
+    /// Zoom level, 0 to 24.
+    pub zoom: u32,
+    /// Latitude of the tile's centre, degrees (−85 to 85).
+    pub latitude: f64,
+    /// Pixels across the tile: 256 or 512. Default 256.
+    #[serde(default = "default_tile_pixels")]
+    pub pixels: u32,
+}
+
+fn default_tile_pixels() -> u32 {
+    256
+}
+
+impl WebTile {
+    /// Ground metres per pixel: the equator's 40,075,016.686 m over the
+    /// tile pixels at this zoom, times the cosine of the latitude.
+    pub fn metres_per_pixel(&self) -> f64 {
+        // libm: the same figure on every platform (it sets the map's size).
+        40_075_016.686 * libm::cos(self.latitude.to_radians())
+            / (self.pixels as f64 * (1u64 << self.zoom) as f64)
+    }
+}
+
+/// Which closed basins of the elevation data become lakes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Lakes {
+    /// A patch is lake where its basin's spill height stands at least this
+    /// many metres above it. Default 1.
+    pub min_depth: f32,
+    /// Lakes smaller than this many patches stay dry. Default 20 (0.2 ha).
+    pub min_patches: u32,
+}
+
+impl Default for Lakes {
+    fn default() -> Self {
+        Self {
+            min_depth: 1.0,
+            min_patches: 20,
+        }
+    }
+}
+
+/// The elevation image's samples, as read: raw values (0 to 65535 for
+/// plain images, metres otherwise), with what the file said of itself.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeightSamples {
     /// Pixels across.
     pub width: u32,
     /// Pixels down.
     pub height: u32,
-    /// One height per pixel, row-major.
-    pub pixels: Vec<u16>,
+    /// One value per pixel, row-major, the top row first (north).
+    pub values: Vec<f32>,
+    /// Whether the values are metres (Terrarium, Terrain-RGB, GeoTIFF).
+    pub metres: bool,
+    /// Ground metres per pixel (across, down) that the file gives (a
+    /// GeoTIFF's pixel scale, converted from degrees at its latitude when
+    /// its coordinates are geographic).
+    pub pixel_metres: Option<(f64, f64)>,
+    /// What reading found worth saying (voids filled, degrees converted).
+    pub notes: Vec<String>,
+}
+
+/// A water mask's samples, as read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaskSamples {
+    /// Pixels across.
+    pub width: u32,
+    /// Pixels down.
+    pub height: u32,
+    /// Whether each pixel is water, row-major.
+    pub water: Vec<bool>,
 }
 
 /// An area of the map.
@@ -271,6 +440,12 @@ impl Level {
     /// Checks sizes, seeds and every parameter; the error names the field.
     pub fn validate(&self) -> Result<(), String> {
         let (w, h) = self.size;
+        if self.size == SIZE_FROM_TERRAIN {
+            return Err(
+                "size is left to the heightmap, which has not been read (levels with heightmaps are loaded by io::level)"
+                    .into(),
+            );
+        }
         for (name, side) in [("width", w), ("height", h)] {
             if !(8..=MAX_GRID_SIDE).contains(&side) {
                 return Err(format!(
@@ -322,10 +497,7 @@ impl Level {
                     }
                 }
             }
-            TerrainSource::Heightmap(hm) => {
-                check_water_level(hm.water_level)?;
-                check_relief(hm.relief)?;
-            }
+            TerrainSource::Heightmap(hm) => check_heightmap(hm)?,
         }
         if self.primary_roads.len() > MAX_LEVEL_PRIMARIES {
             return Err(format!(
@@ -389,6 +561,102 @@ fn check_water_level(level: f32) -> Result<(), String> {
     }
     Ok(())
 }
+
+fn check_heightmap(hm: &HeightmapTerrain) -> Result<(), String> {
+    if let Some(f) = hm.water_level {
+        check_water_level(f)?;
+    }
+    if let Some(r) = hm.relief {
+        check_relief(r)?;
+    }
+    let metres = hm.in_metres();
+    if hm.water_level.is_some() && hm.sea_level.is_some() {
+        return Err(
+            "terrain gives both water_level and sea_level (expected one: a fraction or metres)"
+                .into(),
+        );
+    }
+    if let Some(m) = hm.sea_level
+        && (!m.is_finite() || m.abs() > MAX_ELEVATION_METRES)
+    {
+        return Err(format!(
+            "terrain.sea_level = {m} is out of range (expected -{MAX_ELEVATION_METRES} to {MAX_ELEVATION_METRES} metres)"
+        ));
+    }
+    if metres && hm.relief.is_some() {
+        return Err(
+            "terrain.relief scales plain images; this heightmap's values are metres (leave relief out)"
+                .into(),
+        );
+    }
+    if !metres && hm.sea_level.is_some() {
+        return Err(
+            "terrain.sea_level is in metres, but this heightmap is a plain image scaled by relief (give water_level, 0.0 to 1.0)"
+                .into(),
+        );
+    }
+    if hm.metres && hm.encoding != HeightEncoding::Auto && hm.encoding != HeightEncoding::Gray {
+        return Err(format!(
+            "terrain.metres applies to grayscale images, not {:?} (whose values are metres already)",
+            hm.encoding
+        ));
+    }
+    if let Some(m) = hm.metres_per_pixel
+        && (!m.is_finite() || !(0.01..=100_000.0).contains(&m))
+    {
+        return Err(format!(
+            "terrain.metres_per_pixel = {m} is out of range (expected 0.01 to 100000)"
+        ));
+    }
+    if let Some(t) = &hm.tile {
+        if hm.metres_per_pixel.is_some() {
+            return Err("terrain gives both tile and metres_per_pixel (expected one)".into());
+        }
+        if t.zoom > 24 {
+            return Err(format!(
+                "terrain.tile.zoom = {} is out of range (expected 0 to 24)",
+                t.zoom
+            ));
+        }
+        if !t.latitude.is_finite() || t.latitude.abs() > 85.0 {
+            return Err(format!(
+                "terrain.tile.latitude = {} is out of range (expected -85 to 85 degrees)",
+                t.latitude
+            ));
+        }
+        if t.pixels != 256 && t.pixels != 512 {
+            return Err(format!(
+                "terrain.tile.pixels = {} is out of range (expected 256 or 512)",
+                t.pixels
+            ));
+        }
+    }
+    if let Some((x0, y0, x1, y1)) = hm.crop
+        && (x0 >= x1 || y0 >= y1)
+    {
+        return Err(format!(
+            "terrain.crop = ({x0}, {y0}, {x1}, {y1}) is empty (expected x0 < x1 and y0 < y1)"
+        ));
+    }
+    if let Some(l) = &hm.lakes {
+        if !l.min_depth.is_finite() || !(0.01..=1000.0).contains(&l.min_depth) {
+            return Err(format!(
+                "terrain.lakes.min_depth = {} is out of range (expected 0.01 to 1000 metres)",
+                l.min_depth
+            ));
+        }
+        if l.min_patches > 1_000_000 {
+            return Err(format!(
+                "terrain.lakes.min_patches = {} is out of range (expected 0 to 1000000)",
+                l.min_patches
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Largest height, either sign, a level's sea level may stand at, metres.
+pub const MAX_ELEVATION_METRES: f32 = 20_000.0;
 
 fn check_relief(relief: f32) -> Result<(), String> {
     if !relief.is_finite() || relief <= 0.0 || relief > 10_000.0 {

@@ -71,6 +71,14 @@ pub struct ValueWeights {
     pub elevation_preference: f32,
     /// How far from the preferred height (fraction of relief) the bonus fades out. Default 0.15.
     pub elevation_tolerance: f32,
+    /// Cost of steep land (value lost per 10 % of grade above
+    /// `slope_free`): building on slopes takes earthworks, so towns keep to
+    /// the valleys and flats. Default 0 (the paper's model).
+    #[serde(default = "default_slope")]
+    pub slope: f32,
+    /// Grade (percent) up to which land costs nothing extra. Default 5.
+    #[serde(default = "default_slope_free")]
+    pub slope_free: f32,
     /// Worth of neighbours of the same land use (fraction of the neighbourhood). Default 1.0.
     pub cluster: f32,
     /// Penalty for neighbours of the other built land use. Default 0.4.
@@ -138,6 +146,14 @@ pub struct ValueWeights {
     pub frontage_access: f32,
 }
 
+fn default_slope() -> f32 {
+    0.0
+}
+
+fn default_slope_free() -> f32 {
+    5.0
+}
+
 impl Default for ValueWeights {
     fn default() -> Self {
         Self {
@@ -146,6 +162,8 @@ impl Default for ValueWeights {
             elevation: 0.5,
             elevation_preference: 0.05,
             elevation_tolerance: 0.15,
+            slope: default_slope(),
+            slope_free: default_slope_free(),
             cluster: 1.0,
             mixing: 0.4,
             disparity: 2.0,
@@ -575,6 +593,8 @@ impl SimParams {
             field!(Value, "value.elevation", "elevation", F32, &mut v.elevation, -10, 10),
             field!(Value, "value.elevation_preference", "preferred height above mean", F32, &mut v.elevation_preference, -1, 1),
             field!(Value, "value.elevation_tolerance", "elevation tolerance", F32, &mut v.elevation_tolerance, 0.01, 1),
+            field!(Value, "value.slope", "steep land (penalty per 10 %)", F32, &mut v.slope, 0, 10),
+            field!(Value, "value.slope_free", "grade free of the slope penalty, %", F32, &mut v.slope_free, 0, 100),
             field!(Value, "value.cluster", "same-use neighbours", F32, &mut v.cluster, -10, 10),
             field!(Value, "value.mixing", "other-use neighbours (penalty)", F32, &mut v.mixing, -10, 10),
             field!(Value, "value.disparity", "density disparity (penalty)", F32, &mut v.disparity, -10, 10),

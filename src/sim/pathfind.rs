@@ -109,7 +109,8 @@ pub enum RoadGoal<'a> {
 pub struct RoadSearch<'a, F: Fn(IVec2) -> Option<u32>> {
     /// The grid searched.
     pub grid: &'a PatchGrid,
-    /// The water surface, metres: bridges run at this height, not on the river bed.
+    /// The sea's surface, metres: bridges run at the water's surface (this,
+    /// or a lake's own), not on the bed.
     pub surface_floor: f32,
     /// Longest bridge, in patches; steps over water must run straight across it.
     pub max_bridge: u32,
@@ -132,7 +133,7 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
     /// The surface a road runs on at `p`: the land, or the water's surface
     /// where it bridges.
     fn surface(&self, p: IVec2) -> f32 {
-        self.grid.elevation[self.grid.index(p)].max(self.surface_floor)
+        self.grid.surface(self.grid.index(p), self.surface_floor)
     }
 
     /// Whether stepping from the path ending at local patch `l` onto `q`
@@ -241,7 +242,7 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 if !self.grade_allows(scratch, l, q, before) {
                     continue;
                 }
-                let surface = |i: usize| self.grid.elevation[i].max(self.surface_floor);
+                let surface = |i: usize| self.grid.surface(i, self.surface_floor);
                 let dz = (surface(iq) - surface(here)).abs();
                 let cost = g + STEP * (1 + extra) + (dz * self.slope_cost * STEP as f32) as u32;
                 if scratch.is_seen(lq) && scratch.cost[lq as usize] <= cost {

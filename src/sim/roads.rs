@@ -1056,7 +1056,7 @@ fn propose_connection(
     }
     // The first step, off the connector's own road patch, keeps the grade
     // like every other step of the segment (measured against `from`).
-    let surface = |p: IVec2| grid.elevation[grid.index(p)].max(layout.water_level);
+    let surface = |p: IVec2| grid.surface(grid.index(p), layout.water_level);
     let starts: Vec<IVec2> = ORTHOGONAL
         .iter()
         .map(|d| from + *d)

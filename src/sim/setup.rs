@@ -39,6 +39,11 @@ pub struct CityLayout {
     pub density_radius: i32,
     /// Metres of the terrain's full height range.
     pub relief: f32,
+    /// Height the range starts from, metres: 0 for generated terrain and
+    /// plain images (black is 0 m), the lowest point for elevation data in
+    /// metres; worlds saved before it existed read 0.
+    #[serde(default)]
+    pub datum: f32,
     /// Water surface, metres.
     pub water_level: f32,
     /// The elevation term's fixed reference, metres: the mean elevation of
@@ -48,6 +53,25 @@ pub struct CityLayout {
     /// itself. Saves of model version 6 and before keep the mean within
     /// 80 m of the first seed they were founded with.
     pub seed_elevation: f32,
+}
+
+/// What building the terrain found worth telling the player (a water
+/// mask drawn, lakes filled), in words; empty for most levels.
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct TerrainNotes(pub Vec<String>);
+
+impl CityLayout {
+    /// The top of the terrain's height range, metres: where the views'
+    /// land colours reach their lightest.
+    pub fn colour_top(&self) -> f32 {
+        self.datum + self.relief
+    }
+
+    /// The bottom of the land colours, metres: the sea's surface, or the
+    /// lowest ground where the land lies above it.
+    pub fn colour_floor(&self) -> f32 {
+        self.water_level.max(self.datum)
+    }
 }
 
 /// Half-size, in patches (300 m), of the land around each seed whose mean
@@ -65,6 +89,7 @@ pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
     let field = terrain::heightfield(&level.terrain, w, h)?;
     let mut grid = PatchGrid::new(w, h);
     terrain::apply(&mut grid, &field);
+    world.insert_resource(TerrainNotes(field.notes.clone()));
 
     let seeds: Vec<IVec2> = level
         .seeds()
@@ -92,7 +117,8 @@ pub fn found_city(world: &mut World, level: &Level) -> Result<(), String> {
         stamp_radius: params.road_stamp_radius as i32,
         density_radius: params.road_density_radius as i32,
         relief: field.relief,
-        water_level: field.water_level * field.relief,
+        datum: field.datum,
+        water_level: field.sea_level,
         seed_elevation,
     };
     for &s in &seeds {

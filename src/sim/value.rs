@@ -24,6 +24,9 @@ pub struct ValueTerms {
     pub water: f32,
     /// Closeness to the preferred elevation (a little above the city mean).
     pub elevation: f32,
+    /// Cost of steep ground (zero or negative; a departure, model 9).
+    #[serde(default)]
+    pub slope: f32,
     /// Road density term (positive for commercial in dense networks, negative for residential).
     pub road_density: f32,
     /// Closeness to the nearest road.
@@ -50,9 +53,9 @@ impl ValueTerms {
         self.land() + self.use_terms()
     }
 
-    /// The terms any use gets from the land itself (water, elevation).
+    /// The terms any use gets from the land itself (water, elevation, slope).
     pub fn land(&self) -> f32 {
-        self.water + self.elevation
+        self.water + self.elevation + self.slope
     }
 
     /// The terms that depend on what is built there.
@@ -132,7 +135,7 @@ struct Neighbourhood {
 }
 
 impl ValueContext<'_> {
-    /// Value of bare land at patch `i`: only water and elevation count.
+    /// Value of bare land at patch `i`: only water, elevation and slope count.
     pub fn land_terms(&self, i: usize) -> ValueTerms {
         let w = &self.params.value;
         let water_d = self.grid.water_distance[i];
@@ -144,9 +147,11 @@ impl ValueContext<'_> {
         let relief = self.layout.relief.max(1e-3);
         let preferred = self.layout.seed_elevation + w.elevation_preference * relief;
         let off = (self.grid.elevation[i] - preferred).abs() / (w.elevation_tolerance * relief);
+        let steep = (crate::sim::terrain::slope_at(self.grid, i) - w.slope_free).max(0.0);
         ValueTerms {
             water,
             elevation: w.elevation * (1.0 - off).max(0.0),
+            slope: -w.slope * steep / 10.0,
             ..Default::default()
         }
     }

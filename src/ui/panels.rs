@@ -705,6 +705,7 @@ fn inspector_section(
         for (name, x, y) in [
             ("water", a.water, b.water),
             ("elevation", a.elevation, b.elevation),
+            ("slope", a.slope, b.slope),
             ("road density", a.road_density, b.road_density),
             ("road proximity", a.road_proximity, b.road_proximity),
             ("accessibility", a.access, b.access),

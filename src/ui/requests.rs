@@ -145,7 +145,7 @@ fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
             let summary = crate::io::gltf::write_glb(
                 &path,
                 grid,
-                layout.relief,
+                layout.colour_top(),
                 layout.water_level,
                 max_density,
             )

@@ -6,6 +6,7 @@ mod architecture;
 mod cli;
 mod common;
 mod constraints;
+mod dem;
 mod determinism;
 mod developers;
 mod export;

@@ -190,12 +190,18 @@ impl PrimaryRoad {
             }
             let before = start.checked_sub(1).map(|b| out[b]);
             let after = out.get(k).copied();
+            // The water it spans: the sea, or a lake or river at its own height.
+            let water = stations[start..k]
+                .iter()
+                .filter_map(|p| grid.try_index(patch_of(*p)))
+                .map(|i| grid.surface(i, water_level))
+                .fold(f32::MIN, f32::max);
             let bank = before
                 .map(|b| b.height)
                 .into_iter()
                 .chain(after.map(|a| a.height))
-                .fold(water_level, f32::max);
-            let deck = bank.max(water_level + BRIDGE_CLEARANCE);
+                .fold(water, f32::max);
+            let deck = bank.max(water + BRIDGE_CLEARANCE);
             let from = before.map_or(out[start].s, |b| b.s);
             let to = after.map_or(out[k - 1].s, |a| a.s);
             decks.push((from, to, deck));
@@ -258,7 +264,7 @@ pub fn surface_at(grid: &PatchGrid, p: Vec2, water_level: f32) -> f32 {
     let f = u - base;
     let at = |dx: i32, dy: i32| {
         let q = grid.clamp(base.as_ivec2() + IVec2::new(dx, dy));
-        grid.elevation[grid.index(q)].max(water_level)
+        grid.surface(grid.index(q), water_level)
     };
     let bottom = at(0, 0) * (1.0 - f.x) + at(1, 0) * f.x;
     let top = at(0, 1) * (1.0 - f.x) + at(1, 1) * f.x;

@@ -92,6 +92,10 @@ pub enum Goal {
     Routes(Vec<u32>),
 }
 
+/// Half-size of the window (patches: 21 x 21, about 200 m) whose mean
+/// elevation a valley floor lies below.
+pub const VALLEY_RADIUS: usize = 10;
+
 /// Static terrain the route costs read: the mean elevation of the land
 /// within 200 m of each patch (a 21x21 window), for valley floors, and the
 /// per-patch cost factor of the land itself ([`RouteCosts::terrain_factor`]),
@@ -124,27 +128,7 @@ impl RouteTerrain {
 
     /// Computes the layers (linear in the map: a summed-area table for the means).
     pub fn new(grid: &PatchGrid, layout: &CityLayout, params: &SimParams) -> Self {
-        let (w, h) = (grid.width() as usize, grid.height() as usize);
-        let mut sum = vec![0.0f64; (w + 1) * (h + 1)];
-        for y in 0..h {
-            for x in 0..w {
-                let v = grid.elevation[y * w + x] as f64;
-                sum[(y + 1) * (w + 1) + x + 1] =
-                    v + sum[y * (w + 1) + x + 1] + sum[(y + 1) * (w + 1) + x]
-                        - sum[y * (w + 1) + x];
-            }
-        }
-        let r = 10usize;
-        let mut local_mean = vec![0.0; w * h];
-        for y in 0..h {
-            let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
-            for x in 0..w {
-                let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
-                let s = sum[y1 * (w + 1) + x1] - sum[y0 * (w + 1) + x1] - sum[y1 * (w + 1) + x0]
-                    + sum[y0 * (w + 1) + x0];
-                local_mean[y * w + x] = (s / ((y1 - y0) * (x1 - x0)) as f64) as f32;
-            }
-        }
+        let local_mean = crate::sim::terrain::local_mean_elevation(grid, VALLEY_RADIUS);
         let mut out = Self {
             local_mean,
             factor: Vec::new(),
@@ -278,7 +262,8 @@ impl RouteCosts<'_> {
     }
 
     fn height(&self, p: IVec2) -> f32 {
-        self.grid.elevation[self.grid.index(p)].max(self.layout.water_level)
+        self.grid
+            .surface(self.grid.index(p), self.layout.water_level)
     }
 
     fn water(&self, p: IVec2) -> bool {
