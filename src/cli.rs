@@ -691,7 +691,7 @@ fn write_export_map(
                 grid,
                 i,
                 layout.colour_top(),
-                layout.water_level,
+                layout.colour_floor(),
                 params.max_density,
             )
         })

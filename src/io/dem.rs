@@ -19,8 +19,9 @@ use crate::sim::level::{HeightEncoding, HeightSamples, MaskSamples};
 /// misread and a GeoTIFF sample is a void.
 pub const EARTH_RANGE: (f32, f32) = (-11_500.0, 9_000.0);
 
-/// Most pixels an elevation image may have (a 16,384-pixel square).
-pub const MAX_PIXELS: u64 = 16_384 * 16_384;
+/// Most pixels an elevation image may have (an 8,192-pixel square: twice
+/// the largest map's side), checked from the header before decoding.
+pub const MAX_PIXELS: u64 = 8_192 * 8_192;
 
 /// Reads an elevation image as `encoding` says; `gray_metres`: a grayscale
 /// image's values are metres, not a picture to scale by a relief. The error
@@ -76,7 +77,22 @@ fn is_tiff(bytes: &[u8]) -> bool {
 }
 
 fn decode(bytes: &[u8]) -> Result<image::DynamicImage, String> {
-    let image = image::load_from_memory(bytes).map_err(|e| format!("not a readable image: {e}"))?;
+    let reader = || {
+        image::ImageReader::new(Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| format!("not a readable image: {e}"))
+    };
+    let (w, h) = reader()?
+        .into_dimensions()
+        .map_err(|e| format!("not a readable image: {e}"))?;
+    if w as u64 * h as u64 > MAX_PIXELS {
+        return Err(format!(
+            "image is {w}x{h} pixels (expected at most {MAX_PIXELS} in all)"
+        ));
+    }
+    let image = reader()?
+        .decode()
+        .map_err(|e| format!("not a readable image: {e}"))?;
     if image.width() == 0 || image.height() == 0 {
         return Err("image has no pixels".into());
     }
@@ -95,14 +111,15 @@ fn gray(bytes: &[u8], metres: bool) -> Result<HeightSamples, String> {
     let (width, height) = (image.width(), image.height());
     let values: Vec<f32> = if metres {
         // One unit, one metre: the stored integers as they are.
-        match image.color().channel_count() {
-            1 | 2 if image.color().bytes_per_pixel() <= 2 => image
+        use image::ColorType;
+        match image.color() {
+            ColorType::L8 | ColorType::La8 => image
                 .to_luma8()
                 .into_raw()
                 .into_iter()
                 .map(f32::from)
                 .collect(),
-            1 | 2 => image
+            ColorType::L16 | ColorType::La16 => image
                 .to_luma16()
                 .into_raw()
                 .into_iter()
@@ -123,13 +140,20 @@ fn gray(bytes: &[u8], metres: bool) -> Result<HeightSamples, String> {
             .map(f32::from)
             .collect()
     };
+    let mut notes = Vec::new();
+    if image.color().channel_count() >= 3 {
+        let rgb = image.to_rgb8();
+        if rgb.pixels().any(|p| p.0[0] != p.0[1] || p.0[1] != p.0[2]) {
+            notes.push("heightmap: a colour image read by its luminance; if it is a Terrarium or Terrain-RGB tile, give its encoding".into());
+        }
+    }
     Ok(HeightSamples {
         width,
         height,
         values,
         metres,
         pixel_metres: None,
-        notes: Vec::new(),
+        notes,
     })
 }
 
@@ -211,6 +235,8 @@ fn range(values: &[f32], void: &[bool]) -> (f32, f32) {
 
 /// GeoKey ids this reader understands.
 const GT_MODEL_TYPE: u16 = 1024;
+const GEOGRAPHIC_TYPE: u16 = 2048;
+const PROJECTED_CS_TYPE: u16 = 3072;
 const PROJ_LINEAR_UNITS: u16 = 3076;
 /// GTModelTypeGeoKey: geographic (latitude and longitude in degrees).
 const MODEL_GEOGRAPHIC: u16 = 2;
@@ -314,7 +340,18 @@ fn geotiff(bytes: &[u8]) -> Result<HeightSamples, String> {
         .collect();
     let pixel_metres = match &scale {
         Some(s) if s.len() >= 2 && s[0] > 0.0 && s[1] > 0.0 => {
-            if key(GT_MODEL_TYPE) == Some(MODEL_GEOGRAPHIC) {
+            let geographic = match key(GT_MODEL_TYPE) {
+                Some(m) => m == MODEL_GEOGRAPHIC,
+                // No model type: a geographic system named, and no projected one.
+                None => key(GEOGRAPHIC_TYPE).is_some() && key(PROJECTED_CS_TYPE).is_none(),
+            };
+            if keys.is_empty() && s[0] < 0.01 {
+                notes.push(format!(
+                    "heightmap: the GeoTIFF has no GeoKeys and a pixel scale of {} (degrees?); read as metres: give terrain.metres_per_pixel if it is wrong",
+                    s[0]
+                ));
+            }
+            if geographic {
                 // Degrees: metres at the tile's middle latitude.
                 let top = tie
                     .as_ref()

@@ -489,7 +489,12 @@ pub fn rect_glb(
         0,
         None,
     );
-    let mut water = water_surface(lo, hi, water_level);
+    // The sea plane where there is sea, and lakes at their own surfaces.
+    let mut water = if grid.has_sea(water_level) {
+        water_surface(lo, hi, water_level)
+    } else {
+        MeshData::default()
+    };
     water.append(&crate::scene::geometry::lake_mesh(
         grid,
         lo,

@@ -68,6 +68,23 @@ impl Level {
                 crate::io::dem::read_elevation(&h.path, h.encoding, h.metres).map_err(invalid)?;
             level.notes.extend(samples.notes.iter().cloned());
             crate::sim::terrain::crop_rect(h, &samples).map_err(invalid)?;
+            if let Some(t) = &h.tile
+                && samples.width != t.pixels
+            {
+                let what = format!(
+                    "heightmap {}: terrain.tile.pixels = {} but the image is {} pixels across",
+                    h.path.display(),
+                    t.pixels,
+                    samples.width
+                );
+                if samples.width == 256 || samples.width == 512 {
+                    return Err(invalid(format!("{what} (give pixels: {})", samples.width)));
+                }
+                level.notes.push(format!(
+                    "{what}: its metres a pixel are those of a {}-pixel tile",
+                    t.pixels
+                ));
+            }
             h.samples = Some(samples);
             if let Some(mask) = &mut h.water_mask {
                 if mask.is_relative() {

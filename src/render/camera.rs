@@ -7,7 +7,7 @@ use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
 use bevy_egui::input::EguiWantsInput;
 
-use crate::scene::geometry::{corner_height, world_height};
+use crate::scene::geometry::corner_height;
 use crate::sim::grid::PatchGrid;
 use crate::sim::setup::{CityEpoch, CityLayout};
 
@@ -71,7 +71,12 @@ pub struct CameraInputLock {
 pub fn ground_under(grid: &PatchGrid, layout: &CityLayout, x: f32, z: f32) -> f32 {
     let cx = x.round() as i32;
     let cz = z.round() as i32;
-    corner_height(grid, cx, cz).max(world_height(layout.water_level))
+    corner_height(grid, cx, cz).max(crate::scene::geometry::water_height_at(
+        grid,
+        x,
+        z,
+        layout.water_level,
+    ))
 }
 
 /// Keeps `pos` above the ground and within a margin of the map.

@@ -211,11 +211,14 @@ fn rebuild_scene_on_new_city(
         .spawn((CitySceneRoot, Transform::default(), Visibility::default()))
         .with_children(|parent| {
             parent.spawn((Mesh3d(terrain_handle), MeshMaterial3d(ground)));
-            parent.spawn((
-                Mesh3d(meshes.add(Plane3d::new(Vec3::Y, Vec2::new(w / 2.0, h / 2.0)))),
-                MeshMaterial3d(water.clone()),
-                Transform::from_xyz(w / 2.0, water_y, h / 2.0),
-            ));
+            // The sea, where there is any (a DEM high above sea level has none).
+            if grid.has_sea(layout.water_level) {
+                parent.spawn((
+                    Mesh3d(meshes.add(Plane3d::new(Vec3::Y, Vec2::new(w / 2.0, h / 2.0)))),
+                    MeshMaterial3d(water.clone()),
+                    Transform::from_xyz(w / 2.0, water_y, h / 2.0),
+                ));
+            }
             // Lakes and rivers above the sea, at their own surfaces.
             let size = IVec2::new(grid.width() as i32, grid.height() as i32);
             let lakes = geometry::lake_mesh(&grid, IVec2::ZERO, size, layout.water_level);

@@ -20,7 +20,7 @@ use crate::io::map::encode_png;
 use crate::render::CityViewPlugin;
 use crate::render::RenderError;
 use crate::render::city::{CityScene, scene_ready};
-use crate::scene::geometry::{corner_height, world_height};
+use crate::scene::geometry::corner_height;
 use crate::sim::grid::PatchGrid;
 use crate::sim::{SimPaused, SimPlugin, step};
 
@@ -121,7 +121,11 @@ pub fn render_view(app: &mut App, size: (u32, u32), view: ShotView) -> Result<Im
     let handle = app.world_mut().resource_mut::<Assets<Image>>().add(target);
     let transform = {
         let grid = app.world().resource::<PatchGrid>();
-        view_transform(grid, view, size.0 as f32 / size.1 as f32)
+        let sea = app
+            .world()
+            .get_resource::<crate::sim::setup::CityLayout>()
+            .map_or(0.0, |l| l.water_level);
+        view_transform(grid, sea, view, size.0 as f32 / size.1 as f32)
     };
     app.world_mut().spawn((
         Camera3d::default(),
@@ -159,13 +163,20 @@ pub fn render_view(app: &mut App, size: (u32, u32), view: ShotView) -> Result<Im
 
 /// Bounding box (in patches) of everything built, or the whole map before anything is.
 fn city_extent(grid: &PatchGrid) -> (Vec2, Vec2) {
-    let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
-    for i in 0..grid.len() {
-        if grid.is_road(i) || grid.density[i] > 0 {
+    // The buildings frame the view (primaries run on to the map's edge);
+    // a city with none yet is framed by its roads.
+    let extent = |keep: &dyn Fn(usize) -> bool| {
+        let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
+        for i in (0..grid.len()).filter(|&i| keep(i)) {
             let p = grid.position(i).as_vec2();
             lo = lo.min(p);
             hi = hi.max(p + Vec2::ONE);
         }
+        (lo, hi)
+    };
+    let (mut lo, mut hi) = extent(&|i| grid.density[i] > 0);
+    if lo.x > hi.x {
+        (lo, hi) = extent(&|i| grid.is_road(i));
     }
     if lo.x > hi.x {
         return (
@@ -178,7 +189,8 @@ fn city_extent(grid: &PatchGrid) -> (Vec2, Vec2) {
 }
 
 /// Camera placement for a view of the grown city.
-pub fn view_transform(grid: &PatchGrid, view: ShotView, aspect: f32) -> Transform {
+/// `layout_sea` is the sea's surface, metres (the eye never goes under water).
+pub fn view_transform(grid: &PatchGrid, layout_sea: f32, view: ShotView, aspect: f32) -> Transform {
     let (lo, hi) = city_extent(grid);
     let centre = (lo + hi) / 2.0;
     let span = (hi - lo).max_element().max(16.0);
@@ -196,7 +208,9 @@ pub fn view_transform(grid: &PatchGrid, view: ShotView, aspect: f32) -> Transfor
         }
         ShotView::Street => {
             let start = Vec2::new(centre.x - span * 0.3, centre.y + span * 0.3);
-            let eye_ground = ground(start).max(world_height(0.0));
+            let eye_ground = ground(start).max(crate::scene::geometry::water_height_at(
+                grid, start.x, start.y, layout_sea,
+            ));
             let eye = Vec3::new(start.x, eye_ground + 6.0, start.y);
             Transform::from_translation(eye).looking_at(focus + Vec3::Y * 3.0, Vec3::Y)
         }

@@ -7,7 +7,7 @@
 use bevy::prelude::*;
 
 use crate::render::city::ViewSettings;
-use crate::scene::geometry::{METRES_PER_PATCH, corner_height, world_height};
+use crate::scene::geometry::{METRES_PER_PATCH, corner_height};
 use crate::sim::grid::{PatchGrid, RoadClass};
 use crate::sim::setup::CityLayout;
 use crate::sim::streets::StreetGraph;
@@ -22,8 +22,9 @@ const LIFT: f32 = 0.35;
 /// World position of a street-graph point (metres), just above the ground.
 pub fn graph_point(grid: &PatchGrid, water_level: f32, m: Vec2) -> Vec3 {
     let p = m / METRES_PER_PATCH;
-    let ground =
-        corner_height(grid, p.x.round() as i32, p.y.round() as i32).max(world_height(water_level));
+    let ground = corner_height(grid, p.x.round() as i32, p.y.round() as i32).max(
+        crate::scene::geometry::water_height_at(grid, p.x, p.y, water_level),
+    );
     Vec3::new(p.x, ground + LIFT, p.y)
 }
 

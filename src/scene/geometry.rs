@@ -27,6 +27,18 @@ pub fn world_height(metres: f32) -> f32 {
     metres / METRES_PER_PATCH * VERTICAL_EXAGGERATION
 }
 
+/// World height of the water surface at world point (x, z): a lake's or
+/// river's own where the patch there holds one, else the sea's (`sea`, metres).
+pub fn water_height_at(grid: &PatchGrid, x: f32, z: f32, sea: f32) -> f32 {
+    let p = grid.clamp(IVec2::new(x.floor() as i32, z.floor() as i32));
+    let i = grid.index(p);
+    world_height(if grid.water[i] {
+        grid.surface(i, sea)
+    } else {
+        sea
+    })
+}
+
 /// Height of a building block of `density` above its base, in world units.
 ///
 /// About one storey per density step, plus a ground floor: a village of

@@ -275,6 +275,13 @@ impl PatchGrid {
         }
     }
 
+    /// Whether any water patch is sea (stands at the sea's surface `sea`
+    /// rather than at a lake's own): where none is, the views draw no sea.
+    pub fn has_sea(&self, sea: f32) -> bool {
+        (0..self.len())
+            .any(|i| self.water[i] && self.water_surface.get(i).is_none_or(|&s| s <= sea + 0.01))
+    }
+
     /// Chunks across and down: the map is covered by [`CHUNK_SIDE`]-patch squares.
     pub fn chunk_counts(&self) -> (u32, u32) {
         (

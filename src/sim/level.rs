@@ -583,13 +583,15 @@ fn check_heightmap(hm: &HeightmapTerrain) -> Result<(), String> {
             "terrain.sea_level = {m} is out of range (expected -{MAX_ELEVATION_METRES} to {MAX_ELEVATION_METRES} metres)"
         ));
     }
+    // Until the image is read, an `Auto` encoding may yet prove to be metres.
+    let known = hm.encoding != HeightEncoding::Auto || hm.samples.is_some() || hm.metres;
     if metres && hm.relief.is_some() {
         return Err(
             "terrain.relief scales plain images; this heightmap's values are metres (leave relief out)"
                 .into(),
         );
     }
-    if !metres && hm.sea_level.is_some() {
+    if known && !metres && hm.sea_level.is_some() {
         return Err(
             "terrain.sea_level is in metres, but this heightmap is a plain image scaled by relief (give water_level, 0.0 to 1.0)"
                 .into(),

@@ -215,7 +215,7 @@ pub fn heightmap_size(hm: &HeightmapTerrain) -> Result<((u32, u32), Vec<String>)
     let shrink = if largest > MAX_GRID_SIDE as f64 {
         let f = MAX_GRID_SIDE as f64 / largest;
         notes.push(format!(
-            "heightmap {}: its {:.1} x {:.1} km need {:.0} x {:.0} patches, more than the largest map ({MAX_GRID_SIDE}); resampled to {} m a patch, so slopes read {:.1} times gentler (give terrain.crop to keep 10 m a patch)",
+            "heightmap {}: its {:.1} x {:.1} km need {:.0} x {:.0} patches, more than the largest map ({MAX_GRID_SIDE}); resampled to {} m a patch, so its slopes read {:.1} times steeper (give terrain.crop to keep 10 m a patch)",
             hm.path.display(),
             ex / 1000.0,
             ey / 1000.0,
@@ -243,7 +243,17 @@ pub fn stretch_notes(hm: &HeightmapTerrain, width: u32, height: u32) -> Vec<Stri
     };
     let ((mx, my), from) = pixel_metres(hm);
     if from == "one pixel a patch" {
-        return Vec::new();
+        // No scale: only a change of aspect can be told.
+        let aspect = (x1 - x0) as f64 / (y1 - y0) as f64 * height as f64 / width as f64;
+        if (aspect - 1.0).abs() <= 0.02 {
+            return Vec::new();
+        }
+        return vec![format!(
+            "heightmap {}: its {}x{} pixels are stretched onto the level's {width}x{height} patches ({aspect:.2} times wider across than down); give terrain.metres_per_pixel and leave size out to keep its aspect",
+            hm.path.display(),
+            x1 - x0,
+            y1 - y0,
+        )];
     }
     let across = (x1 - x0) as f64 * mx / width as f64;
     let down = (y1 - y0) as f64 * my / height as f64;
@@ -418,11 +428,13 @@ fn fill_lakes(field: &mut Heightfield, width: u32, height: u32, lakes: &Lakes) {
         let (x, y) = (i % w, i / w);
         let edge = x == 0 || y == 0 || x == w - 1 || y == h - 1;
         if edge || field.water[i] {
-            let v = e[i].max(if field.water[i] {
-                field.sea_level
-            } else {
-                e[i]
-            });
+            // Water floods from its surface: the sea's, or a masked lake's own.
+            let surface = field
+                .water_surface
+                .get(i)
+                .copied()
+                .unwrap_or(field.sea_level);
+            let v = e[i].max(if field.water[i] { surface } else { e[i] });
             level[i] = v;
             heap.push(Reverse((key(v), i)));
         }

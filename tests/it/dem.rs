@@ -566,3 +566,82 @@ fn on_ridges_and_valleys_the_town_keeps_to_the_valley_floors() {
     }
     println!("{}", lines.join("\n"));
 }
+
+#[test]
+fn metres_sea_levels_and_labels_read_as_the_level_says() {
+    let dir = temp_dir("units");
+    // A 16-bit PNG in metres: 1000 to 1063 m across; it is not divided by 257.
+    png_gray16(&dir.join("metres.png"), 64, 16, |x, _| 1000 + x as u16);
+    let level = load(
+        &dir,
+        "path: \"metres.png\", metres: true, sea_level: 1010.0, metres_per_pixel: 10.0",
+        "city_seeds: [(50, 8)]",
+    )
+    .unwrap();
+    let (grid, layout) = found(&level);
+    assert!(
+        (at(&grid, 40, 8) - 1040.0).abs() < 0.01,
+        "{}",
+        at(&grid, 40, 8)
+    );
+    assert_eq!(layout.water_level, 1010.0);
+    assert!(grid.water[grid.index(bevy::math::IVec2::new(5, 8))]);
+    assert!(!grid.water[grid.index(bevy::math::IVec2::new(20, 8))]);
+    // An auto-detected GeoTIFF takes a sea level in metres, or a fraction
+    // of its range.
+    geotiff(
+        &dir.join("slope.tif"),
+        (40, 10),
+        (10.0, 10.0),
+        (0.0, 0.0),
+        false,
+        None,
+        |x, _| x as f32,
+    );
+    let level = load(
+        &dir,
+        "path: \"slope.tif\", sea_level: 9.5",
+        "city_seeds: [(30, 5)]",
+    )
+    .unwrap();
+    let (grid, layout) = found(&level);
+    assert_eq!(layout.water_level, 9.5);
+    assert_eq!((0..40).filter(|&x| grid.water[x]).count(), 10);
+    let level = load(
+        &dir,
+        "path: \"slope.tif\", water_level: 0.5",
+        "city_seeds: [(30, 5)]",
+    )
+    .unwrap();
+    let (_, layout) = found(&level);
+    assert!(
+        (layout.water_level - 19.5).abs() < 0.01,
+        "{}",
+        layout.water_level
+    );
+    // A 512-pixel tile labelled 256 is refused; a colour picture read as
+    // grayscale is noted.
+    png_rgb(&dir.join("big.png"), 512, 512, |x, _| {
+        terrarium(100.0 + x as f64 / 8.0)
+    });
+    let e = load(
+        &dir,
+        "path: \"big.png\", encoding: Terrarium, tile: (zoom: 12, latitude: 10.0)",
+        "",
+    )
+    .unwrap_err();
+    assert!(e.contains("big.png") && e.contains("pixels: 512"), "{e}");
+    let level = load(&dir, "path: \"big.png\", metres_per_pixel: 2.0", "").unwrap();
+    assert!(
+        level.notes.iter().any(|n| n.contains("give its encoding")),
+        "{:?}",
+        level.notes
+    );
+    // A plain image stretched to another aspect is said.
+    let level = load(&dir, "path: \"metres.png\"", "size: (64, 64)").unwrap();
+    assert!(
+        level.notes.iter().any(|n| n.contains("stretched")),
+        "{:?}",
+        level.notes
+    );
+}
