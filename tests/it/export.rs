@@ -503,9 +503,12 @@ fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
     println!("{report}");
     assert!(report.contains("0 errors, 0 warnings"), "{report}");
     // A city with nothing built is still a valid, near-empty file.
-    let bare = PatchGrid::new(16, 16);
+    let mut bare = PatchGrid::new(16, 16);
+    let (_, summary) = sprawl::io::gltf::city_glb(&bare, 10.0, 0.0, 24);
+    assert_eq!(summary.nodes, 1, "terrain only: no water, so no sea");
+    bare.water[0] = true;
     let (bytes, summary) = sprawl::io::gltf::city_glb(&bare, 10.0, 0.0, 24);
-    assert_eq!(summary.nodes, 2, "terrain and water only");
+    assert_eq!(summary.nodes, 2, "terrain and the sea");
     let path = dir.join("bare.glb");
     std::fs::write(&path, &bytes).unwrap();
     assert!(validate(&path).contains("0 errors, 0 warnings"));
