@@ -247,8 +247,24 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         "mesh full build    {full_ms:.1} ms for {} chunks",
         chunks.len()
     );
-    println!("mesh dirty chunk   {chunk_ms:.2} ms (busiest chunk)");
-    println!("city triangles     {triangles}");
+    println!("mesh dirty chunk   {chunk_ms:.2} ms (busiest chunk, near detail)");
+    // The far level of detail (plain blocks), which chunks beyond the
+    // view's LOD distance draw: the view builds both for every chunk.
+    let t = Instant::now();
+    let far: usize = chunks
+        .iter()
+        .map(|(c, _)| {
+            geometry::chunk_mesh_at(grid, *c, max_density, water_level, geometry::Detail::Far)
+                .triangles()
+        })
+        .sum();
+    let far_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let drawn = chunks.iter().filter(|(_, m)| !m.is_empty()).count();
+    println!("city triangles     {triangles} near detail, {far} far ({far_ms:.1} ms to build)");
+    println!(
+        "mesh entities      {} (a near and a far mesh for each of {drawn} chunks with roads or buildings, terrain, water)",
+        2 * drawn + 2
+    );
     Ok(())
 }
 

@@ -1,5 +1,6 @@
-//! Scene entities of the city view: the terrain and water meshes, one
-//! merged mesh per chunk for roads and buildings, and the sun.
+//! Scene entities of the city view: the terrain and water meshes, two
+//! merged meshes per chunk for roads and buildings (building forms near the
+//! camera, plain blocks beyond [`LOD_DISTANCE`]), and the sun.
 //!
 //! Chunk meshes are rebuilt only for chunks the simulation marked dirty, at
 //! most a budget per frame so a burst of growth never stalls the view.
@@ -8,11 +9,12 @@ use std::collections::{HashMap, HashSet, VecDeque};
 use std::time::Instant;
 
 use bevy::asset::RenderAssetUsages;
+use bevy::camera::visibility::VisibilityRange;
 use bevy::light::CascadeShadowConfigBuilder;
 use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 
-use crate::scene::geometry::{self, MeshData, Overlay, world_height};
+use crate::scene::geometry::{self, Detail, MeshData, Overlay, world_height};
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
 use crate::sim::setup::{CityEpoch, CityLayout};
@@ -21,6 +23,10 @@ use crate::sim::value::ValueContext;
 /// Time a frame may spend rebuilding dirty chunks before the rest wait for
 /// the next frame (the first build of a city is done in one go).
 const CHUNK_BUDGET_PER_FRAME: std::time::Duration = std::time::Duration::from_millis(4);
+
+/// Distance (world units: patches) from the camera to a chunk's centre
+/// beyond which its buildings are drawn as plain blocks.
+pub const LOD_DISTANCE: f32 = 160.0;
 
 /// Colour of the sky behind the city.
 pub const SKY: Color = Color::srgb(0.62, 0.74, 0.86);
@@ -118,14 +124,15 @@ fn show_buildings(
 pub struct CityScene {
     epoch: u64,
     root: Option<Entity>,
-    chunks: HashMap<(u32, u32), Entity>,
+    /// Each chunk's near (building forms) and far (blocks) mesh entities.
+    chunks: HashMap<(u32, u32), (Entity, Entity)>,
     pending: VecDeque<(u32, u32)>,
     queued: HashSet<(u32, u32)>,
     first_build: bool,
     material: Handle<StandardMaterial>,
     /// Milliseconds the last frame spent rebuilding chunk meshes.
     pub last_rebuild_ms: f32,
-    /// Triangles in all chunk meshes.
+    /// Triangles in all chunk meshes at near detail.
     pub triangles: usize,
     chunk_triangles: HashMap<(u32, u32), usize>,
     terrain: Option<Handle<Mesh>>,
@@ -287,38 +294,60 @@ fn rebuild_dirty_chunks(
         };
         scene.queued.remove(&c);
         built += 1;
-        let data = geometry::chunk_mesh(&grid, c, params.max_density, water_level);
-        let tris = data.triangles();
+        // Two levels of detail: building forms near the camera, plain
+        // blocks beyond LOD_DISTANCE (Bevy's visibility ranges switch them).
+        let near = geometry::chunk_mesh_at(&grid, c, params.max_density, water_level, Detail::Near);
+        let far = geometry::chunk_mesh_at(&grid, c, params.max_density, water_level, Detail::Far);
+        let tris = near.triangles();
         let old = scene.chunk_triangles.insert(c, tris).unwrap_or(0);
         scene.triangles = scene.triangles + tris - old;
         let existing = scene.chunks.get(&c).copied();
-        if data.is_empty() {
-            if let Some(e) = existing {
-                commands.entity(e).despawn();
+        if near.is_empty() {
+            if let Some((n, f)) = existing {
+                commands.entity(n).despawn();
+                commands.entity(f).despawn();
                 scene.chunks.remove(&c);
             }
             continue;
         }
-        let mesh = meshes.add(to_mesh(data));
+        let (near, far) = (meshes.add(to_mesh(near)), meshes.add(to_mesh(far)));
         match existing {
-            Some(e) => {
-                commands.entity(e).insert(Mesh3d(mesh));
+            Some((n, f)) => {
+                commands.entity(n).insert(Mesh3d(near));
+                commands.entity(f).insert(Mesh3d(far));
             }
             None => {
-                let e = commands
-                    .spawn((
-                        CityChunk(c),
-                        Mesh3d(mesh),
-                        MeshMaterial3d(scene.material.clone()),
-                        if settings.show_buildings {
-                            Visibility::Inherited
-                        } else {
-                            Visibility::Hidden
-                        },
-                    ))
-                    .id();
-                commands.entity(root).add_child(e);
-                scene.chunks.insert(c, e);
+                let visibility = if settings.show_buildings {
+                    Visibility::Inherited
+                } else {
+                    Visibility::Hidden
+                };
+                let mut spawn = |mesh: Handle<Mesh>, range: VisibilityRange| {
+                    let e = commands
+                        .spawn((
+                            CityChunk(c),
+                            Mesh3d(mesh),
+                            MeshMaterial3d(scene.material.clone()),
+                            range,
+                            visibility,
+                        ))
+                        .id();
+                    commands.entity(root).add_child(e);
+                    e
+                };
+                let near_range = VisibilityRange {
+                    start_margin: 0.0..0.0,
+                    end_margin: LOD_DISTANCE..LOD_DISTANCE,
+                    use_aabb: true,
+                };
+                let far_range = VisibilityRange {
+                    start_margin: LOD_DISTANCE..LOD_DISTANCE,
+                    end_margin: f32::MAX..f32::MAX,
+                    use_aabb: true,
+                };
+                let n = spawn(near, near_range);
+                let f = spawn(far, far_range);
+                scene.chunks.insert(c, (n, f));
             }
         }
     }

@@ -7,18 +7,16 @@
 
 use bevy::math::{IVec2, Vec3};
 
-use crate::scene::palette::{
-    LAND_HIGH, LAND_LOW, PRIMARY_ROAD, ROAD, WATER_DEEP, WATER_SHALLOW, building_colour,
-};
+use crate::scene::palette::{LAND_HIGH, LAND_LOW, PRIMARY_ROAD, ROAD, WATER_DEEP, WATER_SHALLOW};
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, RoadClass};
 use crate::sim::value::ValueContext;
+
+pub use crate::scene::buildings::Detail;
 
 /// Metres one patch spans on the ground (the model's unit).
 pub use crate::sim::units::METRES_PER_PATCH;
 /// Heights are drawn this much taller than true scale, so gentle terrain still reads.
 pub const VERTICAL_EXAGGERATION: f32 = 1.5;
-/// Gap left around each building inside its plot, in patches.
-const PLOT_INSET: f32 = 0.12;
 /// How far roads float above the ground, so they never flicker into it.
 const ROAD_LIFT: f32 = 0.06;
 
@@ -71,7 +69,44 @@ impl MeshData {
         self.indices.is_empty()
     }
 
-    fn quad(&mut self, corners: [Vec3; 4], normal: Vec3, color: [f32; 4]) {
+    /// The normal of the triangle (a, c, b) as [`MeshData::quad`] winds it:
+    /// the side it shows.
+    fn facing(a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
+        (c - a).cross(b - a).normalize_or(Vec3::Y)
+    }
+
+    /// A planar quad shown on the side away from `inside` (a point within
+    /// the solid it bounds): its winding and normal are turned to face out.
+    pub(crate) fn quad_facing(&mut self, corners: [Vec3; 4], inside: Vec3, color: [f32; 4]) {
+        let centroid = (corners[0] + corners[1] + corners[2] + corners[3]) / 4.0;
+        let n = Self::facing(corners[0], corners[1], corners[2]);
+        if n.dot(centroid - inside) >= 0.0 {
+            self.quad(corners, n, color);
+        } else {
+            let [a, b, c, d] = corners;
+            self.quad([a, d, c, b], -n, color);
+        }
+    }
+
+    /// A triangle shown on the side away from `inside`.
+    pub(crate) fn tri_facing(&mut self, corners: [Vec3; 3], inside: Vec3, color: [f32; 4]) {
+        let centroid = (corners[0] + corners[1] + corners[2]) / 3.0;
+        let mut n = Self::facing(corners[0], corners[1], corners[2]);
+        let [a, mut b, mut c] = corners;
+        if n.dot(centroid - inside) < 0.0 {
+            n = -n;
+            std::mem::swap(&mut b, &mut c);
+        }
+        let base = self.positions.len() as u32;
+        for p in [a, b, c] {
+            self.positions.push(p.to_array());
+            self.normals.push(n.to_array());
+            self.colors.push(color);
+        }
+        self.indices.extend_from_slice(&[base, base + 2, base + 1]);
+    }
+
+    pub(crate) fn quad(&mut self, corners: [Vec3; 4], normal: Vec3, color: [f32; 4]) {
         let base = self.positions.len() as u32;
         for c in corners {
             self.positions.push(c.to_array());
@@ -83,7 +118,7 @@ impl MeshData {
     }
 
     /// An axis-aligned box without a bottom face.
-    fn block(&mut self, min: Vec3, max: Vec3, color: [f32; 4], roof: [f32; 4]) {
+    pub(crate) fn block(&mut self, min: Vec3, max: Vec3, color: [f32; 4], roof: [f32; 4]) {
         let (x0, y0, z0) = (min.x, min.y, min.z);
         let (x1, y1, z1) = (max.x, max.y, max.z);
         let v = Vec3::new;
@@ -292,7 +327,22 @@ pub fn chunk_mesh(
     max_density: u16,
     water_level: f32,
 ) -> MeshData {
-    let parts = chunk_parts(grid, chunk, max_density, water_level);
+    chunk_mesh_at(grid, chunk, max_density, water_level, Detail::Near)
+}
+
+/// [`chunk_mesh`] with the buildings drawn at `detail` (the far view
+/// draws [`Detail::Far`]: blocks without roofs or windows).
+pub fn chunk_mesh_at(
+    grid: &PatchGrid,
+    chunk: (u32, u32),
+    max_density: u16,
+    water_level: f32,
+    detail: Detail,
+) -> MeshData {
+    let lo = IVec2::new((chunk.0 * CHUNK_SIDE) as i32, (chunk.1 * CHUNK_SIDE) as i32);
+    let hi = (lo + IVec2::splat(CHUNK_SIDE as i32))
+        .min(IVec2::new(grid.width() as i32, grid.height() as i32));
+    let parts = rect_parts_at(grid, lo, hi, max_density, water_level, detail);
     let mut mesh = MeshData::default();
     for part in parts.roads.iter().chain(&parts.buildings) {
         mesh.append(part);
@@ -335,6 +385,18 @@ pub fn rect_parts(
     max_density: u16,
     water_level: f32,
 ) -> ChunkParts {
+    rect_parts_at(grid, lo, hi, max_density, water_level, Detail::Near)
+}
+
+/// [`rect_parts`] with the buildings drawn at `detail`.
+pub fn rect_parts_at(
+    grid: &PatchGrid,
+    lo: IVec2,
+    hi: IVec2,
+    max_density: u16,
+    water_level: f32,
+    detail: Detail,
+) -> ChunkParts {
     let sea_deck = world_height(water_level);
     let mut parts = ChunkParts::default();
     let (x0, y0, x1, y1) = (lo.x, lo.y, hi.x, hi.y);
@@ -364,13 +426,14 @@ pub fn rect_parts(
             if let Some(plot) = grid.plot_at(i)
                 && plot.min == p
             {
-                building_block(
+                crate::scene::buildings::draw(
                     &mut parts.buildings[k],
                     grid,
                     i,
                     plot.min,
                     plot.size,
                     max_density,
+                    detail,
                 );
                 let added = parts.buildings[k].positions.len() - parts.building_plots[k].len();
                 parts.building_plots[k].extend(std::iter::repeat_n(grid.plot_id[i], added));
@@ -447,38 +510,6 @@ fn road_quad(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, class: RoadClass, 
         Vec3::Y,
         colour,
     );
-}
-
-fn building_block(
-    mesh: &mut MeshData,
-    grid: &PatchGrid,
-    i: usize,
-    min: IVec2,
-    size: IVec2,
-    max_density: u16,
-) {
-    let (mut low, mut high) = (f32::MAX, f32::MIN);
-    for dy in 0..=size.y {
-        for dx in 0..=size.x {
-            let e = corner_height(grid, min.x + dx, min.y + dy);
-            low = low.min(e);
-            high = high.max(e);
-        }
-    }
-    let density = grid.density[i];
-    let colour = linear(building_colour(grid.land_use[i], density, max_density));
-    let roof = colour.map(|c| (c * 1.15).min(1.0));
-    let lo = Vec3::new(
-        min.x as f32 + PLOT_INSET,
-        low - 0.1,
-        min.y as f32 + PLOT_INSET,
-    );
-    let hi = Vec3::new(
-        (min.x + size.x) as f32 - PLOT_INSET,
-        high + building_height(density),
-        (min.y + size.y) as f32 - PLOT_INSET,
-    );
-    mesh.block(lo, hi, colour, [roof[0], roof[1], roof[2], 1.0]);
 }
 
 /// Every chunk's geometry, for the benchmark and the first build of a view.

@@ -1,7 +1,8 @@
 //! The 3D view's plain geometry: blocks per plot, strips per road patch,
 //! heights from density, and chunk dirt marks that follow the simulation.
 
-use sprawl::scene::geometry::{all_chunks, building_height, chunk_mesh, terrain_mesh};
+use bevy::math::IVec2;
+use sprawl::scene::geometry::{Detail, all_chunks, building_height, chunk_mesh, terrain_mesh};
 use sprawl::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
 
 use crate::common::{grow, small_level};
@@ -11,7 +12,14 @@ fn every_plot_is_one_block_and_every_road_patch_one_strip() {
     let app = grow(&small_level(), 800);
     let grid = app.world().resource::<PatchGrid>();
     let chunks = all_chunks(grid, 24, 10.0);
-    let triangles: usize = chunks.iter().map(|(_, m)| m.triangles()).sum();
+    // At far detail (what distant chunks draw) each building is one block.
+    let far: usize = chunks
+        .iter()
+        .map(|(c, _)| {
+            sprawl::scene::geometry::chunk_mesh_at(grid, *c, 24, 10.0, Detail::Far).triangles()
+        })
+        .sum();
+    let triangles = far;
     let standing = grid
         .plots
         .iter()
@@ -72,4 +80,141 @@ fn terrain_mesh_covers_the_map() {
     assert!(
         chunk.positions.len() == chunk.normals.len() && chunk.normals.len() == chunk.colors.len()
     );
+}
+
+/// A 24 x 24 grid with one building of each kind and storeys given, on
+/// plots of the sizes given, for the building-form tests.
+fn street_of_buildings(buildings: &[(IVec2, IVec2, LandUse, u16)]) -> PatchGrid {
+    let mut grid = PatchGrid::new(24, 24);
+    for &(min, size, land_use, storeys) in buildings {
+        grid.plots.push(sprawl::sim::grid::Plot {
+            min,
+            size,
+            land_use,
+        });
+        let id = grid.plots.len() as u32;
+        for q in grid.plots[id as usize - 1].patches().collect::<Vec<_>>() {
+            let i = grid.index(q);
+            grid.land_use[i] = land_use;
+            grid.density[i] = storeys;
+            grid.plot_id[i] = id;
+        }
+    }
+    grid
+}
+
+fn drawn(grid: &PatchGrid, k: usize, detail: Detail) -> sprawl::scene::geometry::MeshData {
+    let plot = grid.plots[k];
+    let mut mesh = sprawl::scene::geometry::MeshData::default();
+    let i = grid.index(plot.min);
+    sprawl::scene::buildings::draw(&mut mesh, grid, i, plot.min, plot.size, 24, detail);
+    mesh
+}
+
+/// Triangles whose normal slopes (neither a wall nor a flat roof).
+fn sloped_triangles(mesh: &sprawl::scene::geometry::MeshData) -> usize {
+    mesh.indices
+        .chunks(3)
+        .filter(|t| {
+            let n = mesh.normals[t[0] as usize][1];
+            n > 0.05 && n < 0.99
+        })
+        .count()
+}
+
+#[test]
+fn building_forms_follow_use_and_storeys() {
+    use sprawl::scene::buildings::{Form, TOWER_MIN_STOREYS, form};
+    let r = LandUse::Residential;
+    let c = LandUse::Commercial;
+    let buildings = [
+        (IVec2::new(1, 1), IVec2::new(1, 1), r, 1),
+        (IVec2::new(3, 1), IVec2::new(2, 1), r, 2),
+        (IVec2::new(6, 1), IVec2::new(2, 2), r, 5),
+        (IVec2::new(9, 1), IVec2::new(3, 3), r, 14),
+        (IVec2::new(13, 1), IVec2::new(2, 2), c, 2),
+        (IVec2::new(16, 1), IVec2::new(2, 2), c, 6),
+        (IVec2::new(19, 1), IVec2::new(3, 3), c, 20),
+        (IVec2::new(1, 6), IVec2::new(3, 2), r, 1),
+    ];
+    let grid = street_of_buildings(&buildings);
+    let mut lines = Vec::new();
+    for (k, &(min, size, kind, storeys)) in buildings.iter().enumerate() {
+        let near = drawn(&grid, k, Detail::Near);
+        let far = drawn(&grid, k, Detail::Far);
+        let f = form(kind, storeys);
+        lines.push(format!(
+            "{kind:?} {storeys} storeys: {f:?}, {} triangles near, {} far, {} sloped",
+            near.triangles(),
+            far.triangles(),
+            sloped_triangles(&near)
+        ));
+        // Every vertex stands on the building's own plot.
+        for p in &near.positions {
+            assert!(
+                p[0] >= min.x as f32 && p[0] <= (min.x + size.x) as f32,
+                "{lines:?}"
+            );
+            assert!(
+                p[2] >= min.y as f32 && p[2] <= (min.y + size.y) as f32,
+                "{lines:?}"
+            );
+        }
+        // Far away a building is its block alone: fewer triangles.
+        assert_eq!(far.triangles(), 10);
+        assert!(near.triangles() > far.triangles(), "{lines:?}");
+        // Low homes are houses with pitched roofs; nothing else slopes.
+        if kind == r && storeys <= 2 {
+            assert_eq!(f, Form::House);
+            assert!(sloped_triangles(&near) >= 4, "{lines:?}");
+        } else {
+            assert_eq!(sloped_triangles(&near), 0, "{lines:?}");
+        }
+        // Towers only from TOWER_MIN_STOREYS: their top stands back from the plot's edge.
+        let top = near.positions.iter().map(|p| p[1]).fold(f32::MIN, f32::max);
+        let top_x: Vec<f32> = near
+            .positions
+            .iter()
+            .filter(|p| p[1] > top - 1e-4)
+            .map(|p| p[0])
+            .collect();
+        let inset = top_x.iter().fold(f32::MAX, |m, x| m.min(x - min.x as f32));
+        if storeys >= TOWER_MIN_STOREYS {
+            assert_eq!(f, Form::Tower);
+            assert!(inset > 0.3, "{lines:?}: the tower's top is inset {inset}");
+        } else {
+            assert_ne!(f, Form::Tower);
+            assert!(inset < 0.3 || f == Form::House, "{lines:?}");
+        }
+        // The same building draws the same every time.
+        assert_eq!(near, drawn(&grid, k, Detail::Near));
+    }
+    // Seeded variation: the two single-storey houses differ in colour.
+    let a = drawn(&grid, 0, Detail::Near);
+    let b = drawn(&grid, 7, Detail::Near);
+    assert_ne!(
+        a.colors[0], b.colors[0],
+        "walls vary from building to building"
+    );
+    println!("{}", lines.join("\n"));
+}
+
+#[test]
+fn a_far_chunk_draws_fewer_triangles_than_its_near_mesh() {
+    let app = grow(&small_level(), 1500);
+    let grid = app.world().resource::<PatchGrid>();
+    let (cw, ch) = grid.chunk_counts();
+    let (mut near_sum, mut far_sum) = (0, 0);
+    for cy in 0..ch {
+        for cx in 0..cw {
+            let near =
+                sprawl::scene::geometry::chunk_mesh_at(grid, (cx, cy), 24, 10.0, Detail::Near);
+            let far = sprawl::scene::geometry::chunk_mesh_at(grid, (cx, cy), 24, 10.0, Detail::Far);
+            assert!(far.triangles() <= near.triangles());
+            near_sum += near.triangles();
+            far_sum += far.triangles();
+        }
+    }
+    println!("near {near_sum} triangles, far {far_sum}");
+    assert!(far_sum * 2 < near_sum, "near {near_sum}, far {far_sum}");
 }
