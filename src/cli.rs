@@ -474,7 +474,17 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
                     }
                 }
             }
-            city_app_from_level(&loaded, level, threads)?
+            let app = city_app_from_level(&loaded, level, threads)?;
+            if !args.quiet
+                && let Some(notes) = app
+                    .world()
+                    .get_resource::<crate::sim::setup::TerrainNotes>()
+            {
+                for note in &notes.0 {
+                    eprintln!("note: {}: {note}", level.display());
+                }
+            }
+            app
         }
         (None, None) => unreachable!("clap requires --level or --load"),
     };

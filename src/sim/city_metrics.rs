@@ -82,6 +82,13 @@ pub struct TerrainFigures {
     pub built_valley_share: f64,
     /// Share of the land within reach on valley floors.
     pub reach_valley_share: f64,
+    /// Share of the built patches within 50 m (5 patches) of water: the
+    /// shore the town follows.
+    #[serde(default)]
+    pub built_near_water_share: f64,
+    /// Share of the land within reach within 50 m of water.
+    #[serde(default)]
+    pub reach_near_water_share: f64,
 }
 
 /// The outcome of each value term, as the README's ablation table and
@@ -423,6 +430,14 @@ impl CityMetrics {
                 "terrain.reach_valley_share",
                 self.terrain.reach_valley_share,
             ),
+            (
+                "terrain.built_near_water_share",
+                self.terrain.built_near_water_share,
+            ),
+            (
+                "terrain.reach_near_water_share",
+                self.terrain.reach_near_water_share,
+            ),
         ]
     }
 
@@ -502,12 +517,14 @@ pub fn terrain_figures(grid: &PatchGrid, seeds: &[bevy::math::IVec2]) -> Terrain
         crate::sim::primaries::route::VALLEY_RADIUS,
     );
     let valley = |i: usize| grid.elevation[i] < mean[i];
-    let (mut rn, mut rs, mut rv) = (0u64, 0f64, 0u64);
+    let near_water = |i: usize| grid.water_distance[i] <= 5;
+    let (mut rn, mut rs, mut rv, mut rw) = (0u64, 0f64, 0u64, 0u64);
     for (i, &s) in slope.iter().enumerate() {
         if !grid.water[i] && to_seed(i) <= reach {
             rn += 1;
             rs += s as f64;
             rv += valley(i) as u64;
+            rw += near_water(i) as u64;
         }
     }
     let bn = built.len() as f64;
@@ -521,6 +538,8 @@ pub fn terrain_figures(grid: &PatchGrid, seeds: &[bevy::math::IVec2]) -> Terrain
         slope_ratio: (rs > 1e-6).then(|| bs / rs),
         built_valley_share: bv,
         reach_valley_share: rv as f64 / rn.max(1) as f64,
+        built_near_water_share: built.iter().filter(|&&i| near_water(i)).count() as f64 / bn,
+        reach_near_water_share: rw as f64 / rn.max(1) as f64,
     }
 }
 

@@ -226,6 +226,10 @@ pub struct HeightmapTerrain {
     /// height. Default: none.
     #[serde(default)]
     pub lakes: Option<Lakes>,
+    /// Draw the rivers the elevation data's drainage makes, at their own
+    /// heights. Default: none.
+    #[serde(default)]
+    pub rivers: Option<Rivers>,
     /// The image's samples, once read (not part of the level file).
     #[serde(skip)]
     pub samples: Option<HeightSamples>,
@@ -249,6 +253,7 @@ impl HeightmapTerrain {
             sea_level: None,
             water_mask: None,
             lakes: None,
+            rivers: None,
             samples: None,
             mask: None,
         }
@@ -324,6 +329,26 @@ impl Default for Lakes {
         Self {
             min_depth: 1.0,
             min_patches: 20,
+        }
+    }
+}
+
+/// Which patches of the elevation data's drainage become rivers.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Rivers {
+    /// A patch is river where at least this many km² drain through it.
+    /// Default 2.
+    pub min_catchment_km2: f32,
+    /// Depth of a river's bed below the ground, metres. Default 1.5.
+    pub depth: f32,
+}
+
+impl Default for Rivers {
+    fn default() -> Self {
+        Self {
+            min_catchment_km2: 2.0,
+            depth: 1.5,
         }
     }
 }
@@ -639,6 +664,20 @@ fn check_heightmap(hm: &HeightmapTerrain) -> Result<(), String> {
         return Err(format!(
             "terrain.crop = ({x0}, {y0}, {x1}, {y1}) is empty (expected x0 < x1 and y0 < y1)"
         ));
+    }
+    if let Some(r) = &hm.rivers {
+        if !r.min_catchment_km2.is_finite() || !(0.01..=100_000.0).contains(&r.min_catchment_km2) {
+            return Err(format!(
+                "terrain.rivers.min_catchment_km2 = {} is out of range (expected 0.01 to 100000)",
+                r.min_catchment_km2
+            ));
+        }
+        if !r.depth.is_finite() || !(0.0..=100.0).contains(&r.depth) {
+            return Err(format!(
+                "terrain.rivers.depth = {} is out of range (expected 0 to 100 metres)",
+                r.depth
+            ));
+        }
     }
     if let Some(l) = &hm.lakes {
         if !l.min_depth.is_finite() || !(0.01..=1000.0).contains(&l.min_depth) {

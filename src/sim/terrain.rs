@@ -11,7 +11,7 @@ use noise::{Fbm, MultiFractal, NoiseFn, Perlin};
 use crate::sim::grid::MAX_GRID_SIDE;
 use crate::sim::grid::PatchGrid;
 use crate::sim::level::{
-    Edge, GeneratedTerrain, HeightSamples, HeightmapTerrain, Lakes, River, TerrainSource,
+    Edge, GeneratedTerrain, HeightSamples, HeightmapTerrain, Lakes, River, Rivers, TerrainSource,
 };
 use crate::sim::units::METRES_PER_PATCH;
 
@@ -387,6 +387,9 @@ fn heightmap(hm: &HeightmapTerrain, width: u32, height: u32) -> Result<Heightfie
     if let Some(lakes) = &hm.lakes {
         fill_lakes(&mut field, width, height, lakes);
     }
+    if let Some(rivers) = &hm.rivers {
+        draw_rivers(&mut field, width, height, rivers);
+    }
     Ok(field)
 }
 
@@ -402,6 +405,56 @@ fn b_spline(t: f32) -> [f32; 4] {
     ]
 }
 
+/// Draws the rivers the elevation data's drainage makes: each patch drains
+/// to the patch the priority flood reached it from (so water crosses flats
+/// and filled basins towards their outlet), a patch whose catchment (the
+/// patches draining through it, 100 m² each) reaches `min_catchment_km2` is
+/// river, at its own height (its spill level), its bed `depth` below the
+/// ground.
+fn draw_rivers(field: &mut Heightfield, width: u32, height: u32, rivers: &Rivers) {
+    let f = flood(field, width, height);
+    let n = field.elevation.len();
+    let mut catchment = vec![1u32; n];
+    for &i in f.order.iter().rev() {
+        let p = f.parent[i as usize];
+        if p != u32::MAX {
+            catchment[p as usize] = catchment[p as usize].saturating_add(catchment[i as usize]);
+        }
+    }
+    let patch_m2 = (METRES_PER_PATCH * METRES_PER_PATCH) as f64;
+    let threshold = (rivers.min_catchment_km2 as f64 * 1e6 / patch_m2).ceil() as u32;
+    let mut surface = if field.water_surface.is_empty() {
+        vec![field.sea_level; n]
+    } else {
+        field.water_surface.clone()
+    };
+    let mut drawn = 0u32;
+    let largest = catchment
+        .iter()
+        .zip(&field.water)
+        .filter(|(_, w)| !**w)
+        .map(|(c, _)| *c)
+        .max()
+        .unwrap_or(0);
+    for i in 0..n {
+        if field.water[i] || catchment[i] < threshold {
+            continue;
+        }
+        field.water[i] = true;
+        surface[i] = f.level[i];
+        field.elevation[i] = field.elevation[i].min(f.level[i]) - rivers.depth;
+        drawn += 1;
+    }
+    if drawn > 0 {
+        field.water_surface = surface;
+    }
+    field.notes.push(format!(
+        "rivers: {drawn} patches drain at least {} km² (the largest catchment on land: {:.1} km²)",
+        rivers.min_catchment_km2,
+        largest as f64 * patch_m2 / 1e6
+    ));
+}
+
 /// Default sea level of a plain image, as a fraction of its relief.
 pub const DEFAULT_WATER_LEVEL: f32 = 0.3;
 /// Default metres of white in a plain image.
@@ -411,13 +464,25 @@ pub const DEFAULT_RELIEF: f32 = 60.0;
 /// from the map's edge and the sea, Barnes et al. 2014): a dry patch whose
 /// basin's spill height stands `min_depth` above it is lake, in connected
 /// lakes of at least `min_patches`.
-fn fill_lakes(field: &mut Heightfield, width: u32, height: u32, lakes: &Lakes) {
+/// A priority flood of the terrain (Barnes et al. 2014) from the map's
+/// edge and its water: each patch's spill level (the lowest height water
+/// standing there would drain at), the patch it drains to, and the order
+/// the flood reached them (outlets first).
+struct Flood {
+    level: Vec<f32>,
+    parent: Vec<u32>,
+    order: Vec<u32>,
+}
+
+fn flood(field: &Heightfield, width: u32, height: u32) -> Flood {
     use std::cmp::Reverse;
     use std::collections::BinaryHeap;
     let (w, h) = (width as usize, height as usize);
     let n = w * h;
     let e = &field.elevation;
     let mut level = vec![f32::NAN; n];
+    let mut parent = vec![u32::MAX; n];
+    let mut order = Vec::with_capacity(n);
     let mut heap = BinaryHeap::new();
     // Ordered by height then index: one order on every machine.
     let key = |v: f32| {
@@ -440,6 +505,7 @@ fn fill_lakes(field: &mut Heightfield, width: u32, height: u32, lakes: &Lakes) {
         }
     }
     while let Some(Reverse((_, i))) = heap.pop() {
+        order.push(i as u32);
         let (x, y) = ((i % w) as i64, (i / w) as i64);
         for (dx, dy) in [(1i64, 0i64), (0, 1), (-1, 0), (0, -1)] {
             let (nx, ny) = (x + dx, y + dy);
@@ -449,10 +515,23 @@ fn fill_lakes(field: &mut Heightfield, width: u32, height: u32, lakes: &Lakes) {
             let j = ny as usize * w + nx as usize;
             if level[j].is_nan() {
                 level[j] = e[j].max(level[i]);
+                parent[j] = i as u32;
                 heap.push(Reverse((key(level[j]), j)));
             }
         }
     }
+    Flood {
+        level,
+        parent,
+        order,
+    }
+}
+
+fn fill_lakes(field: &mut Heightfield, width: u32, height: u32, lakes: &Lakes) {
+    let (w, h) = (width as usize, height as usize);
+    let n = w * h;
+    let level = flood(field, width, height).level;
+    let e = &field.elevation;
     let candidate: Vec<bool> = (0..n)
         .map(|i| !field.water[i] && level[i] - e[i] >= lakes.min_depth)
         .collect();

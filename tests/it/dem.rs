@@ -645,3 +645,70 @@ fn metres_sea_levels_and_labels_read_as_the_level_says() {
         level.notes
     );
 }
+
+#[test]
+fn rivers_run_down_the_valley_floor_at_their_own_height() {
+    let dir = temp_dir("rivers");
+    // A valley along x: its floor on the middle row, falling 1 % eastward
+    // from 100 m, its sides rising 10 % (20 m pixels).
+    geotiff(
+        &dir.join("valley.tif"),
+        (64, 64),
+        (20.0, 20.0),
+        (0.0, 0.0),
+        false,
+        None,
+        |x, y| 100.0 - 0.2 * x as f32 + 2.0 * (y as f32 - 31.5).abs(),
+    );
+    let level = load(
+        &dir,
+        "path: \"valley.tif\", rivers: (min_catchment_km2: 0.3)",
+        "city_seeds: [(30, 20)]",
+    )
+    .unwrap();
+    assert_eq!(level.size, (128, 128));
+    let (grid, layout) = found(&level);
+    assert_eq!(layout.water_level, 0.0);
+    let river: Vec<usize> = (0..grid.len()).filter(|&i| grid.water[i]).collect();
+    assert!(river.len() > 60, "{} river patches", river.len());
+    // Every river patch lies on the valley floor, at its own height above the sea.
+    for &i in &river {
+        let p = grid.position(i);
+        assert!(
+            (p.y - 63).abs() <= 1 || (p.y - 64).abs() <= 1,
+            "river at {p}"
+        );
+        let s = grid.surface(i, layout.water_level);
+        assert!(
+            s > 80.0 && (s - grid.elevation[i] - 1.5).abs() < 0.01,
+            "{s}"
+        );
+    }
+    // It runs downhill to the east.
+    let at = |x: i32| {
+        river
+            .iter()
+            .filter(|&&i| grid.position(i).x == x)
+            .map(|&i| grid.surface(i, 0.0))
+            .fold(f32::MIN, f32::max)
+    };
+    // 500 m at 1 %: 5 m lower.
+    assert!(
+        (at(60) - at(110) - 5.0).abs() < 0.5,
+        "{} then {}",
+        at(60),
+        at(110)
+    );
+    // The 3D water draws it at its own height.
+    let mesh = sprawl::scene::geometry::lake_mesh(
+        &grid,
+        bevy::math::IVec2::ZERO,
+        bevy::math::IVec2::new(128, 128),
+        0.0,
+    );
+    assert!(
+        mesh.positions
+            .iter()
+            .all(|p| p[1] > sprawl::scene::geometry::world_height(80.0))
+    );
+}

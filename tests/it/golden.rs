@@ -17,7 +17,7 @@ const GOLDEN: [(&str, u64); 7] = [
     ("levels/diagonal.ron", 0xcea743635d1a68a9),
     ("levels/grid.ron", 0xc34315b07a448dd0),
     ("levels/heightmap.ron", 0x62218a7bc727b7c1),
-    ("levels/jacksboro.ron", 0x7621482a175ce792),
+    ("levels/jacksboro.ron", 0x70d670291e4b8668),
     ("levels/lax.ron", 0x7835ba3db3628f81),
     ("levels/mixed.ron", 0x6c40d8b15fcb2dfe),
 ];
