@@ -712,3 +712,53 @@ fn rivers_run_down_the_valley_floor_at_their_own_height() {
             .all(|p| p[1] > sprawl::scene::geometry::world_height(80.0))
     );
 }
+
+#[test]
+fn a_bridge_over_a_lake_above_the_sea_clears_the_lake() {
+    let dir = temp_dir("bridge");
+    // Land at 50.5 m around a masked lake whose surface is 50 m; the sea
+    // stands at 0 m far below. A primary across the lake rides a deck the
+    // bridge clearance above the lake, not above the sea.
+    let dem = |x: u32, y: u32| -> f64 {
+        if (20..40).contains(&x) && (10..54).contains(&y) {
+            50.0
+        } else {
+            50.5
+        }
+    };
+    png_rgb(&dir.join("dem.png"), 64, 64, |x, y| terrain_rgb(dem(x, y)));
+    let mask = image::GrayImage::from_fn(64, 64, |x, y| {
+        image::Luma([if dem(x, y) == 50.0 { 255 } else { 0 }])
+    });
+    mask.save(dir.join("mask.png")).unwrap();
+    let level = load(
+        &dir,
+        "path: \"dem.png\", encoding: TerrainRgb, metres_per_pixel: 10.0, water_mask: \"mask.png\"",
+        "city_seeds: [(5, 5)]",
+    )
+    .unwrap();
+    let (grid, layout) = found(&level);
+    let road = sprawl::sim::primaries::PrimaryRoad {
+        points: vec![
+            bevy::math::Vec2::new(150.0, 320.0),
+            bevy::math::Vec2::new(450.0, 320.0),
+        ],
+        route: 0,
+        source: sprawl::sim::primaries::PrimarySource::Level,
+        routed: false,
+        tick: 0,
+        steep_stations: 0,
+        removed: false,
+    };
+    let profile = road.profile(&grid, layout.water_level, 8.0);
+    let deck = profile
+        .iter()
+        .filter(|p| p.wet)
+        .map(|p| p.height)
+        .fold(f32::MIN, f32::max);
+    assert!(profile.iter().any(|p| p.wet));
+    assert!(
+        (deck - 54.0).abs() < 0.01,
+        "deck at {deck} m over a 50 m lake"
+    );
+}
