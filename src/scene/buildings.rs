@@ -219,9 +219,15 @@ fn banded_walls(
     floor: f32,
     storeys: u16,
 ) {
-    // Heights where the colour changes, bottom to top.
-    let mut cuts = Vec::with_capacity(2 * MAX_BANDS + 2);
-    cuts.push(lo.y);
+    // Heights where the colour changes, bottom to top (on the stack: this
+    // runs for every wall of every building a chunk holds).
+    let mut cuts = [0.0f32; 2 * MAX_BANDS + 2];
+    let mut len = 0;
+    let mut push = |v: f32| {
+        cuts[len] = v;
+        len += 1;
+    };
+    push(lo.y);
     // Tall walls band every few storeys, so no wall carries more than
     // MAX_BANDS bands (a chunk's mesh stays quick to rebuild).
     let step = (storeys as usize).div_ceil(MAX_BANDS).max(1);
@@ -229,12 +235,12 @@ fn banded_walls(
         let b = floor + STOREY * (k as f32 + 1.0) + 0.14;
         let t = b + WINDOW_BAND;
         if b > lo.y + 0.02 && t < hi.y - 0.02 {
-            cuts.push(b);
-            cuts.push(t);
+            push(b);
+            push(t);
         }
     }
-    cuts.push(hi.y);
-    for (n, pair) in cuts.windows(2).enumerate() {
+    push(hi.y);
+    for (n, pair) in cuts[..len].windows(2).enumerate() {
         let colour = if n % 2 == 1 { glass } else { wall };
         side_band(mesh, lo, hi, pair[0], pair[1], colour);
     }
