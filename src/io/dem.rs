@@ -12,6 +12,7 @@
 use std::io::Cursor;
 use std::path::Path;
 
+use crate::sim::grid::raster_neighbours;
 use crate::sim::level::{HeightEncoding, HeightSamples, MaskSamples};
 
 /// Lowest and highest elevations on Earth a file may hold, metres (the
@@ -267,31 +268,20 @@ fn geotiff(bytes: &[u8]) -> Result<HeightSamples, String> {
             ));
         }
     }
-    let scale = dec
-        .find_tag(Tag::ModelPixelScaleTag)
-        .map_err(bad)?
-        .map(|v| v.into_f64_vec())
-        .transpose()
-        .map_err(bad)?;
-    let tie = dec
-        .find_tag(Tag::ModelTiepointTag)
-        .map_err(bad)?
-        .map(|v| v.into_f64_vec())
-        .transpose()
-        .map_err(bad)?;
-    let keys = dec
-        .find_tag(Tag::GeoKeyDirectoryTag)
-        .map_err(bad)?
-        .map(|v| v.into_u16_vec())
-        .transpose()
+    // An optional tag, converted as `convert` says.
+    fn tag<T>(
+        dec: &mut Decoder<Cursor<&[u8]>>,
+        tag: Tag,
+        convert: impl FnOnce(tiff::decoder::ifd::Value) -> tiff::TiffResult<T>,
+    ) -> tiff::TiffResult<Option<T>> {
+        dec.find_tag(tag)?.map(convert).transpose()
+    }
+    let scale = tag(&mut dec, Tag::ModelPixelScaleTag, |v| v.into_f64_vec()).map_err(bad)?;
+    let tie = tag(&mut dec, Tag::ModelTiepointTag, |v| v.into_f64_vec()).map_err(bad)?;
+    let keys = tag(&mut dec, Tag::GeoKeyDirectoryTag, |v| v.into_u16_vec())
         .map_err(bad)?
         .unwrap_or_default();
-    let nodata = dec
-        .find_tag(Tag::GdalNodata)
-        .map_err(bad)?
-        .map(|v| v.into_string())
-        .transpose()
-        .map_err(bad)?;
+    let nodata = tag(&mut dec, Tag::GdalNodata, |v| v.into_string()).map_err(bad)?;
     let key = |id: u16| {
         keys.get(4..)
             .unwrap_or_default()
@@ -432,13 +422,13 @@ pub fn fill_voids(samples: &mut HeightSamples, void: &[bool], what: &str) -> Res
     let (w, h) = (samples.width as usize, samples.height as usize);
     let mut known: Vec<bool> = void.iter().map(|v| !v).collect();
     let mut ring: Vec<usize> = (0..w * h)
-        .filter(|&i| !known[i] && neighbours(i, w, h).any(|j| known[j]))
+        .filter(|&i| !known[i] && raster_neighbours(i, w, h).any(|j| known[j]))
         .collect();
     while !ring.is_empty() {
         let values: Vec<f32> = ring
             .iter()
             .map(|&i| {
-                let (sum, count) = neighbours(i, w, h)
+                let (sum, count) = raster_neighbours(i, w, h)
                     .filter(|&j| known[j])
                     .fold((0.0f64, 0u32), |(s, c), j| {
                         (s + samples.values[j] as f64, c + 1)
@@ -452,7 +442,7 @@ pub fn fill_voids(samples: &mut HeightSamples, void: &[bool], what: &str) -> Res
         }
         let mut next: Vec<usize> = ring
             .iter()
-            .flat_map(|&i| neighbours(i, w, h))
+            .flat_map(|&i| raster_neighbours(i, w, h))
             .filter(|&j| !known[j])
             .collect();
         next.sort_unstable();
@@ -464,16 +454,4 @@ pub fn fill_voids(samples: &mut HeightSamples, void: &[bool], what: &str) -> Res
         100.0 * n as f64 / void.len() as f64
     ));
     Ok(())
-}
-
-fn neighbours(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
-    let (x, y) = (i % w, i / w);
-    [
-        (x + 1 < w).then(|| i + 1),
-        (y + 1 < h).then(|| i + w),
-        (x > 0).then(|| i - 1),
-        (y > 0).then(|| i - w),
-    ]
-    .into_iter()
-    .flatten()
 }

@@ -242,34 +242,8 @@ fn banded_walls(
     push(hi.y);
     for (n, pair) in cuts[..len].windows(2).enumerate() {
         let colour = if n % 2 == 1 { glass } else { wall };
-        side_band(mesh, lo, hi, pair[0], pair[1], colour);
+        mesh.walls(lo, hi, pair[0], pair[1], colour);
     }
-}
-
-/// The four walls of the box `lo`..`hi` between heights `y0` and `y1`.
-fn side_band(mesh: &mut MeshData, lo: Vec3, hi: Vec3, y0: f32, y1: f32, colour: [f32; 4]) {
-    let (x0, z0, x1, z1) = (lo.x, lo.z, hi.x, hi.z);
-    let v = Vec3::new;
-    mesh.quad(
-        [v(x0, y0, z1), v(x1, y0, z1), v(x1, y1, z1), v(x0, y1, z1)],
-        Vec3::Z,
-        colour,
-    );
-    mesh.quad(
-        [v(x1, y0, z0), v(x0, y0, z0), v(x0, y1, z0), v(x1, y1, z0)],
-        -Vec3::Z,
-        colour,
-    );
-    mesh.quad(
-        [v(x1, y0, z1), v(x1, y0, z0), v(x1, y1, z0), v(x1, y1, z1)],
-        Vec3::X,
-        colour,
-    );
-    mesh.quad(
-        [v(x0, y0, z0), v(x0, y0, z1), v(x0, y1, z1), v(x0, y1, z0)],
-        -Vec3::X,
-        colour,
-    );
 }
 
 /// A pitched roof over the box `lo`..`hi`, its ridge along the longer

@@ -119,14 +119,20 @@ impl MeshData {
 
     /// An axis-aligned box without a bottom face.
     pub(crate) fn block(&mut self, min: Vec3, max: Vec3, color: [f32; 4], roof: [f32; 4]) {
-        let (x0, y0, z0) = (min.x, min.y, min.z);
-        let (x1, y1, z1) = (max.x, max.y, max.z);
+        let (x0, y1, z0, x1, z1) = (min.x, max.y, min.z, max.x, max.z);
         let v = Vec3::new;
         self.quad(
             [v(x0, y1, z0), v(x1, y1, z0), v(x1, y1, z1), v(x0, y1, z1)],
             Vec3::Y,
             roof,
         );
+        self.walls(min, max, min.y, max.y, color);
+    }
+
+    /// The four walls of the box `lo`..`hi` between heights `y0` and `y1`.
+    pub(crate) fn walls(&mut self, lo: Vec3, hi: Vec3, y0: f32, y1: f32, color: [f32; 4]) {
+        let (x0, z0, x1, z1) = (lo.x, lo.z, hi.x, hi.z);
+        let v = Vec3::new;
         self.quad(
             [v(x0, y0, z1), v(x1, y0, z1), v(x1, y1, z1), v(x0, y1, z1)],
             Vec3::Z,

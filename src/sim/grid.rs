@@ -655,6 +655,21 @@ pub fn water_distance(grid: &PatchGrid) -> Vec<u16> {
     dist
 }
 
+/// The flat indices of the 4-neighbours of index `i` on a row-major
+/// `w` x `h` raster that lie on it, in [`ORTHOGONAL`]'s order (+x, +y,
+/// -x, -y): for rasters that are not yet a grid (images, heightfields).
+pub fn raster_neighbours(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
+    let (x, y) = (i % w, i / w);
+    [
+        (x + 1 < w).then(|| i + 1),
+        (y + 1 < h).then(|| i + w),
+        (x > 0).then(|| i - 1),
+        (y > 0).then(|| i - w),
+    ]
+    .into_iter()
+    .flatten()
+}
+
 /// The four orthogonal neighbour offsets, in a fixed order.
 pub const ORTHOGONAL: [IVec2; 4] = [
     IVec2::new(1, 0),

@@ -8,8 +8,8 @@
 use bevy::math::IVec2;
 use noise::{Fbm, MultiFractal, NoiseFn, Perlin};
 
-use crate::sim::grid::MAX_GRID_SIDE;
 use crate::sim::grid::PatchGrid;
+use crate::sim::grid::{MAX_GRID_SIDE, raster_neighbours};
 use crate::sim::level::{
     Edge, GeneratedTerrain, HeightSamples, HeightmapTerrain, Lakes, River, Rivers, TerrainSource,
 };
@@ -506,13 +506,7 @@ fn flood(field: &Heightfield, width: u32, height: u32) -> Flood {
     }
     while let Some(Reverse((_, i))) = heap.pop() {
         order.push(i as u32);
-        let (x, y) = ((i % w) as i64, (i / w) as i64);
-        for (dx, dy) in [(1i64, 0i64), (0, 1), (-1, 0), (0, -1)] {
-            let (nx, ny) = (x + dx, y + dy);
-            if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
-                continue;
-            }
-            let j = ny as usize * w + nx as usize;
+        for j in raster_neighbours(i, w, h) {
             if level[j].is_nan() {
                 level[j] = e[j].max(level[i]);
                 parent[j] = i as u32;
@@ -553,13 +547,7 @@ fn fill_lakes(field: &mut Heightfield, width: u32, height: u32, lakes: &Lakes) {
         while k < part.len() {
             let i = part[k];
             k += 1;
-            let (x, y) = ((i % w) as i64, (i / w) as i64);
-            for (dx, dy) in [(1i64, 0i64), (0, 1), (-1, 0), (0, -1)] {
-                let (nx, ny) = (x + dx, y + dy);
-                if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
-                    continue;
-                }
-                let j = ny as usize * w + nx as usize;
+            for j in raster_neighbours(i, w, h) {
                 if candidate[j] && !seen[j] {
                     seen[j] = true;
                     part.push(j);
