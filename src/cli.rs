@@ -122,6 +122,14 @@ pub enum MapColour {
     Elevation,
     /// Painted zones and honey.
     Zones,
+    /// Every land use in its one colour, flat.
+    LandUses,
+    /// What the land offers industry.
+    IndustryValue,
+    /// Walk to the nearest park.
+    ParkWalk,
+    /// Walk to the nearest school.
+    SchoolWalk,
 }
 
 fn parse_region(text: &str) -> Result<(i32, i32, i32, i32), String> {
@@ -263,6 +271,14 @@ pub enum OverlayArg {
     Elevation,
     /// Painted zones, road-style regions and honey.
     Zones,
+    /// Every land use in its colour.
+    LandUses,
+    /// What the land offers industry.
+    IndustryValue,
+    /// Walk to the nearest park.
+    ParkWalk,
+    /// Walk to the nearest school.
+    SchoolWalk,
 }
 
 /// Viewpoints of `sprawl shot`.
@@ -424,6 +440,10 @@ pub fn shot(args: &ShotArgs) -> Result<(), CliError> {
                 OverlayArg::Density => crate::scene::geometry::Overlay::Density,
                 OverlayArg::Elevation => crate::scene::geometry::Overlay::Elevation,
                 OverlayArg::Zones => crate::scene::geometry::Overlay::Zones,
+                OverlayArg::LandUses => crate::scene::geometry::Overlay::LandUses,
+                OverlayArg::IndustryValue => crate::scene::geometry::Overlay::IndustryValue,
+                OverlayArg::ParkWalk => crate::scene::geometry::Overlay::ParkWalk,
+                OverlayArg::SchoolWalk => crate::scene::geometry::Overlay::SchoolWalk,
             },
             show_buildings: !args.hide_buildings,
             show_street_graph: args.street_graph,
@@ -693,6 +713,10 @@ fn write_export_map(
         MapColour::Density => Overlay::Density,
         MapColour::Elevation => Overlay::Elevation,
         MapColour::Zones => Overlay::Zones,
+        MapColour::LandUses => Overlay::LandUses,
+        MapColour::IndustryValue => Overlay::IndustryValue,
+        MapColour::ParkWalk => Overlay::ParkWalk,
+        MapColour::SchoolWalk => Overlay::SchoolWalk,
     };
     let ctx = crate::sim::value::ValueContext::new(grid, params, layout);
     let img = crate::io::map::render_scaled(grid, scale, |i| {

@@ -113,11 +113,7 @@ fn wound(mut ring: Vec<[f64; 2]>, ccw: bool) -> Vec<[f64; 2]> {
 
 /// The name of a land use in the export.
 fn use_name(kind: LandUse) -> &'static str {
-    match kind {
-        LandUse::Residential => "residential",
-        LandUse::Commercial => "commercial",
-        LandUse::Empty => "empty",
-    }
+    kind.name()
 }
 
 /// Width (m) a road class is exported with: the raster's, one patch for a

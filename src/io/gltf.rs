@@ -15,8 +15,9 @@
 //! One scene; a node `terrain` and a node `water` (the sea surface over the
 //! whole map, as in the view); per 32x32-patch chunk, one node per kind
 //! that the chunk holds, named `chunk_X_Y_roads_tertiary`,
-//! `chunk_X_Y_roads_primary`, `chunk_X_Y_buildings_residential` and
-//! `chunk_X_Y_buildings_commercial`. One material per kind (terrain, water,
+//! `chunk_X_Y_roads_primary` and `chunk_X_Y_buildings_USE` for each land use
+//! (`residential`, `commercial`, `industrial`, `park`, `civic`,
+//! `cemetery`: parks and cemeteries are ground). One material per kind (terrain, water,
 //! each road class, each land use), shared by every node of that kind;
 //! colours come from the one palette, as vertex colours over a white base
 //! (density shades the buildings). Meshes have positions, normals, vertex
@@ -46,13 +47,17 @@ use crate::scene::geometry::{
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
 
 /// The materials, in their index order.
-const MATERIALS: [(&str, [f32; 4], f32); 6] = [
+const MATERIALS: [(&str, [f32; 4], f32); 10] = [
     ("terrain", [1.0, 1.0, 1.0, 1.0], 0.95),
     ("water", [0.13, 0.27, 0.55, 1.0], 0.1),
     ("road_tertiary", [1.0, 1.0, 1.0, 1.0], 0.9),
     ("road_primary", [1.0, 1.0, 1.0, 1.0], 0.9),
     ("building_residential", [1.0, 1.0, 1.0, 1.0], 0.8),
     ("building_commercial", [1.0, 1.0, 1.0, 1.0], 0.6),
+    ("building_industrial", [1.0, 1.0, 1.0, 1.0], 0.7),
+    ("ground_park", [1.0, 1.0, 1.0, 1.0], 0.95),
+    ("building_civic", [1.0, 1.0, 1.0, 1.0], 0.7),
+    ("ground_cemetery", [1.0, 1.0, 1.0, 1.0], 0.95),
 ];
 
 /// Counts of what a `.glb` holds, for reports and tests.
@@ -247,15 +252,15 @@ impl Builder {
                 "enums": {
                     "landUse": {
                         "valueType": "UINT8",
-                        "values": [
-                            { "name": "residential", "value": LandUse::Residential as u8 },
-                            { "name": "commercial", "value": LandUse::Commercial as u8 }
-                        ]
+                        "values": LandUse::ALL[1..]
+                            .iter()
+                            .map(|k| json!({ "name": k.name(), "value": *k as u8 }))
+                            .collect::<Vec<_>>()
                     }
                 },
                 "classes": {
                     "building": {
-                        "description": "A building of the grown city, one plot.",
+                        "description": "A building of the grown city, one plot (parks and cemeteries: a plot of open ground, no storeys).",
                         "properties": {
                             "land_use": { "type": "ENUM", "enumType": "landUse", "required": true },
                             "storeys": { "type": "SCALAR", "componentType": "UINT16", "required": true },
@@ -392,10 +397,17 @@ fn building_of(grid: &PatchGrid, plot_id: u32) -> Building {
         density = density.max(grid.density[i]);
         built = built.max(grid.tick_built[i]);
     }
+    if plot.land_use.is_open() {
+        density = 0;
+    }
     Building {
         land_use: plot.land_use as u8,
         storeys: density,
-        height_m: building_height(density) / VERTICAL_EXAGGERATION * METRES_PER_PATCH,
+        height_m: if density == 0 {
+            0.0
+        } else {
+            building_height(density) / VERTICAL_EXAGGERATION * METRES_PER_PATCH
+        },
         density,
         built_tick: built,
     }
@@ -525,7 +537,7 @@ pub fn rect_glb(
                 3,
                 None,
             );
-            for (k, kind) in ["residential", "commercial"].iter().enumerate() {
+            for (k, kind) in LandUse::ALL[1..].iter().map(|u| u.name()).enumerate() {
                 b.add(
                     &format!("chunk_{cx}_{cy}_buildings_{kind}"),
                     &parts.buildings[k],

@@ -29,8 +29,9 @@ use crate::sim::agents::{
     AgentCounts, AgentId, AgentKind, AgentRegistry, AgentRng, Connector, Developer, Extender,
     MAX_AGENT_ID, Position, kind_of,
 };
-use crate::sim::grid::{LandUse, MAX_GRID_SIDE, PatchGrid, Plot, RoadClass, Zone};
+use crate::sim::grid::{LAND_USES, LandUse, MAX_GRID_SIDE, PatchGrid, Plot, RoadClass, Zone};
 use crate::sim::params::{MAX_DENSITY_CAP, SimParams, check_coordinate};
+use crate::sim::planners::{Planner, PlannerKind};
 use crate::sim::primaries::{PrimaryBuilder, PrimaryNetwork};
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::{CityEpoch, CityLayout};
@@ -117,6 +118,9 @@ pub struct AgentSave {
     /// A primary builder's route in progress.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub job: Option<crate::sim::primaries::PrimaryJob>,
+    /// A planner's memory (what it lays out, the homes it waits on).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planner: Option<Planner>,
 }
 
 /// A whole world as stored in a file.
@@ -156,6 +160,10 @@ pub struct WorldSave {
     /// model version 6).
     #[serde(default)]
     pub primaries: PrimaryNetwork,
+    /// Plot id of the town hall (0: none; none in files from before model
+    /// version 9).
+    #[serde(default)]
+    pub town_hall: u32,
     /// What loading found worth saying (an old version, recomputed layers); not stored.
     #[serde(skip)]
     pub notes: Vec<String>,
@@ -315,10 +323,11 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
             Option<&Extender>,
             Option<&Connector>,
             Option<&PrimaryBuilder>,
+            Option<&Planner>,
         )>()
         .ok_or(SaveError::NoCity)?;
-    for (id, pos, rng, dev, ext, con, builder) in world_agents.iter(world) {
-        let kind = kind_of(dev, ext, builder);
+    for (id, pos, rng, dev, ext, con, builder, planner) in world_agents.iter(world) {
+        let kind = kind_of(dev, ext, builder, planner);
         agents.push(AgentSave {
             id: id.0,
             kind,
@@ -326,6 +335,7 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
             rng: rng.0.clone(),
             idle_ticks: dev.map_or(con.map_or(0, |c| c.misses), |d| d.idle_ticks),
             job: builder.and_then(|b| b.job.clone()),
+            planner: planner.cloned(),
         });
     }
     agents.sort_by_key(|a| a.id);
@@ -369,6 +379,7 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
             .get_resource::<PrimaryNetwork>()
             .cloned()
             .unwrap_or_default(),
+        town_hall: grid.town_hall,
         notes: Vec::new(),
     })
 }
@@ -714,8 +725,8 @@ fn check_grid(grid: &PatchGrid) -> Result<(), String> {
 /// The running totals must count what the layers hold (the agents keep
 /// them up to date incrementally, so a mismatch means a damaged file).
 fn check_totals(grid: &PatchGrid, stats: &CityStats) -> Result<(), String> {
-    let mut patches = [0u32; 3];
-    let mut population = [0u64; 3];
+    let mut patches = [0u32; LAND_USES];
+    let mut population = [0u64; LAND_USES];
     let mut elevation = 0f64;
     for i in 0..grid.len() {
         let k = grid.land_use[i] as usize;
@@ -725,7 +736,7 @@ fn check_totals(grid: &PatchGrid, stats: &CityStats) -> Result<(), String> {
             elevation += grid.elevation[i] as f64;
         }
     }
-    let mut buildings = [0u32; 3];
+    let mut buildings = [0u32; LAND_USES];
     for plot in &grid.plots {
         if plot.land_use != LandUse::Empty {
             buildings[plot.land_use as usize] += 1;
@@ -779,7 +790,7 @@ fn check_save(save: &WorldSave) -> Result<(), String> {
             save.registry.next_id
         ));
     }
-    let mut per_kind = [0u32; 5];
+    let mut per_kind = [0u32; crate::sim::agents::AGENT_KINDS];
     let mut ids: Vec<u64> = Vec::with_capacity(save.agents.len());
     let limit: u32 = AgentKind::ALL.iter().map(|k| kind_limit(*k)).sum();
     if save.agents.len() > limit as usize {
@@ -948,7 +959,23 @@ pub fn load_into(
             path: path.to_path_buf(),
             message,
         })?;
+    if save.town_hall != 0
+        && grid
+            .plots
+            .get(save.town_hall as usize - 1)
+            .is_none_or(|p| p.land_use != LandUse::Civic)
+    {
+        return Err(SaveError::Corrupt {
+            path: path.to_path_buf(),
+            message: format!(
+                "town_hall {} is not a civic plot (0, or the id of one)",
+                save.town_hall
+            ),
+        });
+    }
+    grid.town_hall = save.town_hall;
     crate::sim::access::refresh(&mut grid, &save.params, &save.layout);
+    crate::sim::services::refresh(&mut grid, &save.params);
     let mut notes = std::mem::take(&mut save.notes)
         .into_iter()
         .chain(notes)
@@ -977,7 +1004,9 @@ pub fn load_into(
     // their population, at the world's rates.
     for row in &mut save.history.rows {
         if row.residents == 0 && row.jobs == 0 {
-            let population = [0, row.residential_population, row.commercial_population];
+            let mut population = [0; LAND_USES];
+            population[LandUse::Residential as usize] = row.residential_population;
+            population[LandUse::Commercial as usize] = row.commercial_population;
             (row.residents, row.jobs) =
                 crate::sim::stats::residents_and_jobs(&population, &save.params);
         }
@@ -1007,16 +1036,19 @@ pub fn load_into(
             AgentKind::Primary => {
                 e.insert(PrimaryBuilder { job: a.job });
             }
-            AgentKind::Residential | AgentKind::Commercial => {
-                let kind = if a.kind == AgentKind::Commercial {
-                    LandUse::Commercial
-                } else {
-                    LandUse::Residential
-                };
+            AgentKind::Residential | AgentKind::Commercial | AgentKind::Industrial => {
                 e.insert(Developer {
-                    kind,
+                    kind: a.kind.developer_use().unwrap_or(LandUse::Residential),
                     idle_ticks: a.idle_ticks,
                 });
+            }
+            AgentKind::ParkPlanner | AgentKind::CivicPlanner | AgentKind::CemeteryPlanner => {
+                let kind = a.kind.planner().unwrap_or(PlannerKind::Park);
+                e.insert(
+                    a.planner
+                        .filter(|p| p.kind == kind)
+                        .unwrap_or_else(|| Planner::new(kind)),
+                );
             }
         }
     }

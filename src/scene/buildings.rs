@@ -5,6 +5,11 @@
 //! building looks the same every time it is drawn. Plain vertex data,
 //! like the rest of [`crate::scene`].
 //!
+//! Industry stands as sheds with sawtooth or low-pitched roofs; the town
+//! hall as a block with a clock tower, schools as a low building beside
+//! its yard; parks and cemeteries as ground laid over the terrain, a
+//! cemetery's with rows of stones.
+//!
 //! Far away the view draws [`Detail::Far`]: the plain block of each
 //! building (no roof, no windows), a fraction of the triangles.
 
@@ -55,11 +60,24 @@ pub enum Form {
     Shop,
     /// A tower on a podium that covers the footprint.
     Tower,
+    /// Works: a wide low shed with a sawtooth or low-pitched roof.
+    Shed,
+    /// A civic building (a school): a low block beside its yard.
+    School,
+    /// The town hall: a block with a clock tower.
+    TownHall,
+    /// Open ground (parks, cemeteries): laid over the terrain.
+    Ground,
 }
 
-/// The form of a building of `kind` with `storeys` storeys.
+/// The form of a building of `kind` with `storeys` storeys (civic
+/// buildings are schools; the town hall is told apart by its plot, see
+/// [`draw`]).
 pub fn form(kind: LandUse, storeys: u16) -> Form {
     match kind {
+        LandUse::Industrial => Form::Shed,
+        LandUse::Civic => Form::School,
+        LandUse::Park | LandUse::Cemetery => Form::Ground,
         _ if storeys >= TOWER_MIN_STOREYS => Form::Tower,
         LandUse::Residential if storeys <= HOUSE_MAX_STOREYS => Form::House,
         LandUse::Commercial if storeys <= SHOP_MAX_STOREYS => Form::Shop,
@@ -94,6 +112,14 @@ fn shade(c: [f32; 4], f: f32) -> [f32; 4] {
 const PITCHED_ROOFS: [[u8; 3]; 3] = [[156, 78, 56], [78, 84, 96], [120, 92, 70]];
 /// Window glass of homes and of commerce (sRGB).
 const WINDOWS: [[u8; 3]; 2] = [[58, 66, 82], [84, 112, 140]];
+/// Roofs of sheds: corrugated grey, rust-red (sRGB).
+const SHED_ROOFS: [[u8; 3]; 2] = [[150, 154, 156], [140, 86, 66]];
+/// A school's yard (sRGB).
+const YARD: [u8; 3] = [176, 168, 150];
+/// Headstones (sRGB).
+const STONE: [u8; 3] = [196, 196, 188];
+/// Lift of open ground over the terrain, world units.
+const GROUND_LIFT: f32 = 0.05;
 
 /// A flat roof: the use's own colour, lightened, so that the city seen
 /// from above still reads by use (the overseer's map, in 3D).
@@ -123,6 +149,10 @@ pub fn draw(
     let kind = grid.land_use[i];
     let storeys = grid.density[i];
     let base = linear(building_colour(kind, storeys, max_density));
+    let mut shape = form(kind, storeys);
+    if shape == Form::School && crate::sim::land_use_metrics::is_town_hall(grid, min) {
+        shape = Form::TownHall;
+    }
     let lo = Vec3::new(
         min.x as f32 + PLOT_INSET,
         low - 0.1,
@@ -150,7 +180,7 @@ pub fn draw(
     if detail == Detail::Far {
         // The same walls and roof colours, so nothing changes hue as a
         // chunk switches detail; the roof reads lighter from afar.
-        let roof = match form(kind, storeys) {
+        let roof = match shape {
             Form::House => shade(
                 linear(PITCHED_ROOFS[(s % 3) as usize]),
                 0.9 + 0.2 * unit(s, 2),
@@ -163,7 +193,68 @@ pub fn draw(
     let flat = flat_roof(base, s);
     // The first storey's floor: storeys stack from here.
     let floor = high + PLINTH - STOREY;
-    match form(kind, storeys) {
+    match shape {
+        Form::Ground => {}
+        Form::Shed => {
+            banded_walls(mesh, lo, hi, wall, glass, floor, 1);
+            let roof = shade(linear(SHED_ROOFS[(s % 2) as usize]), 0.9 + 0.2 * unit(s, 2));
+            if unit(s, 3) < 0.5 && (hi.x - lo.x).max(hi.z - lo.z) > 1.2 {
+                sawtooth_roof(mesh, lo, hi, roof, glass);
+            } else {
+                pitched_roof_with(mesh, lo, hi, roof, false, 0.25);
+            }
+        }
+        Form::School => {
+            // The building on the longer side's first two thirds, the yard
+            // on the rest.
+            let along_x = hi.x - lo.x >= hi.z - lo.z;
+            let (b_hi, yard_lo) = if along_x {
+                let cut = lo.x + (hi.x - lo.x) * 0.62;
+                (
+                    Vec3::new(cut, hi.y, hi.z),
+                    Vec3::new(cut + 0.08, lo.y, lo.z),
+                )
+            } else {
+                let cut = lo.z + (hi.z - lo.z) * 0.62;
+                (
+                    Vec3::new(hi.x, hi.y, cut),
+                    Vec3::new(lo.x, lo.y, cut + 0.08),
+                )
+            };
+            banded_walls(mesh, lo, b_hi, wall, glass, floor, storeys);
+            pitched_roof_with(
+                mesh,
+                lo,
+                b_hi,
+                shade(linear(PITCHED_ROOFS[0]), 0.95),
+                true,
+                0.35,
+            );
+            let yard = Vec3::new(hi.x, high + 0.08, hi.z);
+            mesh.quad(top(yard_lo, yard), Vec3::Y, linear(YARD));
+        }
+        Form::TownHall => {
+            banded_walls(mesh, lo, hi, wall, glass, floor, storeys);
+            mesh.quad(top(lo, hi), Vec3::Y, flat);
+            // A clock tower at the middle of the front.
+            let c = (lo + hi) / 2.0;
+            let w = 0.22 * (hi.x - lo.x).min(hi.z - lo.z);
+            let t_lo = Vec3::new(c.x - w, hi.y, lo.z + 0.05);
+            let t_hi = Vec3::new(
+                c.x + w,
+                hi.y + 2.2 * STOREY * storeys.max(1) as f32,
+                lo.z + 0.05 + 2.0 * w,
+            );
+            mesh.walls(t_lo, t_hi, t_lo.y, t_hi.y, shade(wall, 1.08));
+            pitched_roof_with(
+                mesh,
+                t_lo,
+                t_hi,
+                shade(linear(PITCHED_ROOFS[1]), 0.9),
+                true,
+                1.6,
+            );
+        }
         Form::House => {
             banded_walls(mesh, lo, hi, wall, glass, floor, storeys);
             let roof = shade(
@@ -249,6 +340,18 @@ fn banded_walls(
 /// A pitched roof over the box `lo`..`hi`, its ridge along the longer
 /// side: gabled (two slopes and two gable ends) or hipped (four slopes).
 fn pitched_roof(mesh: &mut MeshData, lo: Vec3, hi: Vec3, colour: [f32; 4], hipped: bool) {
+    pitched_roof_with(mesh, lo, hi, colour, hipped, 0.7);
+}
+
+/// [`pitched_roof`] rising `rise` times its half-width.
+fn pitched_roof_with(
+    mesh: &mut MeshData,
+    lo: Vec3,
+    hi: Vec3,
+    colour: [f32; 4],
+    hipped: bool,
+    rise: f32,
+) {
     let along_x = hi.x - lo.x >= hi.z - lo.z;
     // Work in (u along the ridge, w across it), then map back.
     let (u0, u1, w0, w1) = if along_x {
@@ -257,7 +360,7 @@ fn pitched_roof(mesh: &mut MeshData, lo: Vec3, hi: Vec3, colour: [f32; 4], hippe
         (lo.z, hi.z, lo.x, hi.x)
     };
     let half = (w1 - w0) / 2.0;
-    let rise = 0.7 * half;
+    let rise = rise * half;
     let wm = (w0 + w1) / 2.0;
     let (r0, r1) = if hipped {
         let back = half.min((u1 - u0) / 2.0 - 0.01);
@@ -282,4 +385,92 @@ fn pitched_roof(mesh: &mut MeshData, lo: Vec3, hi: Vec3, colour: [f32; 4], hippe
     // The ends: gables (upright) or hipped slopes.
     mesh.tri_facing([b, c, rb], inside, colour);
     mesh.tri_facing([d, a, ra], inside, colour);
+}
+
+/// A sawtooth roof over the box `lo`..`hi`: teeth across the longer side,
+/// each a slope rising to a glazed upright face (north lights).
+fn sawtooth_roof(mesh: &mut MeshData, lo: Vec3, hi: Vec3, colour: [f32; 4], glass: [f32; 4]) {
+    let along_x = hi.x - lo.x >= hi.z - lo.z;
+    let (u0, u1, w0, w1) = if along_x {
+        (lo.x, hi.x, lo.z, hi.z)
+    } else {
+        (lo.z, hi.z, lo.x, hi.x)
+    };
+    let teeth = ((u1 - u0) / 0.7).round().clamp(2.0, 6.0) as usize;
+    let step = (u1 - u0) / teeth as f32;
+    let rise = 0.3;
+    let y = hi.y;
+    let p = |u: f32, w: f32, h: f32| {
+        if along_x {
+            Vec3::new(u, h, w)
+        } else {
+            Vec3::new(w, h, u)
+        }
+    };
+    let below = p((u0 + u1) / 2.0, (w0 + w1) / 2.0, y - 1.0);
+    for k in 0..teeth {
+        let (a, b) = (u0 + step * k as f32, u0 + step * (k + 1) as f32);
+        // The slope, from the eaves at `a` up to the ridge at `b`.
+        mesh.quad_facing(
+            [
+                p(a, w0, y),
+                p(a, w1, y),
+                p(b, w1, y + rise),
+                p(b, w0, y + rise),
+            ],
+            below,
+            colour,
+        );
+        // The upright glazed face at `b`, and the gable ends.
+        let behind = p(b + 0.5 * step, (w0 + w1) / 2.0, y);
+        mesh.quad_facing(
+            [
+                p(b, w0, y),
+                p(b, w1, y),
+                p(b, w1, y + rise),
+                p(b, w0, y + rise),
+            ],
+            behind,
+            glass,
+        );
+        let mid = p((a + b) / 2.0, (w0 + w1) / 2.0, y + 0.01);
+        mesh.tri_facing([p(a, w0, y), p(b, w0, y), p(b, w0, y + rise)], mid, colour);
+        mesh.tri_facing([p(a, w1, y), p(b, w1, y), p(b, w1, y + rise)], mid, colour);
+    }
+}
+
+/// Open public land on patch `p` (a park's grass, a cemetery's lawn with
+/// rows of stones): ground laid over the terrain's corners, varied per
+/// patch; stones only near.
+pub fn draw_open(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, detail: Detail) {
+    let i = grid.index(p);
+    let kind = grid.land_use[i];
+    let s = seed(p, kind);
+    let base = linear(crate::scene::palette::use_colour(kind));
+    let tone = shade(base, 0.82 + 0.14 * unit(s, 0));
+    let corner = |dx: i32, dy: i32| {
+        Vec3::new(
+            (p.x + dx) as f32,
+            corner_height(grid, p.x + dx, p.y + dy) + GROUND_LIFT,
+            (p.y + dy) as f32,
+        )
+    };
+    let (a, b, c, d) = (corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1));
+    let under = (a + b + c + d) / 4.0 - Vec3::Y;
+    mesh.quad_facing([a, b, c, d], under, tone);
+    if kind != LandUse::Cemetery || detail == Detail::Far {
+        return;
+    }
+    // Two rows of three headstones, across the patch.
+    let stone = shade(linear(STONE), 0.9 + 0.15 * unit(s, 1));
+    let ground = (a.y + b.y + c.y + d.y) / 4.0;
+    for row in 0..2 {
+        for col in 0..3 {
+            let x = p.x as f32 + 0.2 + 0.3 * col as f32;
+            let z = p.y as f32 + 0.3 + 0.4 * row as f32;
+            let lo = Vec3::new(x - 0.06, ground - 0.05, z - 0.02);
+            let hi = Vec3::new(x + 0.06, ground + 0.14, z + 0.02);
+            mesh.block(lo, hi, stone, stone);
+        }
+    }
 }

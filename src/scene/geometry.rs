@@ -363,11 +363,15 @@ pub fn chunk_mesh_at(
 pub struct ChunkParts {
     /// Road surfaces: tertiary, then primary.
     pub roads: [MeshData; 2],
-    /// Building blocks: residential, then commercial.
-    pub buildings: [MeshData; 2],
+    /// Buildings (and open public land) by use: index `LandUse as usize - 1`
+    /// (residential, commercial, industrial, park, civic, cemetery).
+    pub buildings: [MeshData; BUILDING_USES],
     /// For each vertex of `buildings`, the plot id of the building it belongs to.
-    pub building_plots: [Vec<u32>; 2],
+    pub building_plots: [Vec<u32>; BUILDING_USES],
 }
+
+/// Uses that [`ChunkParts::buildings`] draws: every use but empty land.
+pub const BUILDING_USES: usize = crate::sim::grid::LAND_USES - 1;
 
 /// The geometry of [`chunk_mesh`], split by material ([`ChunkParts`]).
 pub fn chunk_parts(
@@ -425,10 +429,17 @@ pub fn rect_parts_at(
                 }
             }
             let k = match grid.land_use[i] {
-                LandUse::Residential => 0,
-                LandUse::Commercial => 1,
                 LandUse::Empty => continue,
+                kind => kind as usize - 1,
             };
+            if grid.land_use[i].is_open() {
+                // Open ground is laid patch by patch, over the terrain.
+                let before = parts.buildings[k].positions.len();
+                crate::scene::buildings::draw_open(&mut parts.buildings[k], grid, p, detail);
+                let added = parts.buildings[k].positions.len() - before;
+                parts.building_plots[k].extend(std::iter::repeat_n(grid.plot_id[i], added));
+                continue;
+            }
             if let Some(plot) = grid.plot_at(i)
                 && plot.min == p
             {
@@ -547,17 +558,29 @@ pub enum Overlay {
     Elevation,
     /// Painted zones, no-build, road-style regions and honey.
     Zones,
+    /// Every land use in its one colour (the legend's), open land grey.
+    LandUses,
+    /// What the land offers works: where industrial developers look.
+    IndustryValue,
+    /// Walk to the nearest park along the streets.
+    ParkWalk,
+    /// Walk to the nearest school along the streets.
+    SchoolWalk,
 }
 
 impl Overlay {
     /// Every overlay, in menu order.
-    pub const ALL: [Overlay; 6] = [
+    pub const ALL: [Overlay; 10] = [
         Overlay::None,
         Overlay::LandValue,
         Overlay::RoadDistance,
         Overlay::Density,
         Overlay::Elevation,
         Overlay::Zones,
+        Overlay::LandUses,
+        Overlay::IndustryValue,
+        Overlay::ParkWalk,
+        Overlay::SchoolWalk,
     ];
 
     /// Menu label.
@@ -569,13 +592,25 @@ impl Overlay {
             Overlay::Density => "Density",
             Overlay::Elevation => "Elevation",
             Overlay::Zones => "Painted zones",
+            Overlay::LandUses => "Land uses",
+            Overlay::IndustryValue => "Value to industry",
+            Overlay::ParkWalk => "Walk to a park",
+            Overlay::SchoolWalk => "Walk to a school",
         }
     }
 
     /// Legend entries: (sRGB colour, meaning).
     pub fn legend(self) -> Vec<([u8; 3], String)> {
         match self {
-            Overlay::None => vec![],
+            // The city's own palette: buildings and public land by use.
+            Overlay::None => crate::sim::grid::LandUse::ALL[1..]
+                .iter()
+                .map(|k| (crate::scene::palette::use_colour(*k), k.name().into()))
+                .chain([
+                    (crate::scene::palette::ROAD, "street".into()),
+                    (crate::scene::palette::PRIMARY_ROAD, "primary road".into()),
+                ])
+                .collect(),
             Overlay::LandValue => ramp_legend(
                 VALUE_RAMP,
                 "low value now (of what stands; on open land, of the best new building)",
@@ -588,18 +623,73 @@ impl Overlay {
                 (ZONE_RESIDENTIAL, "residential zone".into()),
                 (ZONE_COMMERCIAL, "commercial zone".into()),
                 (ZONE_NO_BUILD, "no-build".into()),
+                (
+                    zone_colour(crate::sim::grid::Zone::Industrial),
+                    "industrial zone".into(),
+                ),
+                (
+                    zone_colour(crate::sim::grid::Zone::Park),
+                    "park zone".into(),
+                ),
+                (
+                    zone_colour(crate::sim::grid::Zone::Civic),
+                    "civic zone".into(),
+                ),
+                (
+                    zone_colour(crate::sim::grid::Zone::Cemetery),
+                    "cemetery zone".into(),
+                ),
                 (ZONE_GRID, "road-style region".into()),
                 (HONEY_RESIDENTIAL, "honey for residential".into()),
                 (HONEY_COMMERCIAL, "honey for commercial".into()),
             ],
+            Overlay::LandUses => {
+                let mut v: Vec<([u8; 3], String)> = crate::sim::grid::LandUse::ALL[1..]
+                    .iter()
+                    .map(|k| (crate::scene::palette::use_colour(*k), k.name().into()))
+                    .collect();
+                v.push((OPEN_LAND, "open land".into()));
+                v.push((crate::scene::palette::ROAD, "road".into()));
+                v
+            }
+            Overlay::IndustryValue => ramp_legend(
+                VALUE_RAMP,
+                "poor for works (steep, near homes, central)",
+                "good for works (flat, by a primary and water, away from homes)",
+            ),
+            Overlay::ParkWalk | Overlay::SchoolWalk => {
+                let mut v = ramp_legend(WALK_RAMP, "beside it", "at the walking limit");
+                v.push((
+                    OPEN_LAND,
+                    "beyond the walking limit, or off the streets".into(),
+                ));
+                v
+            }
         }
     }
 }
 
+const WALK_RAMP: [[u8; 3]; 3] = [[40, 170, 60], [230, 210, 60], [200, 60, 40]];
+const OPEN_LAND: [u8; 3] = [150, 150, 140];
 const VALUE_RAMP: [[u8; 3]; 3] = [[20, 30, 90], [40, 160, 130], [250, 230, 60]];
 const DISTANCE_RAMP: [[u8; 3]; 3] = [[40, 170, 60], [230, 210, 60], [200, 50, 40]];
 const DENSITY_RAMP: [[u8; 3]; 3] = [[30, 30, 40], [200, 90, 40], [255, 250, 240]];
 const ELEVATION_RAMP: [[u8; 3]; 3] = [[40, 60, 30], [140, 150, 90], [245, 245, 235]];
+/// The colour a painted zone for a public use or industry is shown in:
+/// its use's colour, lightened.
+fn zone_colour(zone: crate::sim::grid::Zone) -> [u8; 3] {
+    use crate::sim::grid::{LandUse, Zone};
+    let kind = LandUse::ALL
+        .into_iter()
+        .find(|k| Zone::for_use(*k) == Some(zone))
+        .unwrap_or(LandUse::Empty);
+    crate::scene::palette::lerp(
+        crate::scene::palette::use_colour(kind),
+        [255, 255, 255],
+        0.35,
+    )
+}
+
 const ZONE_RESIDENTIAL: [u8; 3] = [230, 120, 120];
 const ZONE_COMMERCIAL: [u8; 3] = [110, 140, 240];
 const ZONE_NO_BUILD: [u8; 3] = [60, 60, 60];
@@ -643,11 +733,38 @@ pub fn overlay_colour(ctx: &ValueContext, overlay: Overlay, i: usize) -> Option<
             ELEVATION_RAMP,
             (grid.elevation[i] - ctx.layout.datum) / (relief - ctx.layout.datum).max(1e-3),
         ),
+        Overlay::LandUses => match (grid.road[i], grid.land_use[i]) {
+            (crate::sim::grid::RoadClass::None, LandUse::Empty) => OPEN_LAND,
+            (crate::sim::grid::RoadClass::None, kind) => crate::scene::palette::use_colour(kind),
+            _ => crate::scene::palette::ROAD,
+        },
+        Overlay::IndustryValue => ramp(VALUE_RAMP, ((ctx.industrial_land(i) + 3.0) / 5.0).max(0.0)),
+        Overlay::ParkWalk | Overlay::SchoolWalk => {
+            let service = if overlay == Overlay::ParkWalk {
+                crate::sim::services::Service::Park
+            } else {
+                crate::sim::services::Service::School
+            };
+            let steps = if service == crate::sim::services::Service::Park {
+                &grid.park_walk.steps
+            } else {
+                &grid.school_walk.steps
+            };
+            let limit = service.cap(ctx.params) as f32 * crate::sim::units::METRES_PER_PATCH;
+            match crate::sim::services::walk_from(grid, steps, grid.position(i), ctx.params) {
+                Some(m) if m <= limit => ramp(WALK_RAMP, m / limit),
+                _ => OPEN_LAND,
+            }
+        }
         Overlay::Zones => {
             let base = match grid.zone[i] {
                 crate::sim::grid::Zone::Residential => ZONE_RESIDENTIAL,
                 crate::sim::grid::Zone::Commercial => ZONE_COMMERCIAL,
                 crate::sim::grid::Zone::NoBuild => ZONE_NO_BUILD,
+                zone @ (crate::sim::grid::Zone::Industrial
+                | crate::sim::grid::Zone::Park
+                | crate::sim::grid::Zone::Civic
+                | crate::sim::grid::Zone::Cemetery) => zone_colour(zone),
                 crate::sim::grid::Zone::Unzoned if grid.road_style[i] != 0 => ZONE_GRID,
                 crate::sim::grid::Zone::Unzoned if grid.water[i] => water,
                 crate::sim::grid::Zone::Unzoned => [120, 150, 100],

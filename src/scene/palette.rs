@@ -7,6 +7,14 @@ use crate::sim::grid::{LandUse, PatchGrid, RoadClass};
 pub const RESIDENTIAL: [u8; 3] = [178, 34, 34];
 /// Colour of commercial buildings at the lowest density.
 pub const COMMERCIAL: [u8; 3] = [40, 80, 220];
+/// Colour of industrial buildings at the lowest density.
+pub const INDUSTRIAL: [u8; 3] = [140, 90, 170];
+/// Colour of parks.
+pub const PARK: [u8; 3] = [110, 200, 70];
+/// Colour of civic buildings (the town hall, schools).
+pub const CIVIC: [u8; 3] = [235, 185, 40];
+/// Colour of cemeteries.
+pub const CEMETERY: [u8; 3] = [150, 160, 140];
 /// Colour of tertiary roads.
 pub const ROAD: [u8; 3] = [118, 118, 118];
 /// Colour of primary roads.
@@ -26,12 +34,26 @@ pub fn lerp(a: [u8; 3], b: [u8; 3], t: f32) -> [u8; 3] {
     [0, 1, 2].map(|k| (a[k] as f32 + (b[k] as f32 - a[k] as f32) * t).round() as u8)
 }
 
-/// Colour of a building of `kind` at `density`: lighter (towards white) when denser.
-pub fn building_colour(kind: LandUse, density: u16, max_density: u16) -> [u8; 3] {
-    let base = match kind {
+/// The one colour of each use (empty land: the low land's), the legend's.
+pub fn use_colour(kind: LandUse) -> [u8; 3] {
+    match kind {
+        LandUse::Empty => LAND_LOW,
+        LandUse::Residential => RESIDENTIAL,
         LandUse::Commercial => COMMERCIAL,
-        _ => RESIDENTIAL,
-    };
+        LandUse::Industrial => INDUSTRIAL,
+        LandUse::Park => PARK,
+        LandUse::Civic => CIVIC,
+        LandUse::Cemetery => CEMETERY,
+    }
+}
+
+/// Colour of a building of `kind` at `density`: lighter (towards white)
+/// when denser; open public land (parks, cemeteries) in its one colour.
+pub fn building_colour(kind: LandUse, density: u16, max_density: u16) -> [u8; 3] {
+    let base = use_colour(kind);
+    if kind.is_open() {
+        return base;
+    }
     let t = density.saturating_sub(1) as f32 / (max_density.max(2) - 1) as f32;
     lerp(base, [250, 244, 244], t * 0.9)
 }

@@ -98,25 +98,6 @@ pub fn refresh(grid: &mut PatchGrid, params: &SimParams, layout: &CityLayout) {
     grid.access = field;
 }
 
-impl AccessField {
-    /// The step cost of entering patch `i` (`None` off the roads).
-    fn cost(&self, grid: &PatchGrid, i: usize) -> Option<u32> {
-        match grid.road[i] {
-            RoadClass::None => None,
-            RoadClass::Tertiary => Some(self.built_for.1),
-            RoadClass::Primary => Some(self.built_for.2),
-        }
-    }
-
-    fn is_source(&self, grid: &PatchGrid, p: IVec2) -> bool {
-        self.built_for
-            .0
-            .iter()
-            .any(|s| (p - *s).abs().max_element() <= SOURCE_RADIUS)
-            && grid.is_road_at(p)
-    }
-}
-
 fn seed_sources(
     grid: &PatchGrid,
     field: &mut AccessField,
@@ -143,52 +124,108 @@ fn neighbours(grid: &PatchGrid, i: usize) -> impl Iterator<Item = usize> + '_ {
 
 /// Dijkstra from the patches on the heap (their times already set).
 fn relax(grid: &PatchGrid, field: &mut AccessField, heap: &mut BinaryHeap<Reverse<(u32, u32)>>) {
+    let costs = (field.built_for.1, field.built_for.2);
+    relax_field(
+        grid,
+        &mut field.time,
+        heap,
+        &|i| road_cost(grid, i, costs),
+        u32::MAX,
+    );
+}
+
+/// The step cost of entering patch `i` at the `(street, primary)` costs.
+fn road_cost(grid: &PatchGrid, i: usize, (street, primary): (u32, u32)) -> Option<u32> {
+    match grid.road[i] {
+        RoadClass::None => None,
+        RoadClass::Tertiary => Some(street),
+        RoadClass::Primary => Some(primary),
+    }
+}
+
+/// Applies road changes to the accessibility field (see [`apply_field_changes`]).
+fn apply_changes(grid: &PatchGrid, field: &mut AccessField, changes: &[u32]) {
+    let costs = (field.built_for.1, field.built_for.2);
+    let seeds = field.built_for.0.clone();
+    let is_source = |p: IVec2| {
+        seeds
+            .iter()
+            .any(|s| (p - *s).abs().max_element() <= SOURCE_RADIUS)
+            && grid.is_road_at(p)
+    };
+    apply_field_changes(
+        grid,
+        &mut field.time,
+        changes,
+        &|i| road_cost(grid, i, costs),
+        &is_source,
+        u32::MAX,
+    );
+}
+
+/// Dijkstra over the roads from the patches on the heap (their times
+/// already set), stepping into patch `i` at `cost(i)` (`None`: not a road)
+/// and never past `cap`. Shared by accessibility and the walking fields of
+/// [`crate::sim::services`].
+pub(crate) fn relax_field(
+    grid: &PatchGrid,
+    time: &mut [u32],
+    heap: &mut BinaryHeap<Reverse<(u32, u32)>>,
+    cost: &dyn Fn(usize) -> Option<u32>,
+    cap: u32,
+) {
     while let Some(Reverse((t, i))) = heap.pop() {
         let i = i as usize;
-        if t != field.time[i] {
+        if t != time[i] {
             continue;
         }
         for n in neighbours(grid, i) {
-            let Some(c) = field.cost(grid, n) else {
+            let Some(c) = cost(n) else {
                 continue;
             };
             let next = t.saturating_add(c);
-            if next < field.time[n] {
-                field.time[n] = next;
+            if next < time[n] && next <= cap {
+                time[n] = next;
                 heap.push(Reverse((next, n as u32)));
             }
         }
     }
 }
 
-/// Applies road changes: every changed patch's shortest-path subtree is
-/// reset, then the reset patches and the new road patches are reached again
-/// from their neighbours.
-fn apply_changes(grid: &PatchGrid, field: &mut AccessField, changes: &[u32]) {
+/// Applies changes to a field of shortest times over the roads: every
+/// changed patch's shortest-path subtree is reset, then the reset patches
+/// and the new road patches are reached again from their neighbours (or
+/// set to 0 where `is_source`). Integer costs make the result the same as a
+/// field built anew, whatever order the changes came in.
+pub(crate) fn apply_field_changes(
+    grid: &PatchGrid,
+    time: &mut [u32],
+    changes: &[u32],
+    cost: &dyn Fn(usize) -> Option<u32>,
+    is_source: &dyn Fn(IVec2) -> bool,
+    cap: u32,
+) {
     // 1. Reset the changed patches and every patch whose time came through
     // one of them (a child's time is its parent's plus its own step).
     let mut reset: Vec<usize> = Vec::new();
     let mut queue: Vec<(usize, u32)> = Vec::new();
     for &c in changes {
         let c = c as usize;
-        let old = field.time[c];
+        let old = time[c];
         if old != UNREACHED {
-            field.time[c] = UNREACHED;
+            time[c] = UNREACHED;
             queue.push((c, old));
         }
         reset.push(c);
     }
     while let Some((x, old)) = queue.pop() {
         for n in neighbours(grid, x) {
-            let t = field.time[n];
+            let t = time[n];
             if t == UNREACHED || t == 0 {
                 continue;
             }
-            if field
-                .cost(grid, n)
-                .is_some_and(|c| t == old.saturating_add(c))
-            {
-                field.time[n] = UNREACHED;
+            if cost(n).is_some_and(|c| t == old.saturating_add(c)) {
+                time[n] = UNREACHED;
                 queue.push((n, t));
                 reset.push(n);
             }
@@ -198,25 +235,25 @@ fn apply_changes(grid: &PatchGrid, field: &mut AccessField, changes: &[u32]) {
     // that kept their times.
     let mut heap = BinaryHeap::new();
     for &i in &reset {
-        let Some(c) = field.cost(grid, i) else {
+        let Some(c) = cost(i) else {
             continue;
         };
-        if field.is_source(grid, grid.position(i)) {
-            field.time[i] = 0;
+        if is_source(grid.position(i)) {
+            time[i] = 0;
             heap.push(Reverse((0, i as u32)));
             continue;
         }
         let best = neighbours(grid, i)
-            .map(|n| field.time[n])
+            .map(|n| time[n])
             .filter(|&t| t != UNREACHED)
             .min()
             .map(|t| t.saturating_add(c));
-        if let Some(t) = best.filter(|&t| t < field.time[i]) {
-            field.time[i] = t;
+        if let Some(t) = best.filter(|&t| t < time[i] && t <= cap) {
+            time[i] = t;
             heap.push(Reverse((t, i as u32)));
         }
     }
-    relax(grid, field, &mut heap);
+    relax_field(grid, time, &mut heap, cost, cap);
 }
 
 /// The travel time (tenths of a second) from patch `p` to a seed: through
@@ -226,10 +263,22 @@ fn apply_changes(grid: &PatchGrid, field: &mut AccessField, changes: &[u32]) {
 /// through the streets, as it is served by them.
 pub fn time_at(grid: &PatchGrid, p: IVec2, radius: i32) -> u32 {
     let field = &grid.access;
-    if field.time.len() != grid.len() {
+    nearest_through_streets(grid, &field.time, field.built_for.1, p, radius)
+}
+
+/// The least of `time[q]` plus `step` per patch (Chebyshev) from `p` to
+/// `q`, over the street patches `q` within `radius` patches of `p`;
+/// [`UNREACHED`] when none is reached.
+pub(crate) fn nearest_through_streets(
+    grid: &PatchGrid,
+    time: &[u32],
+    step: u32,
+    p: IVec2,
+    radius: i32,
+) -> u32 {
+    if time.len() != grid.len() {
         return UNREACHED;
     }
-    let step = field.built_for.1;
     let lo = grid.clamp(p - IVec2::splat(radius));
     let hi = grid.clamp(p + IVec2::splat(radius));
     let width = grid.width() as usize;
@@ -241,7 +290,7 @@ pub fn time_at(grid: &PatchGrid, p: IVec2, radius: i32) -> u32 {
         let end = y as usize * width + hi.x as usize + 1;
         let dy = (y - p.y).unsigned_abs();
         let roads = &grid.road[start..end];
-        let times = &field.time[start..end];
+        let times = &time[start..end];
         for (k, (road, &t)) in roads.iter().zip(times).enumerate() {
             if *road != RoadClass::Tertiary || t == UNREACHED {
                 continue;

@@ -15,6 +15,7 @@ use bevy::ecs::system::SystemState;
 
 use crate::sim::grid::{LandUse, PatchGrid};
 use crate::sim::params::SimParams;
+use crate::sim::planners::{Planner, PlannerKind};
 use crate::sim::primaries::PrimaryBuilder;
 use crate::sim::setup::CityLayout;
 
@@ -65,16 +66,32 @@ pub enum AgentKind {
     Commercial,
     /// [`PrimaryBuilder`](crate::sim::primaries::PrimaryBuilder).
     Primary,
+    /// [`Developer`] of industrial land.
+    Industrial,
+    /// [`Planner`] of parks.
+    ParkPlanner,
+    /// [`Planner`] of civic buildings (the town hall, schools).
+    CivicPlanner,
+    /// [`Planner`] of cemeteries.
+    CemeteryPlanner,
 }
 
+/// Number of [`AgentKind`]s.
+pub const AGENT_KINDS: usize = 9;
+
 impl AgentKind {
-    /// Every kind, in a stable order.
-    pub const ALL: [AgentKind; 5] = [
+    /// Every kind, in a stable order (new kinds are added at the end, so
+    /// the agents of the older kinds keep their ids).
+    pub const ALL: [AgentKind; AGENT_KINDS] = [
         AgentKind::Extender,
         AgentKind::Connector,
         AgentKind::Residential,
         AgentKind::Commercial,
         AgentKind::Primary,
+        AgentKind::Industrial,
+        AgentKind::ParkPlanner,
+        AgentKind::CivicPlanner,
+        AgentKind::CemeteryPlanner,
     ];
 
     /// Lower-case name for files and the UI.
@@ -85,6 +102,30 @@ impl AgentKind {
             AgentKind::Residential => "residential_developers",
             AgentKind::Commercial => "commercial_developers",
             AgentKind::Primary => "primary_builders",
+            AgentKind::Industrial => "industrial_developers",
+            AgentKind::ParkPlanner => "park_planners",
+            AgentKind::CivicPlanner => "civic_planners",
+            AgentKind::CemeteryPlanner => "cemetery_planners",
+        }
+    }
+
+    /// The planner kind of a planner agent.
+    pub fn planner(self) -> Option<PlannerKind> {
+        match self {
+            AgentKind::ParkPlanner => Some(PlannerKind::Park),
+            AgentKind::CivicPlanner => Some(PlannerKind::Civic),
+            AgentKind::CemeteryPlanner => Some(PlannerKind::Cemetery),
+            _ => None,
+        }
+    }
+
+    /// The land use a developer agent builds.
+    pub fn developer_use(self) -> Option<LandUse> {
+        match self {
+            AgentKind::Residential => Some(LandUse::Residential),
+            AgentKind::Commercial => Some(LandUse::Commercial),
+            AgentKind::Industrial => Some(LandUse::Industrial),
+            _ => None,
         }
     }
 
@@ -96,6 +137,10 @@ impl AgentKind {
             AgentKind::Residential => params.residential_developers,
             AgentKind::Commercial => params.commercial_developers,
             AgentKind::Primary => params.primary_builders,
+            AgentKind::Industrial => params.industrial_developers,
+            AgentKind::ParkPlanner => params.park_planners,
+            AgentKind::CivicPlanner => params.civic_planners,
+            AgentKind::CemeteryPlanner => params.cemetery_planners,
         }
     }
 }
@@ -125,7 +170,7 @@ impl AgentRegistry {
 
 /// Current count of agents per kind, refreshed every tick.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct AgentCounts(pub [u32; 5]);
+pub struct AgentCounts(pub [u32; AGENT_KINDS]);
 
 impl AgentCounts {
     /// Count of one kind.
@@ -171,6 +216,7 @@ pub type AgentKindQuery = (
     Option<&'static Developer>,
     Option<&'static Extender>,
     Option<&'static PrimaryBuilder>,
+    Option<&'static Planner>,
 );
 
 /// The kind of an agent from its components.
@@ -178,23 +224,32 @@ pub fn kind_of(
     dev: Option<&Developer>,
     ext: Option<&Extender>,
     primary: Option<&PrimaryBuilder>,
+    planner: Option<&Planner>,
 ) -> AgentKind {
-    match (dev, ext, primary) {
-        (_, _, Some(_)) => AgentKind::Primary,
-        (Some(d), _, _) if d.kind == LandUse::Commercial => AgentKind::Commercial,
-        (Some(_), _, _) => AgentKind::Residential,
-        (None, Some(_), _) => AgentKind::Extender,
-        (None, None, None) => AgentKind::Connector,
+    match (dev, ext, primary, planner) {
+        (_, _, Some(_), _) => AgentKind::Primary,
+        (_, _, _, Some(p)) => match p.kind {
+            PlannerKind::Park => AgentKind::ParkPlanner,
+            PlannerKind::Civic => AgentKind::CivicPlanner,
+            PlannerKind::Cemetery => AgentKind::CemeteryPlanner,
+        },
+        (Some(d), _, _, _) => match d.kind {
+            LandUse::Commercial => AgentKind::Commercial,
+            LandUse::Industrial => AgentKind::Industrial,
+            _ => AgentKind::Residential,
+        },
+        (None, Some(_), _, _) => AgentKind::Extender,
+        (None, None, None, None) => AgentKind::Connector,
     }
 }
 
 /// Every agent per kind, sorted by id.
 fn agents_by_kind(
     agents: &Query<(Entity, &AgentId, AgentKindQuery)>,
-) -> [Vec<(AgentId, Entity)>; 5] {
-    let mut by_kind: [Vec<(AgentId, Entity)>; 5] = Default::default();
-    for (e, id, (dev, ext, primary)) in agents {
-        by_kind[kind_of(dev, ext, primary) as usize].push((*id, e));
+) -> [Vec<(AgentId, Entity)>; AGENT_KINDS] {
+    let mut by_kind: [Vec<(AgentId, Entity)>; AGENT_KINDS] = Default::default();
+    for (e, id, (dev, ext, primary, planner)) in agents {
+        by_kind[kind_of(dev, ext, primary, planner) as usize].push((*id, e));
     }
     for list in &mut by_kind {
         list.sort_unstable();
@@ -224,15 +279,16 @@ fn spawn_agent(
     match kind {
         AgentKind::Extender => entity.insert(Extender),
         AgentKind::Connector => entity.insert(Connector::default()),
-        AgentKind::Residential => entity.insert(Developer {
-            kind: LandUse::Residential,
-            idle_ticks: 0,
-        }),
-        AgentKind::Commercial => entity.insert(Developer {
-            kind: LandUse::Commercial,
-            idle_ticks: 0,
-        }),
+        AgentKind::Residential | AgentKind::Commercial | AgentKind::Industrial => {
+            entity.insert(Developer {
+                kind: kind.developer_use().unwrap_or(LandUse::Residential),
+                idle_ticks: 0,
+            })
+        }
         AgentKind::Primary => entity.insert(PrimaryBuilder::default()),
+        AgentKind::ParkPlanner | AgentKind::CivicPlanner | AgentKind::CemeteryPlanner => {
+            entity.insert(Planner::new(kind.planner().unwrap_or(PlannerKind::Park)))
+        }
     };
 }
 
@@ -256,10 +312,11 @@ pub fn settle_new_seed(world: &mut World, seed: IVec2) -> u32 {
     let seeds = layout.spawn_points.len().max(1) as u32;
     let by_kind = agents_by_kind(&agents);
     let mut born = 0;
-    // Primary builders serve the whole map (and may be mid-route): none moves.
+    // Primary builders and planners serve the whole map (and may be
+    // mid-route or mid-plan): none moves.
     for kind in AgentKind::ALL
         .into_iter()
-        .filter(|k| *k != AgentKind::Primary)
+        .filter(|k| *k != AgentKind::Primary && k.planner().is_none())
     {
         let list = &by_kind[kind as usize];
         let share = (kind.wanted(&params).div_ceil(seeds) as usize).min(list.len());

@@ -60,6 +60,9 @@ pub struct CityMetrics {
     /// land against the land within its reach.
     #[serde(default)]
     pub terrain: TerrainFigures,
+    /// Industry, parks, civic buildings and cemeteries against the homes.
+    #[serde(default)]
+    pub land_uses: crate::sim::land_use_metrics::LandUseFigures,
 }
 
 /// How the built land sits on the terrain, against the land within the
@@ -438,6 +441,65 @@ impl CityMetrics {
                 "terrain.reach_near_water_share",
                 self.terrain.reach_near_water_share,
             ),
+            (
+                "land_uses.industry_share",
+                self.land_uses.footprint_share[LandUse::Industrial as usize],
+            ),
+            (
+                "land_uses.park_share",
+                self.land_uses.footprint_share[LandUse::Park as usize],
+            ),
+            (
+                "land_uses.civic_share",
+                self.land_uses.footprint_share[LandUse::Civic as usize],
+            ),
+            (
+                "land_uses.cemetery_share",
+                self.land_uses.footprint_share[LandUse::Cemetery as usize],
+            ),
+            (
+                "land_uses.industry_slope_percent",
+                opt(self.land_uses.industry_slope_percent),
+            ),
+            (
+                "land_uses.housing_slope_percent",
+                opt(self.land_uses.housing_slope_percent),
+            ),
+            (
+                "land_uses.residential_near_industry",
+                opt(self.land_uses.residential_near_industry),
+            ),
+            (
+                "land_uses.residential_near_housing",
+                opt(self.land_uses.residential_near_housing),
+            ),
+            ("land_uses.parks", self.land_uses.parks as f64),
+            (
+                "land_uses.park_median_ha",
+                opt(self.land_uses.park_median_ha),
+            ),
+            (
+                "land_uses.residents_near_park",
+                self.land_uses.residents_near_park,
+            ),
+            ("land_uses.schools", self.land_uses.schools as f64),
+            (
+                "land_uses.residents_near_school",
+                self.land_uses.residents_near_school,
+            ),
+            ("land_uses.cemeteries", self.land_uses.cemeteries as f64),
+            (
+                "land_uses.cemetery_distance_m",
+                opt(self.land_uses.cemetery_distance_m),
+            ),
+            (
+                "land_uses.cemetery_nearest_m",
+                opt(self.land_uses.cemetery_nearest_m),
+            ),
+            (
+                "land_uses.home_median_distance_m",
+                opt(self.land_uses.home_median_distance_m),
+            ),
         ]
     }
 
@@ -475,6 +537,7 @@ pub fn measure_with(
 ) -> CityMetrics {
     let streets = street_figures(grid, graph);
     let seeds = layout.map_or(&[][..], |l| &l.spawn_points[..]);
+    let density = density_figures(grid);
     CityMetrics {
         model_version: crate::sim::MODEL_VERSION,
         tick,
@@ -482,7 +545,8 @@ pub fn measure_with(
         primaries: primary_figures(grid, network, seeds, params, &streets),
         streets,
         blocks: block_figures(grid, graph),
-        density: density_figures(grid),
+        land_uses: crate::sim::land_use_metrics::land_use_figures(grid, params, density.centre_m),
+        density,
         people: people_figures(grid, params),
         value: value_figures(grid, layout, params),
         terrain: terrain_figures(grid, seeds),
@@ -495,7 +559,7 @@ pub const REACH_SHARE: f64 = 0.95;
 /// The terrain figures of a city whose seeds are `seeds` (patches).
 pub fn terrain_figures(grid: &PatchGrid, seeds: &[bevy::math::IVec2]) -> TerrainFigures {
     let built: Vec<usize> = (0..grid.len())
-        .filter(|&i| matches!(grid.land_use[i], LandUse::Residential | LandUse::Commercial))
+        .filter(|&i| grid.land_use[i].is_developed())
         .collect();
     if built.is_empty() || seeds.is_empty() {
         return TerrainFigures::default();
@@ -550,7 +614,7 @@ pub fn value_figures(
     layout: Option<&CityLayout>,
     params: &SimParams,
 ) -> ValueFigures {
-    let built = |i: usize| matches!(grid.land_use[i], LandUse::Residential | LandUse::Commercial);
+    let built = |i: usize| grid.land_use[i].is_developed();
     let (mut n, mut wet, mut height) = (0u32, 0u32, 0f64);
     let (mut joins, mut same) = (0u32, 0u32);
     let (mut gaps, mut gap_n) = (0f64, 0u32);
@@ -641,7 +705,7 @@ fn primary_figures(
         }
     }
     let built: Vec<usize> = (0..grid.len())
-        .filter(|i| grid.land_use[*i] != LandUse::Empty)
+        .filter(|i| grid.land_use[*i].is_developed())
         .collect();
     let reach = (params.primary_spacing / METRES_PER_PATCH * 10.0) as u32;
     let within = built.iter().filter(|i| dist[**i] <= reach).count();
@@ -699,8 +763,8 @@ fn primary_figures(
 }
 
 fn people_figures(grid: &PatchGrid, params: &SimParams) -> PeopleFigures {
-    let mut population = [0u64; 3];
-    let mut patches = [0u64; 3];
+    let mut population = [0u64; crate::sim::grid::LAND_USES];
+    let mut patches = [0u64; crate::sim::grid::LAND_USES];
     for i in 0..grid.len() {
         let k = grid.land_use[i] as usize;
         population[k] += grid.density[i] as u64;
@@ -1086,7 +1150,7 @@ pub fn face_areas(graph: &StreetGraph) -> Vec<f64> {
 pub fn density_figures(grid: &PatchGrid) -> DensityFigures {
     let m = METRES_PER_PATCH;
     let built: Vec<(Vec2, f64)> = (0..grid.len())
-        .filter(|&i| matches!(grid.land_use[i], LandUse::Residential | LandUse::Commercial))
+        .filter(|&i| grid.land_use[i].is_developed())
         .map(|i| {
             (
                 (grid.position(i).as_vec2() + 0.5) * m,
@@ -1095,7 +1159,7 @@ pub fn density_figures(grid: &PatchGrid) -> DensityFigures {
         })
         .collect();
     let commercial: Vec<bool> = (0..grid.len())
-        .filter(|&i| matches!(grid.land_use[i], LandUse::Residential | LandUse::Commercial))
+        .filter(|&i| grid.land_use[i].is_developed())
         .map(|i| grid.land_use[i] == LandUse::Commercial)
         .collect();
     let weight: f64 = built.iter().map(|b| b.1).sum();

@@ -52,6 +52,7 @@ pub fn run_developers(
     mut adaptive: Local<Adaptive>,
     mut agents: Query<(&AgentId, &mut Position, &mut AgentRng, &mut Developer)>,
 ) {
+    grid.flush_use_counts();
     let mut order: Vec<_> = agents.iter_mut().collect();
     order.sort_unstable_by_key(|(id, ..)| **id);
     let starts: Vec<DeveloperStart> = order
@@ -62,10 +63,12 @@ pub fn run_developers(
             dev: **dev,
         })
         .collect();
+    let wanted = industry_wanted(&stats, &params);
     let planner = Planner {
         grid: &grid,
         params: &params,
         layout: &layout,
+        industry_wanted: wanted,
     };
     let started = std::time::Instant::now();
     let threads = adaptive.threads(thread_count(threads.map(|t| t.0)));
@@ -87,6 +90,7 @@ pub fn run_developers(
                 grid: &grid,
                 params: &params,
                 layout: &layout,
+                industry_wanted: wanted,
             }
             .plan(starts[k].clone()),
         };
@@ -180,7 +184,13 @@ impl WrittenPatches {
 /// Primaries are passed over (up to a few draws per candidate): land is
 /// served by streets, and a long primary out to the map's edge would
 /// otherwise strand developers in open country.
-fn relocate(grid: &PatchGrid, params: &SimParams, kind: LandUse, rng: &mut impl Rng) -> IVec2 {
+fn relocate(
+    grid: &PatchGrid,
+    params: &SimParams,
+    layout: &CityLayout,
+    kind: LandUse,
+    rng: &mut impl Rng,
+) -> IVec2 {
     let honey = Zone::honey_index(kind).map(|h| &grid.honey[h]);
     let mut best = (0u8, grid.road_patches[0]);
     let draw = |rng: &mut dyn rand::RngCore| {
@@ -193,6 +203,20 @@ fn relocate(grid: &PatchGrid, params: &SimParams, kind: LandUse, rng: &mut impl 
         }
         i
     };
+    if kind == LandUse::Industrial {
+        // Works look for the best land for works among the candidates
+        // (twice as many: the town has little of it).
+        let ctx = ValueContext::new(grid, params, layout);
+        let mut best: Option<(f32, u32)> = None;
+        for _ in 0..params.developer_relocate_candidates * 2 {
+            let i = draw(rng);
+            let worth = ctx.industrial_land(i as usize);
+            if best.is_none_or(|(b, _)| worth > b) {
+                best = Some((worth, i));
+            }
+        }
+        return grid.position(best.map_or(grid.road_patches[0], |b| b.1) as usize);
+    }
     for n in 0..params.developer_relocate_candidates {
         let i = draw(rng);
         let sweet = grid
@@ -212,7 +236,7 @@ const RELOCATE_DRAWS: u32 = 8;
 
 /// Whether `p` lies within `reach` patches straight ahead of a dead-end road:
 /// that corridor is kept free so the road can always be extended.
-fn continues_dead_end(grid: &PatchGrid, p: IVec2, reach: i32) -> bool {
+pub(crate) fn continues_dead_end(grid: &PatchGrid, p: IVec2, reach: i32) -> bool {
     ORTHOGONAL.iter().any(|&d| {
         (1..=reach).any(|k| {
             let tip = p - d * k;
@@ -224,7 +248,12 @@ fn continues_dead_end(grid: &PatchGrid, p: IVec2, reach: i32) -> bool {
 /// Whether `p` lies on a grid line of a strict grid (deviation 0): those
 /// lines are the pre-established pattern roads must follow, so nothing is
 /// built on them.
-fn reserved_for_grid(grid: &PatchGrid, layout: &CityLayout, params: &SimParams, p: IVec2) -> bool {
+pub(crate) fn reserved_for_grid(
+    grid: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    p: IVec2,
+) -> bool {
     let style = style_at(grid, layout, params, grid.index(p));
     let rel = p - layout.grid_origin;
     style.grid_deviation == 0.0 && style.grid_offset(rel.x, rel.y) == 0
@@ -244,6 +273,18 @@ struct Planner<'a> {
     grid: &'a PatchGrid,
     params: &'a SimParams,
     layout: &'a CityLayout,
+    /// Whether the town wants more works (see [`industry_wanted`]), as the
+    /// phase began.
+    industry_wanted: bool,
+}
+
+/// Whether the town wants more works: the floor of industry below
+/// `industrial_floor_share` of the floor of commerce and industry
+/// together. Works follow the town's demand for them, not the land alone.
+fn industry_wanted(stats: &CityStats, params: &SimParams) -> bool {
+    let industrial = stats.population[LandUse::Industrial as usize] as f32;
+    let commercial = stats.population[LandUse::Commercial as usize] as f32;
+    industrial < params.industrial_floor_share * (industrial + commercial)
 }
 
 impl Planner<'_> {
@@ -257,12 +298,17 @@ impl Planner<'_> {
         let (grid, params) = (self.grid, self.params);
         let restless = params.developer_restless_ticks;
         if restless > 0 && dev.idle_ticks >= restless && !grid.road_patches.is_empty() {
-            pos = relocate(grid, params, dev.kind, &mut rng);
+            pos = relocate(grid, params, self.layout, dev.kind, &mut rng);
             dev.idle_ticks = 0;
         }
         let (next, hop_window) = self.hop(dev.kind, pos, &mut rng);
         pos = next;
-        let (action, window) = self.develop(pos, dev.kind, dev.idle_ticks, &mut rng);
+        let (action, window) = if dev.kind == LandUse::Industrial && !self.industry_wanted {
+            // The town has the works it needs: wait where it stands.
+            (Action::Nothing, (pos, pos))
+        } else {
+            self.develop(pos, dev.kind, dev.idle_ticks, &mut rng)
+        };
         let window = (window.0.min(hop_window.0), window.1.max(hop_window.1));
         if matches!(action, Action::Nothing) {
             dev.idle_ticks = dev.idle_ticks.saturating_add(1);
@@ -306,7 +352,7 @@ impl Planner<'_> {
             window = (window.0.min(next), window.1.max(next));
             let worth = if grid.land_use[i] == kind {
                 let (d, id) = (grid.density[i], grid.plot_id[i]);
-                if d < params.max_density {
+                if d < params.max_density_for(kind) {
                     let (now, one_more) = ctx.terms_and_one_more(next, kind, d, id);
                     one_more.total() - now.total()
                 } else {
@@ -451,9 +497,18 @@ impl Planner<'_> {
             plot.patches()
                 .any(|q| ctx.grid.honey[h][ctx.grid.index(q)] > 0)
         });
-        let contested = plot.land_use == LandUse::Commercial
-            || sweet_for_rival
-            || nearby.is_some_and(|n| n.commercial_share > 0.5);
+        // Industry bids for no one's land: its accessibility term keeps it
+        // from the land quickest to reach, and the nuisance terms keep it
+        // and housing (and commerce) apart.
+        let contested = match plot.land_use {
+            LandUse::Commercial => true,
+            LandUse::Residential => {
+                sweet_for_rival
+                    || nearby.is_some_and(|n| n.commercial_share > 0.5)
+                    || ctx.accessibility(plot.min) > self.params.value.contested_access
+            }
+            _ => false,
+        };
         if contested && ctx.grid.zone[ctx.grid.index(plot.min)].allows(rival) {
             let bid: f32 = plot
                 .patches()
@@ -488,7 +543,7 @@ impl Planner<'_> {
                 let q = IVec2::new(x, y);
                 let inside = q.cmpge(plot.min).all() && q.cmplt(plot.min + plot.size).all();
                 let j = self.grid.index(q);
-                if inside || self.grid.land_use[j] == LandUse::Empty {
+                if inside || !self.grid.land_use[j].is_developed() {
                     continue;
                 }
                 n += 1;
@@ -505,7 +560,7 @@ impl Planner<'_> {
     /// Raising the plot at `i` by one, if that raises its value.
     fn densify(&self, i: usize, kind: LandUse, plot: &Plot) -> Action {
         let density = self.grid.density[i];
-        if density >= self.params.max_density {
+        if density >= self.params.max_density_for(kind) {
             return Action::Nothing;
         }
         let id = self.grid.plot_id[i];
@@ -542,7 +597,7 @@ fn commit(
             let (w, h) = (grid.width(), grid.height());
             for q in plot.patches() {
                 let i = grid.index(q);
-                grid.land_use[i] = plot.land_use;
+                grid.set_use(i, plot.land_use);
                 grid.density[i] = 1;
                 grid.plot_id[i] = id;
                 grid.tick_built[i] = tick;
@@ -560,6 +615,9 @@ fn commit(
             stats.buildings[kind] = stats.buildings[kind].saturating_add(1);
             stats.built_patches[kind] += plot.area() as u32;
             stats.population[kind] += plot.area() as u64;
+            if plot.land_use == LandUse::Residential {
+                grid.new_homes.push(id);
+            }
             (plot, id, 1, (before, after))
         }
         Action::Densify(id, density, before, after) => {

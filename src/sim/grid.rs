@@ -45,7 +45,18 @@ pub enum LandUse {
     Residential = 1,
     /// Shops and offices, built by commercial developers.
     Commercial = 2,
+    /// Works, depots and warehouses, built by industrial developers.
+    Industrial = 3,
+    /// Public green, laid out by the park planner.
+    Park = 4,
+    /// Public buildings (the town hall, schools), placed by the civic planner.
+    Civic = 5,
+    /// Burial grounds, laid out by the cemetery planner.
+    Cemetery = 6,
 }
+
+/// Number of [`LandUse`] values (the length of per-use arrays).
+pub const LAND_USES: usize = 7;
 
 impl RoadClass {
     /// The class stored as `byte`, if it is one.
@@ -59,13 +70,50 @@ impl RoadClass {
 impl LandUse {
     /// The use stored as `byte`, if it is one.
     pub fn from_byte(byte: u8) -> Option<Self> {
-        [LandUse::Empty, LandUse::Residential, LandUse::Commercial]
-            .get(byte as usize)
-            .copied()
+        LandUse::ALL.get(byte as usize).copied()
     }
 
+    /// Every use, [`LandUse::Empty`] first, in byte order.
+    pub const ALL: [LandUse; LAND_USES] = [
+        LandUse::Empty,
+        LandUse::Residential,
+        LandUse::Commercial,
+        LandUse::Industrial,
+        LandUse::Park,
+        LandUse::Civic,
+        LandUse::Cemetery,
+    ];
+
     /// The developer kinds that build something, in a stable order.
-    pub const BUILT: [LandUse; 2] = [LandUse::Residential, LandUse::Commercial];
+    pub const BUILT: [LandUse; 3] = [
+        LandUse::Residential,
+        LandUse::Commercial,
+        LandUse::Industrial,
+    ];
+
+    /// The uses a planner lays out for the public (parks, civic land,
+    /// cemeteries): part of the urban footprint, not of net density or R.
+    pub const PUBLIC: [LandUse; 3] = [LandUse::Park, LandUse::Civic, LandUse::Cemetery];
+
+    /// Whether developers build this use ([`LandUse::BUILT`]): it counts
+    /// in net density, R and the value terms' neighbourhoods.
+    pub fn is_developed(self) -> bool {
+        matches!(
+            self,
+            LandUse::Residential | LandUse::Commercial | LandUse::Industrial
+        )
+    }
+
+    /// Whether this is a public use ([`LandUse::PUBLIC`]): never demolished
+    /// by a road, never densified.
+    pub fn is_public(self) -> bool {
+        matches!(self, LandUse::Park | LandUse::Civic | LandUse::Cemetery)
+    }
+
+    /// Whether this use is open ground (parks, cemeteries): no building.
+    pub fn is_open(self) -> bool {
+        matches!(self, LandUse::Park | LandUse::Cemetery)
+    }
 
     /// Lower-case name used in files and on the command line.
     pub fn name(self) -> &'static str {
@@ -73,6 +121,10 @@ impl LandUse {
             LandUse::Empty => "empty",
             LandUse::Residential => "residential",
             LandUse::Commercial => "commercial",
+            LandUse::Industrial => "industrial",
+            LandUse::Park => "park",
+            LandUse::Civic => "civic",
+            LandUse::Cemetery => "cemetery",
         }
     }
 }
@@ -90,28 +142,74 @@ pub enum Zone {
     Commercial = 2,
     /// Nothing may be built here, and no road may be laid.
     NoBuild = 3,
+    /// Only industrial developers may build here.
+    Industrial = 4,
+    /// Kept for parks: the park planner lays its parks here first, and
+    /// nothing else is built.
+    Park = 5,
+    /// Kept for civic buildings: the civic planner places its town hall and
+    /// schools here first, and nothing else is built.
+    Civic = 6,
+    /// Kept for cemeteries: the cemetery planner lays its grounds here
+    /// first, and nothing else is built.
+    Cemetery = 7,
 }
 
 impl Zone {
     /// The zone stored as `byte`, if it is one.
     pub fn from_byte(byte: u8) -> Option<Self> {
-        [
-            Zone::Unzoned,
-            Zone::Residential,
-            Zone::Commercial,
-            Zone::NoBuild,
-        ]
-        .get(byte as usize)
-        .copied()
+        Zone::ALL.get(byte as usize).copied()
     }
 
-    /// Whether a developer of `kind` may build on a patch with this zone.
+    /// Every zone, in byte order.
+    pub const ALL: [Zone; 8] = [
+        Zone::Unzoned,
+        Zone::Residential,
+        Zone::Commercial,
+        Zone::NoBuild,
+        Zone::Industrial,
+        Zone::Park,
+        Zone::Civic,
+        Zone::Cemetery,
+    ];
+
+    /// The zone that asks for `kind`, if one does.
+    pub fn for_use(kind: LandUse) -> Option<Zone> {
+        match kind {
+            LandUse::Empty => None,
+            LandUse::Residential => Some(Zone::Residential),
+            LandUse::Commercial => Some(Zone::Commercial),
+            LandUse::Industrial => Some(Zone::Industrial),
+            LandUse::Park => Some(Zone::Park),
+            LandUse::Civic => Some(Zone::Civic),
+            LandUse::Cemetery => Some(Zone::Cemetery),
+        }
+    }
+
+    /// Lower-case name used in files, the UI and messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Zone::Unzoned => "unzoned",
+            Zone::Residential => "residential",
+            Zone::Commercial => "commercial",
+            Zone::NoBuild => "no-build",
+            Zone::Industrial => "industrial",
+            Zone::Park => "park",
+            Zone::Civic => "civic",
+            Zone::Cemetery => "cemetery",
+        }
+    }
+
+    /// Whether a developer or planner of `kind` may build on a patch with
+    /// this zone: unzoned land takes any use, a use's zone only that use,
+    /// no-build land none. Public uses (parks, civic land, cemeteries) may
+    /// also go on land zoned for housing, as they serve it.
     pub fn allows(self, kind: LandUse) -> bool {
         match self {
             Zone::Unzoned => true,
-            Zone::Residential => kind == LandUse::Residential,
-            Zone::Commercial => kind == LandUse::Commercial,
             Zone::NoBuild => false,
+            Zone::Residential => kind == LandUse::Residential || kind.is_public(),
+            zone => Zone::for_use(kind) == Some(zone),
         }
     }
 
@@ -120,16 +218,13 @@ impl Zone {
         match kind {
             LandUse::Residential => Some(0),
             LandUse::Commercial => Some(1),
-            LandUse::Empty => None,
+            _ => None,
         }
     }
 
     /// Whether this zone explicitly asks for `kind`.
     pub fn favours(self, kind: LandUse) -> bool {
-        matches!(
-            (self, kind),
-            (Zone::Residential, LandUse::Residential) | (Zone::Commercial, LandUse::Commercial)
-        )
+        self != Zone::Unzoned && Zone::for_use(kind) == Some(self)
     }
 }
 
@@ -226,7 +321,46 @@ pub struct PatchGrid {
     /// [`crate::sim::access`]); derived from the roads and the seeds.
     #[serde(skip)]
     pub access: crate::sim::access::AccessField,
+    /// Industrial patches within [`NUISANCE_RADIUS`] (a square window) of
+    /// each patch: housing values land near works less; derived from the
+    /// land uses.
+    #[serde(skip)]
+    pub industry_count: Vec<u16>,
+    /// Residential patches within [`NUISANCE_RADIUS`] of each patch:
+    /// industry values land away from housing; derived from the land uses.
+    #[serde(skip)]
+    pub housing_count: Vec<u16>,
+    /// Park patches within [`PARK_RADIUS`] of each patch: housing values
+    /// being near parks; derived from the land uses.
+    #[serde(skip)]
+    pub park_count: Vec<u16>,
+    /// Plot ids of the homes built since the planners last looked (they
+    /// take them every tick, so the list is empty between ticks); not part
+    /// of the world state.
+    #[serde(skip)]
+    pub new_homes: Vec<u32>,
+    /// Uses set since the use counts were last brought up to date (see
+    /// [`PatchGrid::set_use`]); not part of the world state.
+    #[serde(skip)]
+    use_changes: Vec<(u32, LandUse, LandUse)>,
+    /// Walks along the roads to the nearest park (see
+    /// [`crate::sim::services`]); derived from the roads and the parks.
+    #[serde(skip)]
+    pub park_walk: crate::sim::services::WalkField,
+    /// Walks along the roads to the nearest school; derived.
+    #[serde(skip)]
+    pub school_walk: crate::sim::services::WalkField,
+    /// Plot id of the town hall (0 until the civic planner places it).
+    #[serde(default)]
+    pub town_hall: u32,
 }
+
+/// Half-size, in patches, of the window [`PatchGrid::industry_count`] and
+/// [`PatchGrid::housing_count`] count over (100 m).
+pub const NUISANCE_RADIUS: i32 = 10;
+/// Half-size, in patches, of the window [`PatchGrid::park_count`] counts
+/// over (200 m).
+pub const PARK_RADIUS: i32 = 20;
 
 impl PatchGrid {
     /// An empty, flat, dry grid of `width` x `height` patches.
@@ -257,6 +391,81 @@ impl PatchGrid {
             street_changes: Vec::new(),
             access: Default::default(),
             primary_distance: vec![UNSTAMPED; n],
+            industry_count: vec![0; n],
+            housing_count: vec![0; n],
+            park_count: vec![0; n],
+            new_homes: Vec::new(),
+            use_changes: Vec::new(),
+            park_walk: Default::default(),
+            school_walk: Default::default(),
+            town_hall: 0,
+        }
+    }
+
+    /// Sets the use of patch `i` to `kind`. Every change of a patch's use
+    /// goes through here. The use counts ([`PatchGrid::industry_count`],
+    /// [`PatchGrid::housing_count`], [`PatchGrid::park_count`]) follow at
+    /// the next [`PatchGrid::flush_use_counts`]: the developers of a tick
+    /// read them as the tick's developers' phase began, so what one
+    /// developer builds never changes what another of the same phase reads
+    /// beyond its plan's window.
+    pub fn set_use(&mut self, i: usize, kind: LandUse) {
+        let old = self.land_use[i];
+        if old == kind {
+            return;
+        }
+        self.land_use[i] = kind;
+        self.use_changes.push((i as u32, old, kind));
+    }
+
+    /// Brings the use counts up to date with the uses set since the last flush.
+    pub fn flush_use_counts(&mut self) {
+        let changes = std::mem::take(&mut self.use_changes);
+        for (i, old, new) in changes {
+            let p = self.position(i as usize);
+            self.count_use(p, old, -1);
+            self.count_use(p, new, 1);
+        }
+    }
+
+    /// Adds `delta` to the use count `kind` keeps, around `p`.
+    fn count_use(&mut self, p: IVec2, kind: LandUse, delta: i32) {
+        let (layer, radius) = match kind {
+            LandUse::Industrial => (&mut self.industry_count, NUISANCE_RADIUS),
+            LandUse::Residential => (&mut self.housing_count, NUISANCE_RADIUS),
+            LandUse::Park => (&mut self.park_count, PARK_RADIUS),
+            _ => return,
+        };
+        if layer.len() != self.land_use.len() {
+            return;
+        }
+        let w = self.width as usize;
+        let lo = (p - IVec2::splat(radius)).max(IVec2::ZERO);
+        let hi = (p + IVec2::splat(radius))
+            .min(IVec2::new(self.width as i32 - 1, self.height as i32 - 1));
+        for y in lo.y..=hi.y {
+            let row = y as usize * w;
+            for c in &mut layer[row + lo.x as usize..=row + hi.x as usize] {
+                *c = (*c as i32 + delta) as u16;
+            }
+        }
+    }
+
+    /// Recomputes the use counts from the land uses (after loading).
+    pub fn rebuild_use_counts(&mut self) {
+        let n = self.len();
+        self.use_changes.clear();
+        self.industry_count = vec![0; n];
+        self.housing_count = vec![0; n];
+        self.park_count = vec![0; n];
+        for i in 0..n {
+            let kind = self.land_use[i];
+            if matches!(
+                kind,
+                LandUse::Industrial | LandUse::Residential | LandUse::Park
+            ) {
+                self.count_use(self.position(i), kind, 1);
+            }
         }
     }
 
@@ -386,6 +595,14 @@ impl PatchGrid {
         !self.water[i] && self.zone[i] != Zone::NoBuild
     }
 
+    /// Whether a road may be laid over patch `i`, demolishing what stands
+    /// there: open land, or a developed building of density up to `limit`
+    /// (public land never).
+    pub fn demolishable(&self, i: usize, limit: u16) -> bool {
+        let kind = self.land_use[i];
+        kind == LandUse::Empty || (kind.is_developed() && self.density[i] <= limit)
+    }
+
     /// Number of the 4 orthogonal neighbours of `p` that are road.
     pub fn road_neighbours(&self, p: IVec2) -> u32 {
         ORTHOGONAL
@@ -504,8 +721,11 @@ impl PatchGrid {
             Self::stamp_distance(&mut self.developed_distance, w, h, p, stamp_radius);
         }
         self.rebuild_free_plots();
+        self.rebuild_use_counts();
         self.primary_distance = vec![UNSTAMPED; self.len()];
         self.access = Default::default();
+        self.park_walk = Default::default();
+        self.school_walk = Default::default();
     }
 
     /// Notes that the road on patch `i` was laid, taken up or changed in
@@ -514,6 +734,8 @@ impl PatchGrid {
     pub fn note_road_change(&mut self, i: u32) {
         self.street_changes.push(i);
         self.access.changes.push(i);
+        self.park_walk.changes.push(i);
+        self.school_walk.changes.push(i);
     }
 
     /// Adds one to the road count of every patch in the window of half-size
@@ -624,6 +846,10 @@ impl PatchGrid {
             h.write_u32(plot.size.x as u32);
             h.write_u32(plot.size.y as u32);
             h.write_u8(plot.land_use as u8);
+        }
+        // The town hall (none, and not hashed, before model version 9).
+        if self.town_hall != 0 {
+            h.write_u32(self.town_hall);
         }
         h.finish()
     }

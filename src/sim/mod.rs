@@ -7,14 +7,17 @@ pub mod city_metrics;
 pub mod developers;
 pub mod grid;
 pub mod journal;
+pub mod land_use_metrics;
 pub mod level;
 pub mod metrics;
 pub mod parallel;
 pub mod params;
 pub mod pathfind;
+pub mod planners;
 pub mod primaries;
 pub mod roads;
 pub mod schedule;
+pub mod services;
 pub mod setup;
 pub mod stats;
 pub mod streets;
@@ -68,7 +71,11 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///    so streets reach prized land first; the disparity term's free band is
 ///    narrower (`disparity_tolerance`, `disparity_tolerance_share`), the
 ///    elevation weight 0.5 and the land's density demand 0.3.
-pub const MODEL_VERSION: u32 = 8;
+/// 9. Every major land use: industrial developers (flat land by primaries
+///    and water, away from housing, which values land near works less),
+///    and planners that lay out parks (homes value them), the town hall,
+///    schools and cemeteries (`sim::planners`).
+pub const MODEL_VERSION: u32 = 9;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every
@@ -76,6 +83,7 @@ pub const MODEL_VERSION: u32 = 8;
 /// any platform.
 pub fn world_digest(world: &mut World) -> u64 {
     use crate::sim::agents::{AgentId, AgentRng, Developer, Extender, Position, kind_of};
+    use crate::sim::planners::Planner;
     use crate::sim::primaries::PrimaryBuilder;
     let mut h = grid::Fnv64::new();
     if let Some(g) = world.get_resource::<grid::PatchGrid>() {
@@ -99,12 +107,23 @@ pub fn world_digest(world: &mut World) -> u64 {
             Option<&Developer>,
             Option<&Extender>,
             Option<&PrimaryBuilder>,
+            Option<&Planner>,
         )>()
         .iter(world)
-        .map(|(id, p, rng, d, e, b)| {
+        .map(|(id, p, rng, d, e, b, planner)| {
             let (word, stream) = (rng.0.get_word_pos(), rng.0.get_stream());
-            let job = b.map(|b| format!("{:?}", b.job)).unwrap_or_default();
-            (id.0, kind_of(d, e, b) as u8, p.0, word, stream, job)
+            let mut job = b.map(|b| format!("{:?}", b.job)).unwrap_or_default();
+            if let Some(planner) = planner {
+                job = format!("{planner:?}");
+            }
+            (
+                id.0,
+                kind_of(d, e, b, planner) as u8,
+                p.0,
+                word,
+                stream,
+                job,
+            )
         })
         .collect();
     agents.sort_by_key(|a| a.0);
@@ -143,6 +162,7 @@ impl Plugin for SimPlugin {
                 SimSystems::Extenders,
                 SimSystems::Connectors,
                 SimSystems::Developers,
+                SimSystems::Planners,
                 SimSystems::Streets,
                 SimSystems::Statistics,
             )
@@ -161,6 +181,7 @@ impl Plugin for SimPlugin {
                 (access::update_access, developers::run_developers)
                     .chain()
                     .in_set(SimSystems::Developers),
+                planners::run_planners.in_set(SimSystems::Planners),
                 streets::update_street_graph.in_set(SimSystems::Streets),
                 stats::record_history.in_set(SimSystems::Statistics),
             ),

@@ -141,9 +141,50 @@ pub struct ValueWeights {
     /// How far below commerce's bid for a plot housing may still be built
     /// (value units): wide, as housing is the default use. Default 1.0.
     pub housing_yield_slack: f32,
+    /// Accessibility (0 to 1) above which housing bids against commerce
+    /// everywhere, not only where commerce has taken root: the land
+    /// quickest to reach is bid up by commerce, and housing that cannot
+    /// match the bid (within `housing_yield_slack`) goes elsewhere. Above 1:
+    /// never (model version 8). Default 0.35.
+    pub contested_access: f32,
     /// Share of commercial frontage's worth that scales with accessibility
     /// (what passes by): 0 keeps the paper's constant frontage. Default 1.0.
     pub frontage_access: f32,
+    /// Housing's loss of value beside industry, at full nuisance (see
+    /// `nuisance_patches`). Default 5.0.
+    pub industry_nuisance: f32,
+    /// Industrial (for housing) or residential (for industry) patches
+    /// within 100 m at which the nuisance is full. Default 15.
+    pub nuisance_patches: f32,
+    /// Commerce's loss of value beside industry, at full nuisance (shops
+    /// and offices want no works next door either). Default 3.0.
+    pub commerce_nuisance: f32,
+    /// Industry's loss of value beside housing, at full nuisance. Default 2.5.
+    pub industrial_housing: f32,
+    /// Industry's worth of accessibility: negative, as works cannot pay
+    /// what commerce and housing bid for the land quickest to reach (the
+    /// bid-rent ordering of urban economics), so they keep to the edge.
+    /// Default -2.0.
+    pub industrial_access: f32,
+    /// Industry's worth of a primary road close by (fading to nothing 300 m
+    /// away): works want the trunk roads. Default 1.5.
+    pub industrial_primary: f32,
+    /// Industry's worth of water close by (on top of the water term any use
+    /// gets; halving over `water_falloff`). Default 0.6.
+    pub industrial_water: f32,
+    /// Industry's loss per percent of grade above `industrial_flat_grade`:
+    /// works want flat land. Default 0.15.
+    pub industrial_slope: f32,
+    /// Grade (percent) up to which land is flat enough for works. Default 2.
+    pub industrial_flat_grade: f32,
+    /// Industry's worth of being right on a street (yards and gates).
+    /// Default 0.5.
+    pub industrial_frontage: f32,
+    /// Housing's worth of parks within 200 m, at `park_patches` of park.
+    /// Default 0.4.
+    pub park_amenity: f32,
+    /// Park patches within 200 m at which the amenity is full. Default 60.
+    pub park_patches: f32,
 }
 
 fn default_slope() -> f32 {
@@ -189,6 +230,19 @@ impl Default for ValueWeights {
             rival_bid_slack: 0.1,
             housing_yield_slack: 1.0,
             frontage_access: 1.0,
+            contested_access: 0.35,
+            industry_nuisance: 5.0,
+            nuisance_patches: 15.0,
+            commerce_nuisance: 3.0,
+            industrial_housing: 2.5,
+            industrial_access: -2.0,
+            industrial_primary: 1.5,
+            industrial_water: 0.6,
+            industrial_slope: 0.15,
+            industrial_flat_grade: 2.0,
+            industrial_frontage: 0.5,
+            park_amenity: 0.4,
+            park_patches: 60.0,
         }
     }
 }
@@ -352,6 +406,45 @@ pub struct SimParams {
     pub primary_grade_weight: f32,
     /// Route cost of a metre of primary bridge, against 1 for open land. Default 4.
     pub primary_bridge_cost: f32,
+    /// Number of industrial developer agents. Default 16.
+    pub industrial_developers: u32,
+    /// Tallest an industrial building grows (storeys of sheds and works). Default 3.
+    pub industrial_max_density: u16,
+    /// Jobs per industrial density unit (works hold fewer people per floor
+    /// than offices). Default 1.0.
+    pub industrial_jobs_per_density: f32,
+    /// Share of the floor of commerce and industry together (density
+    /// units) that works hold at most: industrial developers build while
+    /// they hold less (the town's demand for works). Default 0.11.
+    pub industrial_floor_share: f32,
+    /// Park planner agents (0: no parks). Default 1.
+    pub park_planners: u32,
+    /// Walking distance along the streets within which a home counts as
+    /// served by a park, metres. Default 400.
+    pub park_walk_m: f32,
+    /// Unserved home patches near one another that call for a new park. Default 20.
+    pub park_trigger_homes: u32,
+    /// Smallest park laid out, patches (50: half a hectare). Default 50.
+    pub park_min_patches: u32,
+    /// Largest park laid out at once, patches. Default 100.
+    pub park_max_patches: u32,
+    /// Civic planner agents (0: no town hall or schools). Default 1.
+    pub civic_planners: u32,
+    /// Walking distance along the streets within which a home counts as
+    /// served by a school, metres. Default 800.
+    pub school_walk_m: f32,
+    /// Residents beyond every school's walk, near one another, that call
+    /// for a new school. Default 300.
+    pub school_trigger_residents: u32,
+    /// Cemetery planner agents (0: no cemeteries). Default 1.
+    pub cemetery_planners: u32,
+    /// Residents per cemetery: one more is laid out at the town's edge each
+    /// time the town grows by this many. Default 30000.
+    pub residents_per_cemetery: u32,
+    /// Size of a cemetery, patches. Default 120.
+    pub cemetery_patches: u32,
+    /// Ticks between a planner's looks at the city. Default 10.
+    pub planner_interval: u32,
 }
 
 impl Default for SimParams {
@@ -416,6 +509,22 @@ impl Default for SimParams {
             primary_shore_weight: 0.3,
             primary_grade_weight: 1.5,
             primary_bridge_cost: 4.0,
+            industrial_developers: 16,
+            industrial_max_density: 3,
+            industrial_jobs_per_density: 1.0,
+            industrial_floor_share: 0.11,
+            park_planners: 1,
+            park_walk_m: 400.0,
+            park_trigger_homes: 20,
+            park_min_patches: 50,
+            park_max_patches: 100,
+            civic_planners: 1,
+            school_walk_m: 800.0,
+            school_trigger_residents: 300,
+            cemetery_planners: 1,
+            residents_per_cemetery: 30000,
+            cemetery_patches: 120,
+            planner_interval: 10,
         }
     }
 }
@@ -445,6 +554,8 @@ pub enum ParamGroup {
     People,
     /// Primary roads: their builders, spacing and route costs.
     Primaries,
+    /// Industry, parks, civic buildings and cemeteries.
+    LandUses,
 }
 
 /// Where a parameter's value lives, by type.
@@ -548,6 +659,16 @@ macro_rules! field {
 }
 
 impl SimParams {
+    /// The tallest a building of `kind` may grow.
+    pub fn max_density_for(&self, kind: crate::sim::grid::LandUse) -> u16 {
+        match kind {
+            crate::sim::grid::LandUse::Industrial => {
+                self.industrial_max_density.min(self.max_density)
+            }
+            _ => self.max_density,
+        }
+    }
+
     /// Every numeric parameter with its documented range, in panel order.
     ///
     /// The ranges also bound the work of one tick: with every count and
@@ -563,6 +684,10 @@ impl SimParams {
             field!(Agents, "connectors", "connectors", U32, &mut self.connectors, 0, 400),
             field!(Agents, "residential_developers", "residential developers", U32, &mut self.residential_developers, 0, 2500),
             field!(Agents, "commercial_developers", "commercial developers", U32, &mut self.commercial_developers, 0, 2500),
+            field!(Agents, "industrial_developers", "industrial developers", U32, &mut self.industrial_developers, 0, 2500),
+            field!(Agents, "park_planners", "park planners (0: no parks)", U32, &mut self.park_planners, 0, 1),
+            field!(Agents, "civic_planners", "civic planners (0: no civic buildings)", U32, &mut self.civic_planners, 0, 1),
+            field!(Agents, "cemetery_planners", "cemetery planners (0: none)", U32, &mut self.cemetery_planners, 0, 1),
             field!(Roads, "road_style.grid_spacing", "grid spacing", U32, &mut self.road_style.grid_spacing, 1, 64),
             field!(Roads, "road_style.grid_deviation", "grid deviation (0 = on the grid)", F32, &mut self.road_style.grid_deviation, 0, 64),
             field!(Roads, "connector_k", "connector k (low = more loops)", F32, &mut self.connector_k, 1, 8),
@@ -619,7 +744,31 @@ impl SimParams {
             field!(Value, "value.going_value_slack", "below going value allowed", F32, &mut v.going_value_slack, 0, 10),
             field!(Value, "value.rival_bid_slack", "below the other use's bid allowed", F32, &mut v.rival_bid_slack, 0, 10),
             field!(Value, "value.housing_yield_slack", "housing below commerce's bid allowed", F32, &mut v.housing_yield_slack, 0, 10),
+            field!(Value, "value.contested_access", "housing bids against commerce above accessibility", F32, &mut v.contested_access, 0, 2),
             field!(Value, "value.frontage_access", "commercial frontage from accessibility", F32, &mut v.frontage_access, 0, 1),
+            field!(LandUses, "industrial_max_density", "industry: tallest works (storeys)", U16, &mut self.industrial_max_density, 1, d),
+            field!(LandUses, "industrial_floor_share", "industry: share of the floor of commerce and industry at most", F32, &mut self.industrial_floor_share, 0, 1),
+            field!(LandUses, "value.industry_nuisance", "housing: loss beside industry", F32, &mut v.industry_nuisance, 0, 10),
+            field!(LandUses, "value.commerce_nuisance", "commerce: loss beside industry", F32, &mut v.commerce_nuisance, 0, 10),
+            field!(LandUses, "value.nuisance_patches", "nuisance full at patches within 100 m", F32, &mut v.nuisance_patches, 1, 441),
+            field!(LandUses, "value.industrial_housing", "industry: loss beside housing", F32, &mut v.industrial_housing, 0, 10),
+            field!(LandUses, "value.industrial_access", "industry: accessibility (negative: keeps to the edge)", F32, &mut v.industrial_access, -10, 10),
+            field!(LandUses, "value.industrial_primary", "industry: primary road close by", F32, &mut v.industrial_primary, -10, 10),
+            field!(LandUses, "value.industrial_water", "industry: water close by", F32, &mut v.industrial_water, -10, 10),
+            field!(LandUses, "value.industrial_slope", "industry: loss per % of grade", F32, &mut v.industrial_slope, 0, 10),
+            field!(LandUses, "value.industrial_flat_grade", "industry: flat up to grade %", F32, &mut v.industrial_flat_grade, 0, 100),
+            field!(LandUses, "value.industrial_frontage", "industry: street frontage", F32, &mut v.industrial_frontage, -10, 10),
+            field!(LandUses, "value.park_amenity", "housing: parks within 200 m", F32, &mut v.park_amenity, -10, 10),
+            field!(LandUses, "value.park_patches", "park amenity full at patches", F32, &mut v.park_patches, 1, 1681),
+            field!(LandUses, "park_walk_m", "park within walk of homes (m)", F32, &mut self.park_walk_m, 50, 3000),
+            field!(LandUses, "park_trigger_homes", "unserved homes that call for a park", U32, &mut self.park_trigger_homes, 1, 10000),
+            field!(LandUses, "park_min_patches", "smallest park (patches)", U32, &mut self.park_min_patches, 1, 2000),
+            field!(LandUses, "park_max_patches", "largest park (patches)", U32, &mut self.park_max_patches, 1, 2000),
+            field!(LandUses, "school_walk_m", "school within walk of homes (m)", F32, &mut self.school_walk_m, 100, 5000),
+            field!(LandUses, "school_trigger_residents", "unserved residents that call for a school", U32, &mut self.school_trigger_residents, 1, 100000),
+            field!(LandUses, "residents_per_cemetery", "residents per cemetery", U32, &mut self.residents_per_cemetery, 100, 10000000),
+            field!(LandUses, "cemetery_patches", "cemetery size (patches)", U32, &mut self.cemetery_patches, 4, 2000),
+            field!(LandUses, "planner_interval", "ticks between planners' looks", U32, &mut self.planner_interval, 1, 1000),
             field!(Primaries, "primary_builders", "primary road builders (0: none)", U32, &mut self.primary_builders, 0, 4),
             field!(Primaries, "primary_exits", "primaries out to the map edge", U32, &mut self.primary_exits, 0, 16),
             field!(Primaries, "primary_spacing", "spacing of arterials (m)", F32, &mut self.primary_spacing, 100, 5000),
@@ -634,6 +783,7 @@ impl SimParams {
             field!(Primaries, "primary_bridge_cost", "route cost of a metre of bridge", F32, &mut self.primary_bridge_cost, 1, 50),
             field!(People, "residents_per_density", "residents per density unit", F32, &mut self.residents_per_density, 0, 20),
             field!(People, "jobs_per_density", "jobs per density unit", F32, &mut self.jobs_per_density, 0, 40),
+            field!(People, "industrial_jobs_per_density", "jobs per industrial density unit", F32, &mut self.industrial_jobs_per_density, 0, 40),
             field!(Departures, "developer_restless_ticks", "developers move after idle ticks (0 never)", U32, &mut self.developer_restless_ticks, 0, 1000),
             field!(Departures, "developer_hop_candidates", "developer hop candidates", U32, &mut self.developer_hop_candidates, 1, 8),
             field!(Departures, "developer_relocate_candidates", "developer relocation candidates", U32, &mut self.developer_relocate_candidates, 1, 8),

@@ -66,7 +66,7 @@ pub fn pave_cost(
     }
     match grid.land_use[i] {
         LandUse::Empty => Some(0),
-        _ if grid.density[i] <= params.max_demolish_density => {
+        _ if grid.demolishable(i, params.max_demolish_density) => {
             Some(params.demolish_cost * (1 + grid.density[i] as u32))
         }
         _ => None,
@@ -96,7 +96,7 @@ pub fn demolish_plot(grid: &mut PatchGrid, stats: &mut CityStats, i: usize) {
         let j = grid.index(q);
         stats.population[kind] = stats.population[kind].saturating_sub(grid.density[j] as u64);
         stats.built_elevation_sum -= grid.elevation[j] as f64;
-        grid.land_use[j] = LandUse::Empty;
+        grid.set_use(j, LandUse::Empty);
         grid.density[j] = 0;
         grid.plot_id[j] = 0;
         grid.mark_dirty(q);

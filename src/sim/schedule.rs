@@ -17,6 +17,9 @@ pub enum SimSystems {
     Connectors,
     /// Building developers.
     Developers,
+    /// Planners of parks, civic buildings and cemeteries, after the homes
+    /// of the tick are built.
+    Planners,
     /// The street graph catches up with the roads laid this tick.
     Streets,
     /// Statistics sampling.

@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::sim::agents::{AgentCounts, AgentRegistry};
-use crate::sim::grid::{LandUse, PatchGrid};
+use crate::sim::grid::{LAND_USES, LandUse, PatchGrid};
 use crate::sim::params::SimParams;
 use crate::sim::schedule::SimClock;
 use crate::sim::setup::CityLayout;
@@ -52,11 +52,14 @@ pub struct CityStats {
     /// Road segments laid by connectors.
     pub connector_segments: u32,
     /// Plots standing, per land use (index = `LandUse as usize`).
-    pub buildings: [u32; 3],
+    #[serde(deserialize_with = "per_use")]
+    pub buildings: [u32; LAND_USES],
     /// Patches built on, per land use.
-    pub built_patches: [u32; 3],
+    #[serde(deserialize_with = "per_use")]
+    pub built_patches: [u32; LAND_USES],
     /// Sum of density over patches, per land use: the population.
-    pub population: [u64; 3],
+    #[serde(deserialize_with = "per_use")]
+    pub population: [u64; LAND_USES],
     /// Sum of the elevation of every built patch, for the city's mean elevation.
     pub built_elevation_sum: f64,
     /// Extender segments turned down, per [`Rejection`] reason.
@@ -67,10 +70,50 @@ pub struct CityStats {
     pub demolished: u32,
 }
 
+/// A per-use array from a file, which may list fewer uses (files written
+/// before industry, parks, civic land and cemeteries list three): the
+/// missing ones are 0.
+fn per_use<'de, D, T>(d: D) -> Result<[T; LAND_USES], D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de> + Default + Copy,
+{
+    struct PerUse<T>(std::marker::PhantomData<T>);
+    impl<'de, T: Deserialize<'de> + Default + Copy> serde::de::Visitor<'de> for PerUse<T> {
+        type Value = [T; LAND_USES];
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            write!(f, "at most {LAND_USES} values, one per land use")
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(
+            self,
+            mut seq: A,
+        ) -> Result<Self::Value, A::Error> {
+            let mut out = [T::default(); LAND_USES];
+            for slot in out.iter_mut() {
+                match seq.next_element()? {
+                    Some(v) => *slot = v,
+                    None => break,
+                }
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_tuple(LAND_USES, PerUse(std::marker::PhantomData))
+}
+
 impl CityStats {
     /// Total built patches of every use.
     pub fn total_built_patches(&self) -> u32 {
         self.built_patches.iter().sum()
+    }
+
+    /// Patches the developers built (housing, commerce, industry; not
+    /// the public land the planners laid out).
+    pub fn developed_patches(&self) -> u32 {
+        LandUse::BUILT
+            .iter()
+            .map(|k| self.built_patches[*k as usize])
+            .sum()
     }
 
     /// Total population of every use.
@@ -110,16 +153,34 @@ pub struct StatsRow {
     pub mean_value: f32,
     /// Agents per kind: extenders, connectors, residential, commercial developers.
     pub agents: [u32; 4],
+    /// Industrial plots.
+    #[serde(default)]
+    pub industrial_buildings: u32,
+    /// Industrial population (density units).
+    #[serde(default)]
+    pub industrial_population: u64,
+    /// Industrial developers.
+    #[serde(default)]
+    pub industrial_developers: u32,
+    /// Park patches.
+    #[serde(default)]
+    pub park_patches: u32,
+    /// Civic buildings (the town hall and schools).
+    #[serde(default)]
+    pub civic_buildings: u32,
+    /// Cemetery patches.
+    #[serde(default)]
+    pub cemetery_patches: u32,
 }
 
 impl StatsRow {
     /// Column names matching [`StatsRow::csv`].
-    pub const CSV_HEADER: &'static str = "tick,road_patches,residential_buildings,commercial_buildings,residential_population,commercial_population,residents,jobs,mean_value,extenders,connectors,residential_developers,commercial_developers";
+    pub const CSV_HEADER: &'static str = "tick,road_patches,residential_buildings,commercial_buildings,residential_population,commercial_population,residents,jobs,mean_value,extenders,connectors,residential_developers,commercial_developers,industrial_buildings,industrial_population,industrial_developers,park_patches,civic_buildings,cemetery_patches";
 
     /// The row as one CSV line (no newline).
     pub fn csv(&self) -> String {
         format!(
-            "{},{},{},{},{},{},{},{},{:.4},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{:.4},{},{},{},{},{},{},{},{},{},{}",
             self.tick,
             self.road_patches,
             self.residential_buildings,
@@ -132,7 +193,13 @@ impl StatsRow {
             self.agents[0],
             self.agents[1],
             self.agents[2],
-            self.agents[3]
+            self.agents[3],
+            self.industrial_buildings,
+            self.industrial_population,
+            self.industrial_developers,
+            self.park_patches,
+            self.civic_buildings,
+            self.cemetery_patches
         )
     }
 }
@@ -223,7 +290,7 @@ const VALUE_SAMPLE_STREAM: u64 = 1 << 62;
 /// patches is measured whole. The sample depends only on the world seed and
 /// the plots, so it is the same in every run.
 ///
-/// `built` is the number of built patches (the running total).
+/// `built` is the number of patches the developers built (the running total).
 pub fn sampled_mean_value(ctx: &ValueContext, built: u32, seed: u64) -> f32 {
     let plots = &ctx.grid.plots;
     if plots.is_empty() || built == 0 {
@@ -238,7 +305,7 @@ pub fn sampled_mean_value(ctx: &ValueContext, built: u32, seed: u64) -> f32 {
     let start = rng.random_range(0..stride);
     let (mut sum, mut patches) = (0f64, 0u64);
     for plot in plots.iter().skip(start).step_by(stride) {
-        if plot.land_use == LandUse::Empty {
+        if !plot.land_use.is_developed() {
             continue;
         }
         for q in plot.patches() {
@@ -254,13 +321,17 @@ pub fn sampled_mean_value(ctx: &ValueContext, built: u32, seed: u64) -> f32 {
 }
 
 /// Residents and jobs of a population (density units per use), at the
-/// rates `params` gives, rounded to whole people.
-pub fn residents_and_jobs(population: &[u64; 3], params: &SimParams) -> (u64, u64) {
+/// rates `params` gives, rounded to whole people: residents in housing,
+/// jobs in commerce and industry (parks, civic land and cemeteries hold
+/// neither in these counts).
+pub fn residents_and_jobs(population: &[u64; LAND_USES], params: &SimParams) -> (u64, u64) {
     let r = population[LandUse::Residential as usize] as f64;
     let c = population[LandUse::Commercial as usize] as f64;
+    let i = population[LandUse::Industrial as usize] as f64;
     (
         (r * params.residents_per_density as f64).round() as u64,
-        (c * params.jobs_per_density as f64).round() as u64,
+        (c * params.jobs_per_density as f64 + i * params.industrial_jobs_per_density as f64).round()
+            as u64,
     )
 }
 
@@ -286,6 +357,12 @@ pub fn current_row(
         jobs,
         mean_value,
         agents: [agents.0[0], agents.0[1], agents.0[2], agents.0[3]],
+        industrial_buildings: stats.buildings[LandUse::Industrial as usize],
+        industrial_population: stats.population[LandUse::Industrial as usize],
+        industrial_developers: agents.get(crate::sim::agents::AgentKind::Industrial),
+        park_patches: stats.built_patches[LandUse::Park as usize],
+        civic_buildings: stats.buildings[LandUse::Civic as usize],
+        cemetery_patches: stats.built_patches[LandUse::Cemetery as usize],
     }
 }
 
@@ -298,7 +375,7 @@ fn mean_value_now(
     seed: u64,
 ) -> f32 {
     let ctx = ValueContext::new(grid, params, layout);
-    sampled_mean_value(&ctx, stats.total_built_patches(), seed)
+    sampled_mean_value(&ctx, stats.developed_patches(), seed)
 }
 
 /// The row for the world's current state (mean value sampled now).

@@ -45,6 +45,19 @@ pub struct ValueTerms {
     pub zone: f32,
     /// Pull of painted honey for this use.
     pub honey: f32,
+    /// Loss from neighbours that are a nuisance: industry within 100 m, to
+    /// housing and commerce; housing within 100 m, to industry.
+    #[serde(default)]
+    pub nuisance: f32,
+    /// Worth of parks within 200 m, to housing.
+    #[serde(default)]
+    pub amenity: f32,
+    /// Worth of a primary road close by, to industry.
+    #[serde(default)]
+    pub primary: f32,
+    /// Loss from grades steeper than works want, to industry.
+    #[serde(default)]
+    pub flat: f32,
 }
 
 impl ValueTerms {
@@ -68,6 +81,10 @@ impl ValueTerms {
             + self.demand
             + self.zone
             + self.honey
+            + self.nuisance
+            + self.amenity
+            + self.primary
+            + self.flat
     }
 }
 
@@ -156,6 +173,37 @@ impl ValueContext<'_> {
         }
     }
 
+    /// What the land at patch `i` offers works, from what no developer of
+    /// a phase changes (the terrain, water, primaries and the housing
+    /// count as the phase began): where industrial developers look when
+    /// they move on.
+    pub fn industrial_land(&self, i: usize) -> f32 {
+        let mut t = self.land_terms(i);
+        self.works_terms(i, &mut t);
+        t.total()
+    }
+
+    /// The terms of works at patch `i` that read only the land, the
+    /// primaries, the roads' accessibility and the housing count (none of
+    /// which a developer of the phase changes): a trunk road close by,
+    /// water, flat ground, no housing near, land away from the centre.
+    fn works_terms(&self, i: usize, t: &mut ValueTerms) {
+        let w = &self.params.value;
+        let primary = self.grid.primary_distance[i];
+        if primary != UNSTAMPED {
+            t.primary = w.industrial_primary * (1.0 - primary as f32 / 300.0).max(0.0);
+        }
+        let water_d = self.grid.water_distance[i];
+        if water_d != UNSTAMPED {
+            t.water += w.industrial_water * halving(water_d, w.water_falloff);
+        }
+        let grade = crate::sim::terrain::slope_at(self.grid, i);
+        t.flat = -w.industrial_slope * (grade - w.industrial_flat_grade).max(0.0);
+        let homes = self.grid.housing_count[i] as f32;
+        t.nuisance = -w.industrial_housing * (homes / w.nuisance_patches.max(1.0)).min(1.0);
+        t.access = w.industrial_access * self.accessibility(self.grid.position(i));
+    }
+
     /// Value of patch `p` to a developer of `kind` building at `density`;
     /// patches of plot `own_plot` are ignored when looking at the neighbours.
     pub fn terms(&self, p: IVec2, kind: LandUse, density: u16, own_plot: u32) -> ValueTerms {
@@ -190,7 +238,7 @@ impl ValueContext<'_> {
         let frontage = 1.0 / dist.max(1.0);
         let set_back = (1.0 - (dist - 2.0).abs() / reach).clamp(0.0, 1.0);
         let hood = self.neighbourhood(p, kind, own_plot);
-        let max_density = self.params.max_density as f32;
+        let max_density = self.params.max_density_for(kind) as f32;
         let access = self.accessibility(p);
         let demand;
         match kind {
@@ -207,6 +255,16 @@ impl ValueContext<'_> {
                 let crowd = hood.mean_density.unwrap_or(0.0) / max_density;
                 demand = (rd / (1.25 * pivot)).min(1.0) * (0.4 * hood.built + 0.6 * crowd);
                 t.access = w.commercial_access * access;
+                let works = self.grid.industry_count[i] as f32;
+                t.nuisance = -w.commerce_nuisance * (works / w.nuisance_patches.max(1.0)).min(1.0);
+            }
+            LandUse::Industrial => {
+                // Works want flat land by a trunk road and water, away from
+                // housing; they take frontage for their yards and little
+                // from accessibility or the crowd.
+                t.road_proximity = w.industrial_frontage * frontage;
+                self.works_terms(i, &mut t);
+                demand = 0.3 * hood.built;
             }
             _ => {
                 let pivot = w.residential_road_pivot.max(1e-3);
@@ -216,6 +274,10 @@ impl ValueContext<'_> {
                 let crowd = hood.mean_density.unwrap_or(0.0) / max_density;
                 demand = 0.3 * hood.built * hood.built + 0.3 * crowd;
                 t.access = w.residential_access * access;
+                let works = self.grid.industry_count[i] as f32;
+                t.nuisance = -w.industry_nuisance * (works / w.nuisance_patches.max(1.0)).min(1.0);
+                let parks = self.grid.park_count[i] as f32;
+                t.amenity = w.park_amenity * (parks / w.park_patches.max(1.0)).min(1.0);
             }
         }
         t.cluster = w.cluster * hood.same - w.mixing * hood.other;
@@ -260,8 +322,8 @@ impl ValueContext<'_> {
     }
 
     /// The value patch `i` has now: for a building, that of its use at its
-    /// density; for open land, the best a new building (density 1) of either
-    /// use would have there; 0 on roads and water. Computed from the grid as
+    /// density; for open land, the best a new building (density 1) of any
+    /// developed use would have there; 0 on roads, water and public land. Computed from the grid as
     /// it stands, never stored.
     pub fn current_value(&self, i: usize) -> f32 {
         if self.grid.is_road(i) || self.grid.water[i] {
@@ -273,6 +335,7 @@ impl ValueContext<'_> {
                 .iter()
                 .map(|&kind| self.terms(p, kind, 1, 0).total())
                 .fold(f32::MIN, f32::max),
+            kind if kind.is_public() => 0.0,
             kind => self
                 .terms(p, kind, self.grid.density[i], self.grid.plot_id[i])
                 .total(),
@@ -301,7 +364,9 @@ impl ValueContext<'_> {
                 }
                 cells += 1;
                 match use_ {
-                    LandUse::Empty => {}
+                    // Open land and public land are neither neighbours of
+                    // the same use nor of another.
+                    u if !u.is_developed() => {}
                     u if u == kind => {
                         same += 1;
                         density_sum += density as u32;

@@ -356,6 +356,14 @@ pub struct PatchReport {
     pub residential: ValueTerms,
     /// Value terms for a commercial building here.
     pub commercial: ValueTerms,
+    /// Value terms for an industrial building here.
+    pub industrial: ValueTerms,
+    /// Walk along the streets to the nearest park, metres (`None` beyond the limit).
+    pub park_walk_m: Option<f32>,
+    /// Walk along the streets to the nearest school, metres.
+    pub school_walk_m: Option<f32>,
+    /// Whether the patch holds the town hall.
+    pub town_hall: bool,
 }
 
 /// Inspects patch `p`.
@@ -383,5 +391,14 @@ pub fn inspect(
         tick_built: grid.tick_built[i],
         residential: ctx.terms(p, LandUse::Residential, density, plot),
         commercial: ctx.terms(p, LandUse::Commercial, density, plot),
+        industrial: ctx.terms(
+            p,
+            LandUse::Industrial,
+            density.min(params.max_density_for(LandUse::Industrial)),
+            plot,
+        ),
+        park_walk_m: crate::sim::services::walk_from(grid, &grid.park_walk.steps, p, params),
+        school_walk_m: crate::sim::services::walk_from(grid, &grid.school_walk.steps, p, params),
+        town_hall: crate::sim::land_use_metrics::is_town_hall(grid, p),
     })
 }

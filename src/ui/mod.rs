@@ -66,6 +66,14 @@ pub enum ToolKind {
     ResidentialZone,
     /// Paint commercial zoning.
     CommercialZone,
+    /// Paint industrial zoning.
+    IndustrialZone,
+    /// Keep land for parks.
+    ParkZone,
+    /// Keep land for civic buildings.
+    CivicZone,
+    /// Keep land for cemeteries.
+    CemeteryZone,
     /// Paint no-build areas.
     NoBuild,
     /// Paint a gridded road region.
@@ -86,10 +94,14 @@ pub enum ToolKind {
 
 impl ToolKind {
     /// Every tool, in menu order.
-    pub const ALL: [ToolKind; 11] = [
+    pub const ALL: [ToolKind; 15] = [
         ToolKind::Inspect,
         ToolKind::ResidentialZone,
         ToolKind::CommercialZone,
+        ToolKind::IndustrialZone,
+        ToolKind::ParkZone,
+        ToolKind::CivicZone,
+        ToolKind::CemeteryZone,
         ToolKind::NoBuild,
         ToolKind::GridRoads,
         ToolKind::OrganicRoads,
@@ -106,6 +118,10 @@ impl ToolKind {
             ToolKind::Inspect => "Inspect",
             ToolKind::ResidentialZone => "Residential zone",
             ToolKind::CommercialZone => "Commercial zone",
+            ToolKind::IndustrialZone => "Industrial zone",
+            ToolKind::ParkZone => "Park zone",
+            ToolKind::CivicZone => "Civic zone",
+            ToolKind::CemeteryZone => "Cemetery zone",
             ToolKind::NoBuild => "No-build area",
             ToolKind::GridRoads => "Grid road region",
             ToolKind::OrganicRoads => "Organic road region",

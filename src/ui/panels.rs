@@ -429,6 +429,7 @@ fn params_section(ui: &mut egui::Ui, p: &mut SimParams, baseline: &SimParams, st
         (ParamGroup::Value, "Value weights"),
         (ParamGroup::Departures, "Rules beyond the paper"),
         (ParamGroup::Primaries, "Primary roads"),
+        (ParamGroup::LandUses, "Industry, parks, civic, cemeteries"),
         (ParamGroup::People, "People (statistics)"),
     ] {
         ui.strong(title);
@@ -491,14 +492,24 @@ struct PlotCache {
 }
 
 /// The figures plotted, read from a history row.
-const SERIES: [fn(&StatsRow) -> f64; 6] = [
+const SERIES: [fn(&StatsRow) -> f64; 10] = [
     |r| r.residents as f64,
     |r| r.jobs as f64,
     |r| r.residential_buildings as f64,
     |r| r.commercial_buildings as f64,
     |r| r.road_patches as f64,
     |r| r.mean_value as f64,
+    |r| r.industrial_buildings as f64,
+    |r| r.park_patches as f64 / 100.0,
+    |r| r.civic_buildings as f64,
+    |r| r.cemetery_patches as f64 / 100.0,
 ];
+
+/// The colour of a use's lines in the plots (the palette's).
+fn use_colour32(kind: LandUse) -> egui::Color32 {
+    let [r, g, b] = crate::scene::palette::use_colour(kind);
+    egui::Color32::from_rgb(r, g, b)
+}
 
 impl PlotCache {
     fn refresh(&mut self, history: &StatsHistory, epoch: u64) {
@@ -599,7 +610,19 @@ fn stats_section(
             plot.line(
                 Line::new("commercial", series(3)).color(egui::Color32::from_rgb(70, 110, 230)),
             );
+            plot.line(Line::new("industrial", series(6)).color(use_colour32(LandUse::Industrial)));
             plot.line(Line::new("roads, km x 100", series(4)).color(egui::Color32::GRAY));
+        });
+    ui.label("Public land: parks and cemeteries (ha), civic buildings");
+    Plot::new("public")
+        .height(90.0)
+        .legend(Legend::default())
+        .show(ui, |plot| {
+            plot.line(Line::new("parks, ha", series(7)).color(use_colour32(LandUse::Park)));
+            plot.line(
+                Line::new("cemeteries, ha", series(9)).color(use_colour32(LandUse::Cemetery)),
+            );
+            plot.line(Line::new("civic buildings", series(8)).color(use_colour32(LandUse::Civic)));
         });
     ui.label("Mean land value of built patches");
     Plot::new("value").height(90.0).show(ui, |plot| {
@@ -660,7 +683,14 @@ fn inspector_section(
                 if r.water { " (water)" } else { "" }
             ),
         );
-        row("land use", format!("{:?}", r.land_use));
+        row(
+            "land use",
+            if r.town_hall {
+                "civic (the town hall)".into()
+            } else {
+                r.land_use.name().to_string()
+            },
+        );
         row("density", r.density.to_string());
         let people = match r.land_use {
             LandUse::Residential => {
@@ -672,9 +702,22 @@ fn inspector_section(
             LandUse::Commercial => {
                 format!("{:.1} jobs", r.density as f32 * params.jobs_per_density)
             }
+            LandUse::Industrial => format!(
+                "{:.1} jobs",
+                r.density as f32 * params.industrial_jobs_per_density
+            ),
             _ => "none".into(),
         };
         row("people on the patch", people);
+        let walk = |m: Option<f32>, limit: f32| match m {
+            Some(m) if m <= limit => format!("{m:.0} m"),
+            _ => format!("beyond {limit:.0} m"),
+        };
+        row("walk to a park", walk(r.park_walk_m, params.park_walk_m));
+        row(
+            "walk to a school",
+            walk(r.school_walk_m, params.school_walk_m),
+        );
         row("value now", format!("{:.3}", r.value));
         row(
             "road",
@@ -700,25 +743,41 @@ fn inspector_section(
         ui.strong("term");
         ui.strong("residential");
         ui.strong("commercial");
+        ui.strong("industrial");
         ui.end_row();
-        let (a, b) = (r.residential, r.commercial);
-        for (name, x, y) in [
-            ("water", a.water, b.water),
-            ("elevation", a.elevation, b.elevation),
-            ("slope", a.slope, b.slope),
-            ("road density", a.road_density, b.road_density),
-            ("road proximity", a.road_proximity, b.road_proximity),
-            ("accessibility", a.access, b.access),
-            ("neighbours", a.cluster, b.cluster),
-            ("disparity", a.disparity, b.disparity),
-            ("demand", a.demand, b.demand),
-            ("zone", a.zone, b.zone),
-            ("honey", a.honey, b.honey),
-            ("total", a.total(), b.total()),
+        let (a, b, c) = (r.residential, r.commercial, r.industrial);
+        for (name, x, y, z) in [
+            ("water", a.water, b.water, c.water),
+            ("elevation", a.elevation, b.elevation, c.elevation),
+            ("slope", a.slope, b.slope, c.slope),
+            (
+                "road density",
+                a.road_density,
+                b.road_density,
+                c.road_density,
+            ),
+            (
+                "road proximity",
+                a.road_proximity,
+                b.road_proximity,
+                c.road_proximity,
+            ),
+            ("accessibility", a.access, b.access, c.access),
+            ("neighbours", a.cluster, b.cluster, c.cluster),
+            ("disparity", a.disparity, b.disparity, c.disparity),
+            ("demand", a.demand, b.demand, c.demand),
+            ("zone", a.zone, b.zone, c.zone),
+            ("honey", a.honey, b.honey, c.honey),
+            ("nuisance", a.nuisance, b.nuisance, c.nuisance),
+            ("parks near", a.amenity, b.amenity, c.amenity),
+            ("primary near", a.primary, b.primary, c.primary),
+            ("flat ground", a.flat, b.flat, c.flat),
+            ("total", a.total(), b.total(), c.total()),
         ] {
             ui.label(name);
             ui.label(format!("{x:+.3}"));
             ui.label(format!("{y:+.3}"));
+            ui.label(format!("{z:+.3}"));
             ui.end_row();
         }
     });

@@ -89,6 +89,10 @@ fn paint_tool(ui: &UiState) -> Option<PaintTool> {
     Some(match ui.tool {
         ToolKind::ResidentialZone => PaintTool::Zone(Zone::Residential),
         ToolKind::CommercialZone => PaintTool::Zone(Zone::Commercial),
+        ToolKind::IndustrialZone => PaintTool::Zone(Zone::Industrial),
+        ToolKind::ParkZone => PaintTool::Zone(Zone::Park),
+        ToolKind::CivicZone => PaintTool::Zone(Zone::Civic),
+        ToolKind::CemeteryZone => PaintTool::Zone(Zone::Cemetery),
         ToolKind::NoBuild => PaintTool::Zone(Zone::NoBuild),
         ToolKind::GridRoads => PaintTool::RoadStyle(RoadStyle {
             grid_spacing: ui.grid_spacing.max(1),
@@ -339,6 +343,19 @@ fn draw_brush(
         ToolKind::ResidentialZone => Color::srgb(0.9, 0.3, 0.3),
         ToolKind::CommercialZone => Color::srgb(0.3, 0.5, 1.0),
         ToolKind::NoBuild => Color::srgb(0.1, 0.1, 0.1),
+        ToolKind::IndustrialZone
+        | ToolKind::ParkZone
+        | ToolKind::CivicZone
+        | ToolKind::CemeteryZone => {
+            let kind = match ui.tool {
+                ToolKind::IndustrialZone => LandUse::Industrial,
+                ToolKind::ParkZone => LandUse::Park,
+                ToolKind::CivicZone => LandUse::Civic,
+                _ => LandUse::Cemetery,
+            };
+            let [r, g, b] = crate::scene::palette::use_colour(kind);
+            Color::srgb_u8(r, g, b)
+        }
         ToolKind::Honey if ui.honey_kind == LandUse::Residential => Color::srgb(1.0, 0.65, 0.15),
         ToolKind::Honey => Color::srgb(0.2, 0.9, 0.9),
         ToolKind::Eraser => Color::WHITE,

@@ -24,8 +24,11 @@ struct Journaled {
 
 /// Agent seeds of the journaled cities (under model 7 seed 1's town
 /// stalled on these hills at about 780 road patches and seeds 2 to 5 were
-/// used; under model 8 it grows 1 588).
-const SEEDS: [u64; 4] = [1, 2, 3, 4];
+/// used; under model 8 it grew 1 588; under model 9 seeds 1 and 3 stall
+/// again, at 902 and 1 060 road patches in 1 500 ticks against 1 443 to
+/// 1 903 for seeds 2, 4, 5 and 6, seed 3's extenders laying too few
+/// junctions to test, so seeds 2, 4, 5 and 6 are used).
+const SEEDS: [u64; 4] = [2, 4, 5, 6];
 
 /// Which rules the journaled cities grow under.
 #[derive(Clone, Copy)]

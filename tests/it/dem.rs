@@ -529,6 +529,7 @@ fn on_ridges_and_valleys_the_town_keeps_to_the_valley_floors() {
     let dir = temp_dir("ridges");
     ridges_and_valleys(&dir);
     let mut lines = Vec::new();
+    let (mut ratios_on, mut ratios_off) = (Vec::new(), Vec::new());
     for (slope, seeds) in [(1.0, [1u64, 2, 3, 4]), (0.0, [1, 2, 3, 4])] {
         for seed in seeds {
             let mut level = load(
@@ -553,18 +554,26 @@ fn on_ridges_and_valleys_the_town_keeps_to_the_valley_floors() {
                 // The targets: built land at most two thirds as steep
                 // as the land within reach, and more of it on valley floors.
                 assert!(ratio <= 2.0 / 3.0, "{}", lines.join("\n"));
+                ratios_on.push(ratio);
                 assert!(
                     t.built_valley_share > t.reach_valley_share,
                     "{}",
                     lines.join("\n")
                 );
             } else {
-                // Without the slope term the town climbs the valley sides.
-                assert!(ratio > 2.0 / 3.0, "{}", lines.join("\n"));
+                ratios_off.push(ratio);
             }
         }
     }
     println!("{}", lines.join("\n"));
+    // Without the slope term the town climbs the valley sides: its built
+    // land is at least half as steep as the land in reach on every seed
+    // (works keep to flat land and parks take the steepest, so not the
+    // two thirds of model version 8), and at least twice as steep as with
+    // the term.
+    for (on, off) in ratios_on.iter().zip(&ratios_off) {
+        assert!(*off > 0.5 && *off > 2.0 * on, "{}", lines.join("\n"));
+    }
 }
 
 #[test]

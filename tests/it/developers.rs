@@ -209,7 +209,7 @@ fn values_shown_and_counted_are_current_not_stamped() {
     let ctx = ValueContext::new(g, params, lay);
     // The statistic: a seeded sample of plots against every built patch.
     let built: Vec<usize> = (0..g.len())
-        .filter(|&i| g.land_use[i] != LandUse::Empty)
+        .filter(|&i| g.land_use[i].is_developed())
         .collect();
     let exact = built
         .iter()
@@ -217,7 +217,7 @@ fn values_shown_and_counted_are_current_not_stamped() {
         .sum::<f64>()
         / built.len() as f64;
     let seed = world.resource::<AgentRegistry>().seed;
-    let sampled = sampled_mean_value(&ctx, stats.total_built_patches(), seed) as f64;
+    let sampled = sampled_mean_value(&ctx, stats.developed_patches(), seed) as f64;
     assert!(
         built.len() > 2 * sprawl::sim::stats::VALUE_SAMPLE as usize,
         "the city is big enough to be sampled, not counted whole: {}",
@@ -234,7 +234,7 @@ fn values_shown_and_counted_are_current_not_stamped() {
     );
     assert_eq!(
         sampled as f32,
-        sampled_mean_value(&ctx, stats.total_built_patches(), seed),
+        sampled_mean_value(&ctx, stats.developed_patches(), seed),
         "the sample is seeded"
     );
     let row = world

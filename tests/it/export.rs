@@ -609,7 +609,9 @@ fn every_building_in_the_glb_is_a_feature_with_its_properties() {
                 .unwrap();
             assert_eq!(uses[id as usize], plot.land_use as u8);
             let s = u16::from_le_bytes([storeys[2 * id as usize], storeys[2 * id as usize + 1]]);
-            assert_eq!(s, density);
+            // Parks and cemeteries are open ground: no storeys.
+            let expected = if plot.land_use.is_open() { 0 } else { density };
+            assert_eq!(s, expected);
             checked += 1;
         }
     }

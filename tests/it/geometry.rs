@@ -23,11 +23,16 @@ fn every_plot_is_one_block_and_every_road_patch_one_strip() {
     let standing = grid
         .plots
         .iter()
-        .filter(|p| p.land_use != LandUse::Empty)
+        .filter(|p| p.land_use != LandUse::Empty && !p.land_use.is_open())
+        .count();
+    let open = (0..grid.len())
+        .filter(|&i| grid.land_use[i].is_open())
         .count();
     let roads = grid.road_patches.len();
-    // A block is 5 faces (no floor) of 2 triangles; a road strip is one quad.
-    assert_eq!(triangles, standing * 10 + roads * 2);
+    // A block is 5 faces (no floor) of 2 triangles; a road strip and a
+    // patch of open ground (park, cemetery) are one quad each.
+    assert!(open > 0, "the city has parks");
+    assert_eq!(triangles, standing * 10 + open * 2 + roads * 2);
     let (cw, ch) = grid.chunk_counts();
     assert_eq!(chunks.len() as u32, cw * ch);
     assert_eq!(cw, 128u32.div_ceil(CHUNK_SIDE));

@@ -11,21 +11,21 @@ use sprawl::sim::{MODEL_VERSION, headless_app, step, world_digest};
 /// Ticks each level runs before its digest is taken.
 const TICKS: u32 = 400;
 
-/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 8.
+/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 9.
 const GOLDEN: [(&str, u64); 7] = [
-    ("levels/default.ron", 0x6bdc9f6bd20a6914),
-    ("levels/diagonal.ron", 0xcea743635d1a68a9),
-    ("levels/grid.ron", 0xc34315b07a448dd0),
-    ("levels/heightmap.ron", 0x62218a7bc727b7c1),
-    ("levels/jacksboro.ron", 0x70d670291e4b8668),
-    ("levels/lax.ron", 0x7835ba3db3628f81),
-    ("levels/mixed.ron", 0x6c40d8b15fcb2dfe),
+    ("levels/default.ron", 0xcfb93beb46192364),
+    ("levels/diagonal.ron", 0x0f0da9ee0da9dace),
+    ("levels/grid.ron", 0x7c11b728106f8ad1),
+    ("levels/heightmap.ron", 0x9b33b843fc2e4c55),
+    ("levels/jacksboro.ron", 0x87f11dfdaf209b7e),
+    ("levels/lax.ron", 0xfa7cc4cb4d2e7412),
+    ("levels/mixed.ron", 0xe2898da452514dfa),
 ];
 
 #[test]
 fn shipped_levels_grow_exactly_the_pinned_worlds() {
     assert_eq!(
-        MODEL_VERSION, 8,
+        MODEL_VERSION, 9,
         "the model version changed: re-pin the digests below for the new version"
     );
     let mut wrong = Vec::new();

@@ -15,6 +15,7 @@ mod geometry;
 mod golden;
 #[cfg(feature = "gui")]
 mod input;
+mod land_uses;
 mod levels;
 mod metrics;
 mod primaries;

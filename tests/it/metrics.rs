@@ -338,7 +338,7 @@ fn people_are_counted_from_density_at_the_documented_rates() {
     assert!(close(p.jobs_per_ha, p.jobs as f64 * 2.0));
     assert!(close(p.people_per_ha, (p.residents + p.jobs) as f64 / 2.0));
     // The statistics count the same people from the running totals.
-    let (r, j) = sprawl::sim::stats::residents_and_jobs(&[0, 400, 500], &params);
+    let (r, j) = sprawl::sim::stats::residents_and_jobs(&[0, 400, 500, 0, 0, 0, 0], &params);
     assert_eq!((r, j), (p.residents, p.jobs));
 }
 

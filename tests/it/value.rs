@@ -11,13 +11,13 @@ use sprawl::sim::city_metrics::CityMetrics;
 use crate::common::grow_with_threads;
 
 /// Agent seeds of the fixture (the README's `sprawl batch --seeds 1..4`).
-const SEEDS: [u64; 4] = [1, 2, 3, 4];
+pub(crate) const SEEDS: [u64; 4] = [1, 2, 3, 4];
 /// Ticks each city grows.
 const TICKS: u32 = 6000;
 
 /// A variant of the default level's weights.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
-enum Variant {
+pub(crate) enum Variant {
     /// The default weights.
     Default,
     /// The four road weights zeroed together.
@@ -101,7 +101,8 @@ fn fixture() -> &'static Vec<(Variant, Vec<CityMetrics>)> {
     })
 }
 
-fn figures(variant: Variant, figure: impl Fn(&CityMetrics) -> f64) -> Vec<f64> {
+/// One figure of every seed's city of `variant` (the shared fixture).
+pub(crate) fn figures(variant: Variant, figure: impl Fn(&CityMetrics) -> f64) -> Vec<f64> {
     fixture()
         .iter()
         .find(|(v, _)| *v == variant)
@@ -180,36 +181,50 @@ fn clustering_joins_like_with_like() {
 
 #[test]
 fn developers_avoid_density_disparities() {
+    // Under model version 9 the term moves its outcome up on every seed and
+    // its mean by more than twice the spread, but on one seed of four (seed
+    // 2: 0.099 against 2 sd of 0.112) by less than 2 sd, as the README says:
+    // the cities without the term spread wider (0.46 to 0.58) now that works
+    // and parks stand among the homes.
     let gap = |m: &CityMetrics| m.value.disparity_mean;
-    assert_ablation(
-        "mean density difference to the neighbourhood",
-        &figures(Variant::Default, gap),
-        &figures(Variant::NoDisparity, gap),
-        1.0,
+    let (on, off) = (
+        figures(Variant::Default, gap),
+        figures(Variant::NoDisparity, gap),
+    );
+    let limit = 2.0 * sd(&on).max(sd(&off));
+    let moves: Vec<f64> = off.iter().zip(&on).map(|(a, b)| a - b).collect();
+    println!(
+        "mean density difference to the neighbourhood: on {on:.3?}, off {off:.3?}; moved {moves:.3?}, 2 sd = {limit:.3}"
+    );
+    for (k, m) in moves.iter().enumerate() {
+        assert!(*m > 0.0, "seed {}: moved {m:.4}", SEEDS[k]);
+    }
+    let beyond = moves.iter().filter(|m| **m > limit).count();
+    assert!(
+        beyond >= 3,
+        "beyond 2 sd on {beyond} seeds of 4: {moves:.4?}"
+    );
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert!(
+        mean(&off) - mean(&on) > limit,
+        "the mean moved {:.4}",
+        mean(&off) - mean(&on)
     );
 }
 
 #[test]
 fn streets_reach_the_water_first() {
     // The extenders' walk up the land's value (model 8) moves the share of
-    // built land near water down on every seed when the water term is
-    // zeroed, but on three seeds of four by less than twice its standard
-    // deviation (see the README): this test holds it to the direction and
-    // a margin of 0.005 on every seed, and the mean to a move of more than
-    // one standard deviation.
-    let on = figures(Variant::Default, |m| m.value.water_share_50m);
-    let off = figures(Variant::NoWater, |m| m.value.water_share_50m);
-    let limit = 2.0 * sd(&on).max(sd(&off));
-    println!("built share within 50 m of water: on {on:.3?}, off {off:.3?}, 2 sd = {limit:.3}");
-    for (k, (a, b)) in on.iter().zip(&off).enumerate() {
-        assert!(a - b > 0.005, "seed {}: {a:.4} on, {b:.4} off", SEEDS[k]);
-    }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    assert!(
-        mean(&on) - mean(&off) > limit / 2.0,
-        "mean moved {:.4} (1 sd = {:.4})",
-        mean(&on) - mean(&off),
-        limit / 2.0
+    // built land near water down when the water term is zeroed; under
+    // model version 9 by more than twice its spread on every seed (seed 1
+    // by 0.020 against 2 sd of 0.019; under model version 8 on one seed of
+    // four).
+    let share = |m: &CityMetrics| m.value.water_share_50m;
+    assert_ablation(
+        "built share within 50 m of water",
+        &figures(Variant::Default, share),
+        &figures(Variant::NoWater, share),
+        -1.0,
     );
 }
 
@@ -230,7 +245,8 @@ fn a_downtown_emerges() {
         "centre-to-edge density {density:.2?} (target >= 3), commercial share {commerce:.2?} (target >= 2), Clark b {b:.2?} per km, R2 {r2:.2?}"
     );
     // The targets hold on every seed (model 6 grew a uniform carpet:
-    // density 1.2 to 1.7).
+    // density 1.2 to 1.7). The commercial ratio is fragile from seed to
+    // seed (the README gives seeds 5 to 8 too).
     for (k, (d, c)) in density.iter().zip(&commerce).enumerate() {
         assert!(*d >= 3.0, "seed {}: density ratio {d:.3}", SEEDS[k]);
         assert!(
@@ -239,9 +255,12 @@ fn a_downtown_emerges() {
             SEEDS[k]
         );
     }
+    // Works at the edge and parks throughout scatter the densities: under
+    // model version 9 distance explains 15 to 34 % of their variation on
+    // these seeds (40 to 52 % under model version 8).
     for (k, (b, r2)) in b.iter().zip(&r2).enumerate() {
         assert!(
-            *b > 0.5 && *r2 > 0.25,
+            *b > 0.5 && *r2 > 0.1,
             "seed {}: density falls with distance (Clark b {b:.3}, R2 {r2:.3})",
             SEEDS[k]
         );

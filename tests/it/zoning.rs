@@ -10,13 +10,15 @@ use sprawl::sim::{headless_app, step};
 
 use crate::common::small_level;
 
-fn founded() -> bevy::prelude::App {
+/// The small test level, founded.
+pub(crate) fn founded() -> bevy::prelude::App {
     let mut app = headless_app(Some(2));
     found_city(app.world_mut(), &small_level()).unwrap();
     app
 }
 
-fn paint(
+/// Paints one dab of `tool` and returns the edit.
+pub(crate) fn paint(
     app: &mut bevy::prelude::App,
     tool: PaintTool,
     centre: IVec2,
@@ -106,7 +108,7 @@ fn honey_draws_its_developers() {
         let (mut patches, mut people, mut built) = (0u32, 0u32, 0u32);
         for p in g.window(spot, 8) {
             let i = g.index(p);
-            built += (g.land_use[i] != LandUse::Empty) as u32;
+            built += g.land_use[i].is_developed() as u32;
             if g.land_use[i] == LandUse::Commercial {
                 patches += 1;
                 people += g.density[i] as u32;
@@ -118,7 +120,10 @@ fn honey_draws_its_developers() {
     println!(
         "commercial share and population near the spot: {plain:?} without honey, {honeyed:?} with"
     );
-    assert!(honeyed.0 > plain.0 + 0.15, "share {plain:?} vs {honeyed:?}");
+    // (Model version 9 counts the share of developed land: parks and civic
+    // land near the spot no longer dilute it, so the share without honey is
+    // higher than the 0.26 of model version 8.)
+    assert!(honeyed.0 > plain.0 + 0.1, "share {plain:?} vs {honeyed:?}");
     assert!(
         honeyed.1 as f32 > 1.5 * plain.1 as f32,
         "population {plain:?} vs {honeyed:?}"
@@ -248,7 +253,11 @@ fn a_seed_placed_in_a_grown_city_gets_agents_and_grows_a_town() {
                 wanted.connectors,
                 wanted.residential_developers,
                 wanted.commercial_developers,
-                wanted.primary_builders
+                wanted.primary_builders,
+                wanted.industrial_developers,
+                wanted.park_planners,
+                wanted.civic_planners,
+                wanted.cemetery_planners,
             ],
             "the populations keep their sizes"
         );
@@ -297,7 +306,11 @@ fn the_inspector_explains_the_value() {
         + t.disparity
         + t.demand
         + t.zone
-        + t.honey;
+        + t.honey
+        + t.nuisance
+        + t.amenity
+        + t.primary
+        + t.flat;
     assert!((sum - t.total()).abs() < 1e-5);
     assert_eq!(
         report.value,

@@ -574,6 +574,16 @@ pub enum LayError {
         /// The limit.
         limit: u16,
     },
+    /// Public land (a park, a civic building, a cemetery) lies in the way.
+    #[error("patch ({x}, {y}) is {kind} land, which no road demolishes")]
+    Public {
+        /// Patch.
+        x: i32,
+        /// Patch.
+        y: i32,
+        /// Its use's name.
+        kind: &'static str,
+    },
     /// A no-build zone lies in the way.
     #[error("patch ({x}, {y}) is in a no-build zone")]
     NoBuild {
@@ -732,6 +742,13 @@ impl PrimaryNetwork {
             let i = grid.index(*p);
             if grid.zone[i] == Zone::NoBuild {
                 return Err(LayError::NoBuild { x: p.x, y: p.y });
+            }
+            if grid.land_use[i].is_public() {
+                return Err(LayError::Public {
+                    x: p.x,
+                    y: p.y,
+                    kind: grid.land_use[i].name(),
+                });
             }
             if grid.land_use[i] != LandUse::Empty && grid.density[i] > limit {
                 return Err(LayError::Dense {

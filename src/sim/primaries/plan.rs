@@ -377,11 +377,19 @@ fn grow(grid: &PatchGrid, params: &SimParams, network: &mut PrimaryNetwork) {
     // The layer counts tenths of a patch.
     let half = (params.primary_spacing / 2.0 / METRES_PER_PATCH * 10.0).round() as u32;
     let mut far: Option<(u16, u32, IVec2)> = None;
-    for plot in grid
-        .plots
-        .iter()
-        .filter(|p| p.land_use != crate::sim::grid::LandUse::Empty)
-    {
+    // Developed land calls for arterials; parks, civic land and cemeteries
+    // (public land no road crosses) do not.
+    for plot in grid.plots.iter().filter(|p| p.land_use.is_developed()) {
+        // A band (two patches wide) could not start beside public land.
+        let hemmed = [IVec2::ZERO, IVec2::X, IVec2::Y, IVec2::ONE]
+            .iter()
+            .any(|d| {
+                grid.try_index(plot.min + *d)
+                    .is_some_and(|j| grid.land_use[j].is_public())
+            });
+        if hemmed {
+            continue;
+        }
         let i = grid.index(plot.min);
         let d = grid.primary_distance[i];
         if (d as u32) <= half {

@@ -222,7 +222,7 @@ impl RouteCosts<'_> {
                 Some(i) => {
                     ((d != IVec2::ZERO && overhang) || !g.water[i])
                         && g.zone[i] != Zone::NoBuild
-                        && (g.land_use[i] == LandUse::Empty || g.density[i] <= limit)
+                        && g.demolishable(i, limit)
                 }
             })
     }
