@@ -147,8 +147,8 @@ pub enum Zone {
     /// Kept for parks: the park planner lays its parks here first, and
     /// nothing else is built.
     Park = 5,
-    /// Kept for civic buildings: the civic planner places its town hall and
-    /// schools here first, and nothing else is built.
+    /// Kept for civic buildings: nothing else is built here (the civic
+    /// planner takes the nearest plot that fits, zoned or not).
     Civic = 6,
     /// Kept for cemeteries: the cemetery planner lays its grounds here
     /// first, and nothing else is built.

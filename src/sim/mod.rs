@@ -181,7 +181,9 @@ impl Plugin for SimPlugin {
                 (access::update_access, developers::run_developers)
                     .chain()
                     .in_set(SimSystems::Developers),
-                planners::run_planners.in_set(SimSystems::Planners),
+                (planners::run_planners, services::update_walks)
+                    .chain()
+                    .in_set(SimSystems::Planners),
                 streets::update_street_graph.in_set(SimSystems::Streets),
                 stats::record_history.in_set(SimSystems::Statistics),
             ),

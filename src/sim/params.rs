@@ -332,7 +332,8 @@ pub struct SimParams {
     /// Residents per density unit of a residential patch. A density unit is
     /// one storey over the building's footprint on its patch (about 58 m² of
     /// floor: the patch less the gap round the block), and a resident takes
-    /// about 40 m² of floor, so 1.5. Statistics only. Default 1.5.
+    /// about 40 m² of floor, so 1.5. Read by the statistics and by the civic
+    /// and cemetery planners, which count residents. Default 1.5.
     pub residents_per_density: f32,
     /// Jobs per density unit of a commercial patch: about 58 m² of floor at
     /// about 25 m² a job, so 2.3. Statistics only. Default 2.3.
@@ -550,7 +551,8 @@ pub enum ParamGroup {
     Value,
     /// Rules the paper does not state.
     Departures,
-    /// How density converts to people (statistics only; the tick never reads them).
+    /// How density converts to people (the statistics; the civic and
+    /// cemetery planners count residents with `residents_per_density`).
     People,
     /// Primary roads: their builders, spacing and route costs.
     Primaries,

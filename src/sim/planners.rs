@@ -192,7 +192,8 @@ impl Work<'_> {
     fn keep_unserved(&self, planner: &mut Planner, service: Service) {
         let grid = &*self.grid;
         planner.pending.retain(|&id| {
-            let Some(plot) = grid.plots.get(id as usize - 1) else {
+            // Ids from a world file are not trusted: 0 or past the plots is dropped.
+            let Some(plot) = id.checked_sub(1).and_then(|k| grid.plots.get(k as usize)) else {
                 return false;
             };
             plot.land_use == LandUse::Residential
