@@ -352,13 +352,14 @@ fn pitched_roof_with(
     hipped: bool,
     rise: f32,
 ) {
-    let along_x = hi.x - lo.x >= hi.z - lo.z;
     // Work in (u along the ridge, w across it), then map back.
-    let (u0, u1, w0, w1) = if along_x {
-        (lo.x, hi.x, lo.z, hi.z)
-    } else {
-        (lo.z, hi.z, lo.x, hi.x)
-    };
+    let RidgeFrame {
+        u0,
+        u1,
+        w0,
+        w1,
+        along_x,
+    } = RidgeFrame::of(lo, hi);
     let half = (w1 - w0) / 2.0;
     let rise = rise * half;
     let wm = (w0 + w1) / 2.0;
@@ -369,13 +370,7 @@ fn pitched_roof_with(
         (u0, u1)
     };
     let y = hi.y;
-    let p = |u: f32, w: f32, h: f32| {
-        if along_x {
-            Vec3::new(u, h, w)
-        } else {
-            Vec3::new(w, h, u)
-        }
-    };
+    let p = |u: f32, w: f32, h: f32| RidgeFrame::point(along_x, u, w, h);
     let (a, b, c, d) = (p(u0, w0, y), p(u1, w0, y), p(u1, w1, y), p(u0, w1, y));
     let (ra, rb) = (p(r0, wm, y + rise), p(r1, wm, y + rise));
     let inside = p((u0 + u1) / 2.0, wm, y + 0.01);
@@ -390,23 +385,18 @@ fn pitched_roof_with(
 /// A sawtooth roof over the box `lo`..`hi`: teeth across the longer side,
 /// each a slope rising to a glazed upright face (north lights).
 fn sawtooth_roof(mesh: &mut MeshData, lo: Vec3, hi: Vec3, colour: [f32; 4], glass: [f32; 4]) {
-    let along_x = hi.x - lo.x >= hi.z - lo.z;
-    let (u0, u1, w0, w1) = if along_x {
-        (lo.x, hi.x, lo.z, hi.z)
-    } else {
-        (lo.z, hi.z, lo.x, hi.x)
-    };
+    let RidgeFrame {
+        u0,
+        u1,
+        w0,
+        w1,
+        along_x,
+    } = RidgeFrame::of(lo, hi);
     let teeth = ((u1 - u0) / 0.7).round().clamp(2.0, 6.0) as usize;
     let step = (u1 - u0) / teeth as f32;
     let rise = 0.3;
     let y = hi.y;
-    let p = |u: f32, w: f32, h: f32| {
-        if along_x {
-            Vec3::new(u, h, w)
-        } else {
-            Vec3::new(w, h, u)
-        }
-    };
+    let p = |u: f32, w: f32, h: f32| RidgeFrame::point(along_x, u, w, h);
     let below = p((u0 + u1) / 2.0, (w0 + w1) / 2.0, y - 1.0);
     for k in 0..teeth {
         let (a, b) = (u0 + step * k as f32, u0 + step * (k + 1) as f32);
@@ -471,6 +461,43 @@ pub fn draw_open(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, detail: Detail
             let lo = Vec3::new(x - 0.06, ground - 0.05, z - 0.02);
             let hi = Vec3::new(x + 0.06, ground + 0.14, z + 0.02);
             mesh.block(lo, hi, stone, stone);
+        }
+    }
+}
+
+/// The box `lo`..`hi` seen along its longer side, for roofs: `u` runs
+/// along the ridge (x or z), `w` across it.
+struct RidgeFrame {
+    u0: f32,
+    u1: f32,
+    w0: f32,
+    w1: f32,
+    along_x: bool,
+}
+
+impl RidgeFrame {
+    fn of(lo: Vec3, hi: Vec3) -> Self {
+        let along_x = hi.x - lo.x >= hi.z - lo.z;
+        let (u0, u1, w0, w1) = if along_x {
+            (lo.x, hi.x, lo.z, hi.z)
+        } else {
+            (lo.z, hi.z, lo.x, hi.x)
+        };
+        Self {
+            u0,
+            u1,
+            w0,
+            w1,
+            along_x,
+        }
+    }
+
+    /// The point at `u` along the ridge, `w` across it and height `h`.
+    fn point(along_x: bool, u: f32, w: f32, h: f32) -> Vec3 {
+        if along_x {
+            Vec3::new(u, h, w)
+        } else {
+            Vec3::new(w, h, u)
         }
     }
 }

@@ -982,7 +982,8 @@ fn trip_circuity(graph: &StreetGraph, nodes: &[VertexKey]) -> (Option<f64>, u32)
     ((pairs > 0).then(|| network / crow), pairs)
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
+/// The median of `v` (the mean of the middle two for an even count); `None` when empty.
+pub(crate) fn median(mut v: Vec<f64>) -> Option<f64> {
     if v.is_empty() {
         return None;
     }

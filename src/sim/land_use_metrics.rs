@@ -131,19 +131,6 @@ fn residents_served(grid: &PatchGrid, service: Service, params: &SimParams) -> f
     }
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    })
-}
-
 /// Measures the land uses; `centre_m` is the density centre (metres) the
 /// `density` section found.
 pub fn land_use_figures(
@@ -206,7 +193,7 @@ pub fn land_use_figures(
             .then(|| residential_share(grid, &near(grid, res)))
             .flatten(),
         parks: parks.len() as u32,
-        park_median_ha: median(parks.iter().map(|c| ha(c.0)).collect()),
+        park_median_ha: crate::sim::city_metrics::median(parks.iter().map(|c| ha(c.0)).collect()),
         residents_near_park: residents_served(grid, Service::Park, params),
         schools,
         town_hall: grid.town_hall != 0,
@@ -218,7 +205,7 @@ pub fn land_use_figures(
             .iter()
             .map(|c| (metres(c.1) - centre).length() as f64)
             .min_by(f64::total_cmp),
-        home_median_distance_m: median(homes),
+        home_median_distance_m: crate::sim::city_metrics::median(homes),
     }
 }
 
