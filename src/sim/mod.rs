@@ -75,7 +75,12 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///    and water, away from housing, which values land near works less),
 ///    and planners that lay out parks (homes value them), the town hall,
 ///    schools and cemeteries (`sim::planners`).
-pub const MODEL_VERSION: u32 = 9;
+/// 10. The disparity term is stronger and its free band narrower
+///     (`disparity` 3, `disparity_tolerance` 0.25), and the planners weigh
+///     the districts large enough to call for a park or a school (small
+///     ones no longer hide them) and seek the town hall again at each look
+///     when none fits at first, without holding back schools.
+pub const MODEL_VERSION: u32 = 10;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every

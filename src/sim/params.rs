@@ -84,10 +84,10 @@ pub struct ValueWeights {
     /// Penalty for neighbours of the other built land use. Default 0.4.
     pub mixing: f32,
     /// Penalty per unit of density difference to the neighbourhood mean beyond
-    /// the free band (`disparity_tolerance`), relative to the max density. Default 2.0.
+    /// the free band (`disparity_tolerance`), relative to the max density. Default 3.0.
     pub disparity: f32,
     /// Density difference to the neighbourhood mean (storeys) that costs
-    /// nothing. Default 0.5.
+    /// nothing. Default 0.25.
     pub disparity_tolerance: f32,
     /// Further free difference per storey of the neighbourhood mean (taller
     /// districts tolerate taller steps). Default 0.1.
@@ -207,8 +207,8 @@ impl Default for ValueWeights {
             slope_free: default_slope_free(),
             cluster: 1.0,
             mixing: 0.4,
-            disparity: 2.0,
-            disparity_tolerance: 0.5,
+            disparity: 3.0,
+            disparity_tolerance: 0.25,
             disparity_tolerance_share: 0.1,
             commercial_road_density: 2.5,
             commercial_road_pivot: 0.2,

@@ -80,8 +80,12 @@ impl Planner {
 
 /// Most homes a planner keeps waiting (the oldest are dropped beyond it).
 const MAX_PENDING: usize = 20_000;
-/// Districts (clusters of waiting homes) a planner weighs per look.
+/// Districts (clusters of waiting homes) large enough to call for a
+/// service that a planner weighs per look.
 const DISTRICTS_PER_LOOK: usize = 4;
+/// Most districts a planner forms per look, large enough or not (a bound
+/// on a look's work when many small districts wait).
+const DISTRICTS_FORMED_PER_LOOK: usize = 64;
 /// Road patches a cemetery planner draws when it looks for a site.
 const CEMETERY_DRAWS: u32 = 96;
 /// How far out a cemetery's site lies, in radii of a disc of the town's
@@ -117,7 +121,12 @@ pub fn run_planners(
             let excess = planner.pending.len().saturating_sub(MAX_PENDING);
             planner.pending.drain(..excess);
         }
-        let town_hall_due = planner.kind == PlannerKind::Civic && grid.town_hall == 0;
+        // The town hall is sought on the first tick; if no plot fits yet,
+        // again at every look, while schools go on being planned.
+        let town_hall_due = planner.kind == PlannerKind::Civic
+            && grid.town_hall == 0
+            && planner.placed == 0
+            && planner.given_up == 0;
         if !clock.tick.is_multiple_of(interval) && !town_hall_due {
             continue;
         }
@@ -203,12 +212,24 @@ impl Work<'_> {
     }
 
     /// The districts of waiting homes: each the homes within `radius`
-    /// patches of the oldest home not yet in a district.
-    fn districts(&self, planner: &Planner, radius: i32) -> Vec<District> {
+    /// patches of the oldest home not yet in a district; up to
+    /// [`DISTRICTS_PER_LOOK`] of those that `large` accepts, out of at most
+    /// [`DISTRICTS_FORMED_PER_LOOK`] formed (so a run of small districts
+    /// among the oldest homes does not hide a large one behind them).
+    fn districts(
+        &self,
+        planner: &Planner,
+        radius: i32,
+        large: &dyn Fn(&District) -> bool,
+    ) -> Vec<District> {
         let mut taken = vec![false; planner.pending.len()];
         let mut out = Vec::new();
+        let mut formed = 0;
         for k in 0..planner.pending.len() {
-            if taken[k] || out.len() >= DISTRICTS_PER_LOOK {
+            if out.len() >= DISTRICTS_PER_LOOK || formed >= DISTRICTS_FORMED_PER_LOOK {
+                break;
+            }
+            if taken[k] {
                 continue;
             }
             let anchor = self.grid.plots[planner.pending[k] as usize - 1].min;
@@ -233,7 +254,10 @@ impl Work<'_> {
                 d.residents += area as f32 * density * self.params.residents_per_density;
             }
             d.centre = sum / d.members.len() as i32;
-            out.push(d);
+            formed += 1;
+            if large(&d) {
+                out.push(d);
+            }
         }
         out
     }
@@ -292,8 +316,10 @@ impl Work<'_> {
         region
     }
 
-    /// Lays `kind` out on `patches` (at `storeys`), as plots of row runs
-    /// (or as one plot when they form a rectangle); returns the plot ids.
+    /// Lays `kind` out on `patches` (at `storeys`), as plots of row runs;
+    /// returns the plot ids. The statistics count plots (as a world file's
+    /// check does): a park's rows are several, and parks and cemeteries
+    /// are reported by their patches, not their plots.
     fn lay_out(&mut self, patches: &[usize], kind: LandUse, storeys: u16) -> Vec<u32> {
         let mut ids = Vec::new();
         let mut k = 0;
@@ -351,10 +377,10 @@ impl Work<'_> {
     fn plan_parks(&mut self, planner: &mut Planner) -> Option<IVec2> {
         self.keep_unserved(planner, Service::Park);
         let radius = (Service::Park.cap(self.params) as i32).max(1);
-        let districts = self.districts(planner, radius);
+        let trigger = self.params.park_trigger_homes;
+        let districts = self.districts(planner, radius, &|d| d.home_patches >= trigger);
         let district = districts
             .into_iter()
-            .filter(|d| d.home_patches >= self.params.park_trigger_homes)
             .max_by_key(|d| (d.home_patches, Reverse(d.members[0])))?;
         let min = self.params.park_min_patches as usize;
         let max = (self.params.park_max_patches as usize).max(min);
@@ -421,27 +447,32 @@ impl Work<'_> {
     /// The civic planner's look: the town hall first, then a school for
     /// the largest district of residents beyond a school's walk.
     fn plan_civic(&mut self, planner: &mut Planner) -> Option<IVec2> {
-        if self.grid.town_hall == 0 {
-            let seed = *self.layout.spawn_points.first()?;
-            let (min, size) = self.rect_near(seed, 20, TOWN_HALL_PLOT)?;
-            let id = self.commit(
-                Plot {
-                    min,
-                    size,
-                    land_use: LandUse::Civic,
-                },
-                TOWN_HALL_STOREYS,
-            );
-            self.grid.town_hall = id;
-            planner.placed = planner.placed.saturating_add(1);
-            return Some(min);
+        if self.grid.town_hall == 0
+            && let Some(&seed) = self.layout.spawn_points.first()
+        {
+            if let Some((min, size)) = self.rect_near(seed, 20, TOWN_HALL_PLOT) {
+                let id = self.commit(
+                    Plot {
+                        min,
+                        size,
+                        land_use: LandUse::Civic,
+                    },
+                    TOWN_HALL_STOREYS,
+                );
+                self.grid.town_hall = id;
+                planner.placed = planner.placed.saturating_add(1);
+                return Some(min);
+            }
+            // No plot fits near the first seed yet: schools are not held
+            // back, and the town hall is sought again at the next look.
+            planner.given_up = planner.given_up.saturating_add(1);
         }
         self.keep_unserved(planner, Service::School);
         let radius = (Service::School.cap(self.params) as i32 * 3 / 4).max(1);
+        let trigger = self.params.school_trigger_residents as f32;
         let district = self
-            .districts(planner, radius)
+            .districts(planner, radius, &|d| d.residents >= trigger)
             .into_iter()
-            .filter(|d| d.residents >= self.params.school_trigger_residents as f32)
             .max_by(|a, b| {
                 a.residents
                     .total_cmp(&b.residents)

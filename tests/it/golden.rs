@@ -11,21 +11,21 @@ use sprawl::sim::{MODEL_VERSION, headless_app, step, world_digest};
 /// Ticks each level runs before its digest is taken.
 const TICKS: u32 = 400;
 
-/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 9.
+/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 10.
 const GOLDEN: [(&str, u64); 7] = [
-    ("levels/default.ron", 0xcfb93beb46192364),
-    ("levels/diagonal.ron", 0x0f0da9ee0da9dace),
-    ("levels/grid.ron", 0x7c11b728106f8ad1),
-    ("levels/heightmap.ron", 0x9b33b843fc2e4c55),
-    ("levels/jacksboro.ron", 0x87f11dfdaf209b7e),
-    ("levels/lax.ron", 0xfa7cc4cb4d2e7412),
-    ("levels/mixed.ron", 0xe2898da452514dfa),
+    ("levels/default.ron", 0x200ab1e7bef3d00e),
+    ("levels/diagonal.ron", 0xcc4117bf360e0d66),
+    ("levels/grid.ron", 0x462511d27a7b1593),
+    ("levels/heightmap.ron", 0xc141c47dbf8cd1d1),
+    ("levels/jacksboro.ron", 0x0f8cd92f1768043c),
+    ("levels/lax.ron", 0x5cda161c9adf5683),
+    ("levels/mixed.ron", 0xfc21c25684f61a1c),
 ];
 
 #[test]
 fn shipped_levels_grow_exactly_the_pinned_worlds() {
     assert_eq!(
-        MODEL_VERSION, 9,
+        MODEL_VERSION, 10,
         "the model version changed: re-pin the digests below for the new version"
     );
     let mut wrong = Vec::new();

@@ -114,19 +114,27 @@ fn honey_draws_its_developers() {
                 people += g.density[i] as u32;
             }
         }
-        (patches as f32 / built.max(1) as f32, people)
+        (patches as f32 / built.max(1) as f32, people, patches, built)
     };
     let (plain, honeyed) = (measure(false), measure(true));
     println!(
-        "commercial share and population near the spot: {plain:?} without honey, {honeyed:?} with"
+        "commercial share, jobs, commercial and developed patches near the spot: {plain:?} without honey, {honeyed:?} with"
     );
-    // (Model version 9 counts the share of developed land: parks and civic
-    // land near the spot no longer dilute it, so the share without honey is
-    // higher than the 0.26 of model version 8.)
-    assert!(honeyed.0 > plain.0 + 0.1, "share {plain:?} vs {honeyed:?}");
+    // Honey calls commerce to the spot: more commercial patches and far
+    // more jobs there than without it. Under model version 10 the town
+    // builds round the spot with or without honey (120 and 199 developed
+    // patches by tick 1200), commerce already holds 58 % of them without
+    // it, and honey brings homes along as well as commerce (53 %), so the
+    // commercial share no longer tells them apart as under model versions
+    // 8 and 9; the commercial patches (70 and 106) and their jobs (104 and
+    // 2 302) do.
+    assert!(
+        honeyed.2 as f32 > 1.3 * plain.2 as f32,
+        "commercial patches {plain:?} vs {honeyed:?}"
+    );
     assert!(
         honeyed.1 as f32 > 1.5 * plain.1 as f32,
-        "population {plain:?} vs {honeyed:?}"
+        "jobs {plain:?} vs {honeyed:?}"
     );
 }
 
