@@ -224,7 +224,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     );
 
     let t = Instant::now();
-    let chunks = geometry::all_chunks(grid, max_density, water_level);
+    let chunks = geometry::all_chunks(grid, graph, max_density, water_level);
     let full_ms = t.elapsed().as_secs_f64() * 1000.0;
     let triangles: usize = chunks.iter().map(|(_, m)| m.triangles()).sum();
     let (busiest, _) = chunks
@@ -237,6 +237,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     for _ in 0..rounds {
         std::hint::black_box(geometry::chunk_mesh(
             grid,
+            graph,
             busiest,
             max_density,
             water_level,
@@ -254,8 +255,15 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let far: usize = chunks
         .iter()
         .map(|(c, _)| {
-            geometry::chunk_mesh_at(grid, *c, max_density, water_level, geometry::Detail::Far)
-                .triangles()
+            geometry::chunk_mesh_at(
+                grid,
+                graph,
+                *c,
+                max_density,
+                water_level,
+                geometry::Detail::Far,
+            )
+            .triangles()
         })
         .sum();
     let far_ms = t.elapsed().as_secs_f64() * 1000.0;

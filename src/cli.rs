@@ -254,6 +254,11 @@ pub struct ShotArgs {
     /// Draw the street graph over the city (as the game's Streets section does).
     #[arg(long)]
     pub street_graph: bool,
+    /// Render the road mask pass instead (roads white, the rest black,
+    /// unlit), once with buildings to --out and once without them to
+    /// OUT.no-buildings.png, and print the road share of the frame.
+    #[arg(long)]
+    pub mask: bool,
 }
 
 /// Overlays of `sprawl shot`.
@@ -447,6 +452,19 @@ pub fn shot(args: &ShotArgs) -> Result<(), CliError> {
             },
             show_buildings: !args.hide_buildings,
             show_street_graph: args.street_graph,
+            mask: args.mask,
+        })
+        .map(|figures| {
+            if let Some(f) = figures {
+                println!(
+                    "road mask: visible road {:.2} % of the frame ({} of {} pixels); with buildings hidden {:.2} %; buildings leave {:.1} % of it in view",
+                    100.0 * f.visible_share(),
+                    f.visible,
+                    f.pixels,
+                    100.0 * f.without_buildings_share(),
+                    100.0 * f.unhidden_share()
+                );
+            }
         })
         .map_err(CliError::from)
     }
@@ -625,6 +643,7 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
         if args.per_chunk {
             let files = crate::io::gltf::chunk_glbs(
                 grid,
+                world.resource::<crate::sim::streets::StreetGraph>(),
                 rect,
                 layout.colour_top(),
                 layout.water_level,
@@ -670,6 +689,7 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
             let summary = crate::io::gltf::write_rect_glb(
                 path,
                 grid,
+                world.resource::<crate::sim::streets::StreetGraph>(),
                 rect,
                 layout.colour_top(),
                 layout.water_level,

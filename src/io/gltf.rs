@@ -17,8 +17,11 @@
 //! that the chunk holds, named `chunk_X_Y_roads_tertiary`,
 //! `chunk_X_Y_roads_primary` and `chunk_X_Y_buildings_USE` for each land use
 //! (`residential`, `commercial`, `industrial`, `park`, `civic`,
-//! `cemetery`: parks and cemeteries are ground). One material per kind (terrain, water,
-//! each road class, each land use), shared by every node of that kind;
+//! `cemetery`: parks and cemeteries are ground), and `chunk_X_Y_trees` (the
+//! trees of parks, cemeteries and primaries' verges, merged). Roads are the
+//! view's street ribbons, junctions and bridges on piers. One material per
+//! kind (terrain, water, each road class, each land use, trees), shared by
+//! every node of that kind;
 //! colours come from the one palette, as vertex colours over a white base
 //! (density shades the buildings). Meshes have positions, normals, vertex
 //! colours and 32-bit indices.
@@ -45,9 +48,10 @@ use crate::scene::geometry::{
     world_height,
 };
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
+use crate::sim::streets::StreetGraph;
 
 /// The materials, in their index order.
-const MATERIALS: [(&str, [f32; 4], f32); 10] = [
+const MATERIALS: [(&str, [f32; 4], f32); 11] = [
     ("terrain", [1.0, 1.0, 1.0, 1.0], 0.95),
     ("water", [0.13, 0.27, 0.55, 1.0], 0.1),
     ("road_tertiary", [1.0, 1.0, 1.0, 1.0], 0.9),
@@ -58,6 +62,7 @@ const MATERIALS: [(&str, [f32; 4], f32); 10] = [
     ("ground_park", [1.0, 1.0, 1.0, 1.0], 0.95),
     ("building_civic", [1.0, 1.0, 1.0, 1.0], 0.7),
     ("ground_cemetery", [1.0, 1.0, 1.0, 1.0], 0.95),
+    ("trees", [1.0, 1.0, 1.0, 1.0], 0.9),
 ];
 
 /// Counts of what a `.glb` holds, for reports and tests.
@@ -476,11 +481,19 @@ pub fn whole_map(grid: &PatchGrid) -> Rect {
 /// The city as `.glb` bytes (see the module docs), with what it holds.
 pub fn city_glb(
     grid: &PatchGrid,
+    graph: &StreetGraph,
     relief: f32,
     water_level: f32,
     max_density: u16,
 ) -> (Vec<u8>, GlbSummary) {
-    rect_glb(grid, whole_map(grid), relief, water_level, max_density)
+    rect_glb(
+        grid,
+        graph,
+        whole_map(grid),
+        relief,
+        water_level,
+        max_density,
+    )
 }
 
 /// The part `rect` of the city as `.glb` bytes: its terrain and water, the
@@ -488,6 +501,7 @@ pub fn city_glb(
 /// the whole map's frame (so the pieces of a map fit together as they lie).
 pub fn rect_glb(
     grid: &PatchGrid,
+    graph: &StreetGraph,
     rect: Rect,
     relief: f32,
     water_level: f32,
@@ -524,7 +538,7 @@ pub fn rect_glb(
             if c_lo.x >= c_hi.x || c_lo.y >= c_hi.y {
                 continue;
             }
-            let parts = rect_parts(grid, c_lo, c_hi, max_density, water_level);
+            let parts = rect_parts(grid, graph, c_lo, c_hi, max_density, water_level);
             b.add(
                 &format!("chunk_{cx}_{cy}_roads_tertiary"),
                 &parts.roads[0],
@@ -545,6 +559,13 @@ pub fn rect_glb(
                     Some((&parts.building_plots[k], &table)),
                 );
             }
+            let trees = crate::scene::streets::trees(grid, graph, c_lo, c_hi);
+            b.add(
+                &format!("chunk_{cx}_{cy}_trees"),
+                &crate::scene::streets::trees_mesh(&trees),
+                4 + LandUse::ALL.len() - 1,
+                None,
+            );
         }
     }
     b.finish()
@@ -566,6 +587,7 @@ pub struct ChunkFile {
 /// One `.glb` per chunk of `rect` (each chunk cut to it), in the map's frame.
 pub fn chunk_glbs(
     grid: &PatchGrid,
+    graph: &StreetGraph,
     rect: Rect,
     relief: f32,
     water_level: f32,
@@ -588,7 +610,7 @@ pub fn chunk_glbs(
         .enumerate()
         .map(|(k, (chunk, r))| {
             progress(k + 1, total);
-            let (bytes, summary) = rect_glb(grid, r, relief, water_level, max_density);
+            let (bytes, summary) = rect_glb(grid, graph, r, relief, water_level, max_density);
             ChunkFile {
                 chunk,
                 rect: r,
@@ -603,6 +625,7 @@ pub fn chunk_glbs(
 pub fn write_glb(
     path: &Path,
     grid: &PatchGrid,
+    graph: &StreetGraph,
     relief: f32,
     water_level: f32,
     max_density: u16,
@@ -610,6 +633,7 @@ pub fn write_glb(
     write_rect_glb(
         path,
         grid,
+        graph,
         whole_map(grid),
         relief,
         water_level,
@@ -621,12 +645,13 @@ pub fn write_glb(
 pub fn write_rect_glb(
     path: &Path,
     grid: &PatchGrid,
+    graph: &StreetGraph,
     rect: Rect,
     relief: f32,
     water_level: f32,
     max_density: u16,
 ) -> Result<GlbSummary, WriteError> {
-    let (bytes, summary) = rect_glb(grid, rect, relief, water_level, max_density);
+    let (bytes, summary) = rect_glb(grid, graph, rect, relief, water_level, max_density);
     write_atomic(path, &bytes)?;
     Ok(summary)
 }

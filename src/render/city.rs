@@ -1,6 +1,9 @@
 //! Scene entities of the city view: the terrain and water meshes, two
-//! merged meshes per chunk for roads and buildings (building forms near the
-//! camera, plain blocks beyond [`LOD_DISTANCE`]), and the sun.
+//! merged meshes per chunk for street ribbons and buildings (building
+//! forms near the camera, plain blocks beyond [`LOD_DISTANCE`]), each
+//! chunk's trees as instances of two shared tree meshes, and the sun.
+//! A mask pass ([`RoadMask`]) draws roads white and the rest black, for
+//! counting the road a camera sees.
 //!
 //! Chunk meshes are rebuilt only for chunks the simulation marked dirty, at
 //! most a budget per frame so a burst of growth never stalls the view.
@@ -18,6 +21,7 @@ use crate::scene::geometry::{self, Detail, MeshData, Overlay, world_height};
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
 use crate::sim::setup::{CityEpoch, CityLayout};
+use crate::sim::streets::StreetGraph;
 use crate::sim::value::ValueContext;
 
 /// Time a frame may spend rebuilding dirty chunks before the rest wait for
@@ -52,10 +56,13 @@ pub(super) fn plugin(app: &mut App) {
 pub struct ViewSettings {
     /// What the terrain is coloured by.
     pub overlay: Overlay,
-    /// Whether buildings and roads are drawn (hide them to read an overlay).
+    /// Whether buildings, roads and trees are drawn (hide them to read an overlay).
     pub show_buildings: bool,
     /// Whether the street graph is drawn over the city.
     pub show_street_graph: bool,
+    /// The mask pass of `sprawl shot --mask` (set before the city's scene
+    /// is built; the game always draws [`RoadMask::Off`]).
+    pub mask: RoadMask,
 }
 
 impl Default for ViewSettings {
@@ -64,9 +71,31 @@ impl Default for ViewSettings {
             overlay: Overlay::None,
             show_buildings: true,
             show_street_graph: false,
+            mask: RoadMask::Off,
         }
     }
 }
+
+/// A mask pass: road surfaces in white, everything else black, unlit, so
+/// the road pixels a camera sees can be counted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RoadMask {
+    /// The city as it looks.
+    #[default]
+    Off,
+    /// Roads white; terrain, water, buildings and trees black.
+    Roads,
+    /// Roads white with the buildings left out (trees still black).
+    RoadsWithoutBuildings,
+}
+
+/// Colour of roads in a mask pass.
+const MASK_ROAD: [f32; 4] = [1.0, 1.0, 1.0, 1.0];
+/// Colour of everything else in a mask pass.
+const MASK_OTHER: [f32; 4] = [0.0, 0.0, 0.0, 1.0];
+
+/// Distance (world units) beyond which trees are not drawn.
+pub const TREE_DISTANCE: f32 = 1.5 * LOD_DISTANCE;
 
 /// Seconds between overlay refreshes while the city changes under it.
 const OVERLAY_REFRESH_SECS: f32 = 1.0;
@@ -96,7 +125,10 @@ fn recolour_terrain(
     scene.shown_overlay = Some(settings.overlay);
     scene.overlay_time = now;
     let ctx = ValueContext::new(&grid, &params, &layout);
-    let colours = geometry::terrain_colours(&ctx, settings.overlay, scene.terrain_step);
+    let mut colours = geometry::terrain_colours(&ctx, settings.overlay, scene.terrain_step);
+    if settings.mask != RoadMask::Off {
+        colours.iter_mut().for_each(|c| *c = MASK_OTHER);
+    }
     if let Some(mut mesh) = meshes.get_mut(&handle) {
         mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, colours);
     }
@@ -104,7 +136,7 @@ fn recolour_terrain(
 
 fn show_buildings(
     settings: Res<ViewSettings>,
-    mut chunks: Query<&mut Visibility, With<CityChunk>>,
+    mut chunks: Query<&mut Visibility, Or<(With<CityChunk>, With<CityTree>)>>,
 ) {
     if !settings.is_changed() {
         return;
@@ -126,6 +158,12 @@ pub struct CityScene {
     root: Option<Entity>,
     /// Each chunk's near (building forms) and far (blocks) mesh entities.
     chunks: HashMap<(u32, u32), (Entity, Entity)>,
+    /// Each chunk's tree entities.
+    trees: HashMap<(u32, u32), Vec<Entity>>,
+    /// The tree meshes: broadleaf, conifer.
+    tree_meshes: Option<[Handle<Mesh>; 2]>,
+    /// Trees drawn.
+    pub tree_count: usize,
     pending: VecDeque<(u32, u32)>,
     queued: HashSet<(u32, u32)>,
     first_build: bool,
@@ -149,6 +187,10 @@ pub struct CitySceneRoot;
 #[derive(Component)]
 pub struct CityChunk(pub (u32, u32));
 
+/// Marks a tree (an instance of one of two shared tree meshes).
+#[derive(Component)]
+pub struct CityTree;
+
 /// Converts plain geometry into a Bevy mesh.
 pub fn to_mesh(data: MeshData) -> Mesh {
     let mut mesh = Mesh::new(
@@ -162,8 +204,10 @@ pub fn to_mesh(data: MeshData) -> Mesh {
     mesh
 }
 
+#[allow(clippy::too_many_arguments)]
 fn rebuild_scene_on_new_city(
     mut commands: Commands,
+    settings: Res<ViewSettings>,
     epoch: Option<Res<CityEpoch>>,
     grid: Option<ResMut<PatchGrid>>,
     layout: Option<Res<CityLayout>>,
@@ -182,6 +226,8 @@ fn rebuild_scene_on_new_city(
         commands.entity(root).despawn();
     }
     scene.chunks.clear();
+    scene.trees.clear();
+    scene.tree_count = 0;
     scene.chunk_triangles.clear();
     scene.triangles = 0;
     let _ = grid.take_dirty_chunks();
@@ -193,22 +239,38 @@ fn rebuild_scene_on_new_city(
     let (w, h) = (grid.width() as f32, grid.height() as f32);
     let step = grid.width().max(grid.height()).div_ceil(768).max(1);
     let terrain = geometry::terrain_mesh(&grid, layout.colour_top(), layout.colour_floor(), step);
+    let mask = settings.mask != RoadMask::Off;
     let ground = materials.add(StandardMaterial {
         base_color: Color::WHITE,
         perceptual_roughness: 0.95,
+        unlit: mask,
         ..default()
     });
     scene.material = materials.add(StandardMaterial {
         base_color: Color::WHITE,
         perceptual_roughness: 0.8,
+        unlit: mask,
         ..default()
     });
     let water = materials.add(StandardMaterial {
-        base_color: Color::srgb_u8(38, 78, 140),
+        base_color: if mask {
+            Color::BLACK
+        } else {
+            Color::srgb_u8(38, 78, 140)
+        },
         perceptual_roughness: 0.15,
         reflectance: 0.6,
+        unlit: mask,
         ..default()
     });
+    let mut tree_mesh = |conifer: bool| {
+        let mut mesh = crate::scene::streets::tree_mesh(conifer);
+        if mask {
+            mesh.colors.iter_mut().for_each(|c| *c = MASK_OTHER);
+        }
+        meshes.add(to_mesh(mesh))
+    };
+    scene.tree_meshes = Some([tree_mesh(false), tree_mesh(true)]);
     let water_y = world_height(layout.water_level) + 0.02;
     let terrain_handle = meshes.add(to_mesh(terrain));
     scene.terrain = Some(terrain_handle.clone());
@@ -262,11 +324,13 @@ fn rebuild_dirty_chunks(
     settings: Res<ViewSettings>,
     layout: Option<Res<CityLayout>>,
     grid: Option<ResMut<PatchGrid>>,
+    graph: Option<Res<StreetGraph>>,
     params: Option<Res<SimParams>>,
     mut scene: ResMut<CityScene>,
     mut meshes: ResMut<Assets<Mesh>>,
 ) {
-    let (Some(mut grid), Some(params), Some(layout)) = (grid, params, layout) else {
+    let (Some(mut grid), Some(graph), Some(params), Some(layout)) = (grid, graph, params, layout)
+    else {
         return;
     };
     let water_level = layout.water_level;
@@ -296,8 +360,38 @@ fn rebuild_dirty_chunks(
         built += 1;
         // Two levels of detail: building forms near the camera, plain
         // blocks beyond LOD_DISTANCE (Bevy's visibility ranges switch them).
-        let near = geometry::chunk_mesh_at(&grid, c, params.max_density, water_level, Detail::Near);
-        let far = geometry::chunk_mesh_at(&grid, c, params.max_density, water_level, Detail::Far);
+        let (lo, hi) = geometry::chunk_rect(&grid, c);
+        let build = |detail: Detail| {
+            let parts = geometry::rect_parts_at(
+                &grid,
+                &graph,
+                lo,
+                hi,
+                params.max_density,
+                water_level,
+                detail,
+            );
+            let mut mesh = MeshData::default();
+            for part in &parts.roads {
+                let mut part = part.clone();
+                if settings.mask != RoadMask::Off {
+                    part.colors.iter_mut().for_each(|c| *c = MASK_ROAD);
+                }
+                mesh.append(&part);
+            }
+            if settings.mask != RoadMask::RoadsWithoutBuildings {
+                for part in &parts.buildings {
+                    let mut part = part.clone();
+                    if settings.mask != RoadMask::Off {
+                        part.colors.iter_mut().for_each(|c| *c = MASK_OTHER);
+                    }
+                    mesh.append(&part);
+                }
+            }
+            mesh
+        };
+        let (near, far) = (build(Detail::Near), build(Detail::Far));
+        respawn_trees(&mut commands, &mut scene, &grid, &graph, c, root, &settings);
         let tris = near.triangles();
         let old = scene.chunk_triangles.insert(c, tris).unwrap_or(0);
         scene.triangles = scene.triangles + tris - old;
@@ -354,10 +448,66 @@ fn rebuild_dirty_chunks(
     scene.last_rebuild_ms = started.elapsed().as_secs_f32() * 1000.0;
 }
 
+/// Replaces chunk `c`'s trees: instances of the two shared tree meshes.
+fn respawn_trees(
+    commands: &mut Commands,
+    scene: &mut CityScene,
+    grid: &PatchGrid,
+    graph: &StreetGraph,
+    c: (u32, u32),
+    root: Entity,
+    settings: &ViewSettings,
+) {
+    for e in scene.trees.remove(&c).unwrap_or_default() {
+        commands.entity(e).despawn();
+        scene.tree_count -= 1;
+    }
+    let Some(meshes) = scene.tree_meshes.clone() else {
+        return;
+    };
+    let (lo, hi) = geometry::chunk_rect(grid, c);
+    let visibility = if settings.show_buildings {
+        Visibility::Inherited
+    } else {
+        Visibility::Hidden
+    };
+    let range = VisibilityRange {
+        start_margin: 0.0..0.0,
+        end_margin: TREE_DISTANCE..TREE_DISTANCE,
+        use_aabb: false,
+    };
+    let mut spawned = Vec::new();
+    for tree in crate::scene::streets::trees(grid, graph, lo, hi) {
+        let (at, scale) = crate::scene::streets::tree_scale(&tree);
+        let e = commands
+            .spawn((
+                CityTree,
+                Mesh3d(meshes[usize::from(tree.conifer)].clone()),
+                MeshMaterial3d(scene.material.clone()),
+                Transform::from_translation(at).with_scale(scale),
+                range.clone(),
+                visibility,
+            ))
+            .id();
+        commands.entity(root).add_child(e);
+        spawned.push(e);
+    }
+    scene.tree_count += spawned.len();
+    if !spawned.is_empty() {
+        scene.trees.insert(c, spawned);
+    }
+}
+
 impl CityScene {
     /// Recolours the terrain overlay on the next frame (after painting).
     pub fn refresh_overlay(&mut self) {
         self.shown_overlay = None;
+    }
+
+    /// Builds the whole scene again on the next frame, as for a new city
+    /// (after [`ViewSettings::mask`] changed).
+    pub fn rebuild_all(&mut self) {
+        self.epoch = self.epoch.wrapping_add(1);
     }
 }
 

@@ -19,7 +19,7 @@ use crate::io::level::Level;
 use crate::io::map::encode_png;
 use crate::render::CityViewPlugin;
 use crate::render::RenderError;
-use crate::render::city::{CityScene, scene_ready};
+use crate::render::city::{CityScene, RoadMask, scene_ready};
 use crate::scene::geometry::corner_height;
 use crate::sim::grid::PatchGrid;
 use crate::sim::{SimPaused, SimPlugin, step};
@@ -56,6 +56,46 @@ pub struct ShotRequest {
     pub show_buildings: bool,
     /// Whether the street graph is drawn over the city.
     pub show_street_graph: bool,
+    /// Whether to render the road mask pass instead of the city's looks
+    /// (see [`shot`]).
+    pub mask: bool,
+}
+
+/// What a mask pass saw: road pixels with the buildings drawn and with
+/// them hidden, out of the frame's pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MaskFigures {
+    /// Pixels in the frame.
+    pub pixels: u64,
+    /// Road pixels the camera sees past buildings and trees.
+    pub visible: u64,
+    /// Road pixels it sees with the buildings hidden.
+    pub without_buildings: u64,
+}
+
+impl MaskFigures {
+    /// Visible road surface, share of the frame.
+    pub fn visible_share(&self) -> f64 {
+        self.visible as f64 / self.pixels.max(1) as f64
+    }
+
+    /// Road surface seen with buildings hidden, share of the frame.
+    pub fn without_buildings_share(&self) -> f64 {
+        self.without_buildings as f64 / self.pixels.max(1) as f64
+    }
+
+    /// Share of the road surface the camera could see that buildings leave
+    /// in view.
+    pub fn unhidden_share(&self) -> f64 {
+        self.visible as f64 / self.without_buildings.max(1) as f64
+    }
+}
+
+/// Pixels of an RGB image that a mask pass drew as road (brighter than mid-grey).
+pub fn road_pixels(rgb: &image::RgbImage) -> u64 {
+    rgb.pixels()
+        .filter(|p| (p.0[0] as u32 + p.0[1] as u32 + p.0[2] as u32) > 3 * 128)
+        .count() as u64
 }
 
 /// Frames rendered before capturing: the first few come out black.
@@ -64,7 +104,12 @@ const WARM_UP_FRAMES: u32 = 5;
 const CAPTURE_TIMEOUT_FRAMES: u32 = 240;
 
 /// Grows the city, renders it offscreen and writes the PNG atomically.
-pub fn shot(req: &ShotRequest) -> Result<(), RenderError> {
+///
+/// With `mask` it renders the road mask pass twice from the same camera,
+/// roads white and everything else black, unlit: with the buildings (to
+/// `out`) and without them (to `out` with `.no-buildings` before its
+/// extension), and returns what each saw.
+pub fn shot(req: &ShotRequest) -> Result<Option<MaskFigures>, RenderError> {
     let mut level = Level::load(&req.level)?;
     if let Some(s) = req.seed {
         level.seed = s;
@@ -74,18 +119,61 @@ pub fn shot(req: &ShotRequest) -> Result<(), RenderError> {
     step(&mut app, req.ticks);
     // From here on frames only render: no tick may sneak in between them.
     app.world_mut().resource_mut::<SimPaused>().0 = true;
-    app.insert_resource(crate::render::city::ViewSettings {
+    let settings = crate::render::city::ViewSettings {
         overlay: req.overlay,
         show_buildings: req.show_buildings,
         show_street_graph: req.show_street_graph,
+        mask: if req.mask {
+            RoadMask::Roads
+        } else {
+            RoadMask::Off
+        },
+    };
+    app.insert_resource(settings);
+    if req.mask {
+        app.insert_resource(ClearColor(Color::BLACK));
+    }
+    let capture = |app: &mut App, out: &Path| -> Result<image::RgbImage, RenderError> {
+        let image = render_view(app, req.size, req.view, !req.mask)?;
+        let rgb = image
+            .try_into_dynamic()
+            .map_err(|e| {
+                RenderError::Failed(format!("captured image has an unexpected format: {e}"))
+            })?
+            .to_rgb8();
+        write_atomic(out, &encode_png(&rgb))?;
+        Ok(rgb)
+    };
+    let rgb = capture(&mut app, &req.out)?;
+    if !req.mask {
+        return Ok(None);
+    }
+    // The same camera over the same city, the buildings left out.
+    app.insert_resource(crate::render::city::ViewSettings {
+        mask: RoadMask::RoadsWithoutBuildings,
+        ..settings
     });
-    let image = render_view(&mut app, req.size, req.view)?;
-    let rgb = image
-        .try_into_dynamic()
-        .map_err(|e| RenderError::Failed(format!("captured image has an unexpected format: {e}")))?
-        .to_rgb8();
-    write_atomic(&req.out, &encode_png(&rgb))?;
-    Ok(())
+    app.world_mut().resource_mut::<CityScene>().rebuild_all();
+    let bare = capture(&mut app, &no_buildings_path(&req.out))?;
+    Ok(Some(MaskFigures {
+        pixels: rgb.width() as u64 * rgb.height() as u64,
+        visible: road_pixels(&rgb),
+        without_buildings: road_pixels(&bare),
+    }))
+}
+
+/// Where `sprawl shot --mask` writes its pass without buildings: `out`
+/// with `.no-buildings` before its extension.
+pub fn no_buildings_path(out: &Path) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = out
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    out.with_file_name(format!("{stem}.no-buildings{ext}"))
 }
 
 /// A windowless app with the renderer, the simulation and the city view.
@@ -114,8 +202,14 @@ pub fn render_app() -> App {
     app
 }
 
-/// Renders the app's city from `view` into an image of `size` pixels.
-pub fn render_view(app: &mut App, size: (u32, u32), view: ShotView) -> Result<Image, RenderError> {
+/// Renders the app's city from `view` into an image of `size` pixels
+/// (`tonemap`: as the game does; off for a mask pass's flat colours).
+pub fn render_view(
+    app: &mut App,
+    size: (u32, u32),
+    view: ShotView,
+    tonemap: bool,
+) -> Result<Image, RenderError> {
     let mut target = Image::new_target_texture(size.0, size.1, TextureFormat::Rgba8UnormSrgb, None);
     target.asset_usage = RenderAssetUsages::RENDER_WORLD;
     let handle = app.world_mut().resource_mut::<Assets<Image>>().add(target);
@@ -127,12 +221,26 @@ pub fn render_view(app: &mut App, size: (u32, u32), view: ShotView) -> Result<Im
             .map_or(0.0, |l| l.water_level);
         view_transform(grid, sea, view, size.0 as f32 / size.1 as f32)
     };
-    app.world_mut().spawn((
-        Camera3d::default(),
-        RenderTarget::Image(handle.clone().into()),
-        Tonemapping::TonyMcMapface,
-        transform,
-    ));
+    let camera = app
+        .world_mut()
+        .spawn((
+            Camera3d::default(),
+            RenderTarget::Image(handle.clone().into()),
+            if tonemap {
+                Tonemapping::TonyMcMapface
+            } else {
+                Tonemapping::None
+            },
+            transform,
+        ))
+        .id();
+    let image = capture_from(app, handle);
+    app.world_mut().despawn(camera);
+    image
+}
+
+/// Renders frames until the scene is built, then captures `handle`.
+fn capture_from(app: &mut App, handle: Handle<Image>) -> Result<Image, RenderError> {
     let mut frames = 0;
     while frames < WARM_UP_FRAMES || !scene_ready(app.world().resource::<CityScene>()) {
         app.update();

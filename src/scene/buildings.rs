@@ -13,10 +13,11 @@
 //! Far away the view draws [`Detail::Far`]: the plain block of each
 //! building (no roof, no windows), a fraction of the triangles.
 
-use bevy::math::{IVec2, Vec3};
+use bevy::math::{IVec2, Vec2, Vec3};
 
 use crate::scene::geometry::{MeshData, building_height, corner_height, linear};
 use crate::scene::palette::building_colour;
+use crate::scene::streets::RoadBuffer;
 use crate::sim::grid::{LandUse, PatchGrid};
 
 /// Gap left around each building inside its plot, in patches.
@@ -127,8 +128,18 @@ fn flat_roof(base: [f32; 4], seed: u64) -> [f32; 4] {
     shade(base, 1.1 + 0.1 * unit(seed, 1))
 }
 
+/// The footprint of the building on plot (`min`, `size`): the plot inset
+/// by [`PLOT_INSET`], clipped clear of the road buffer (see
+/// [`RoadBuffer::clip`]); `None` when too little of it is left to build on.
+pub fn footprint(min: IVec2, size: IVec2, buffer: &RoadBuffer) -> Option<(Vec2, Vec2)> {
+    let lo = min.as_vec2() + Vec2::splat(PLOT_INSET);
+    let hi = (min + size).as_vec2() - Vec2::splat(PLOT_INSET);
+    buffer.clip(lo, hi)
+}
+
 /// Draws the building on plot (`min`, `size`) whose patch `i` holds its
-/// use and density into `mesh`.
+/// use and density into `mesh`, on its [`footprint`] clear of `buffer`.
+#[allow(clippy::too_many_arguments)]
 pub fn draw(
     mesh: &mut MeshData,
     grid: &PatchGrid,
@@ -137,7 +148,11 @@ pub fn draw(
     size: IVec2,
     max_density: u16,
     detail: Detail,
+    buffer: &RoadBuffer,
 ) {
+    let Some((f_lo, f_hi)) = footprint(min, size, buffer) else {
+        return;
+    };
     let (mut low, mut high) = (f32::MAX, f32::MIN);
     for dy in 0..=size.y {
         for dx in 0..=size.x {
@@ -153,16 +168,8 @@ pub fn draw(
     if shape == Form::School && crate::sim::land_use_metrics::is_town_hall(grid, min) {
         shape = Form::TownHall;
     }
-    let lo = Vec3::new(
-        min.x as f32 + PLOT_INSET,
-        low - 0.1,
-        min.y as f32 + PLOT_INSET,
-    );
-    let hi = Vec3::new(
-        (min.x + size.x) as f32 - PLOT_INSET,
-        high + building_height(storeys),
-        (min.y + size.y) as f32 - PLOT_INSET,
-    );
+    let lo = Vec3::new(f_lo.x, low - 0.1, f_lo.y);
+    let hi = Vec3::new(f_hi.x, high + building_height(storeys), f_hi.y);
     let s = seed(min, kind);
     // Walls: the use's colour, toned towards plaster and concrete (the
     // map's palette is brighter than buildings are), varied per building.
@@ -431,8 +438,14 @@ fn sawtooth_roof(mesh: &mut MeshData, lo: Vec3, hi: Vec3, colour: [f32; 4], glas
 
 /// Open public land on patch `p` (a park's grass, a cemetery's lawn with
 /// rows of stones): ground laid over the terrain's corners, varied per
-/// patch; stones only near.
-pub fn draw_open(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, detail: Detail) {
+/// patch; stones only near, and none in the road buffer.
+pub fn draw_open(
+    mesh: &mut MeshData,
+    grid: &PatchGrid,
+    p: IVec2,
+    detail: Detail,
+    buffer: &RoadBuffer,
+) {
     let i = grid.index(p);
     let kind = grid.land_use[i];
     let s = seed(p, kind);
@@ -460,6 +473,9 @@ pub fn draw_open(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, detail: Detail
             let z = p.y as f32 + 0.3 + 0.4 * row as f32;
             let lo = Vec3::new(x - 0.06, ground - 0.05, z - 0.02);
             let hi = Vec3::new(x + 0.06, ground + 0.14, z + 0.02);
+            if !buffer.rect_clear(Vec2::new(lo.x, lo.z), Vec2::new(hi.x, hi.z), 0.0) {
+                continue;
+            }
             mesh.block(lo, hi, stone, stone);
         }
     }

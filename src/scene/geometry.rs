@@ -1,5 +1,6 @@
 //! Plain vertex data for the 3D view: the terrain surface and, per chunk,
-//! road strips and extruded building blocks. No GPU types here, so the
+//! street ribbons (from the street graph, [`crate::scene::streets`]) and
+//! building forms clipped clear of them. No GPU types here, so the
 //! geometry is built, tested and benchmarked without a renderer.
 //!
 //! World space: x runs along patch columns, z along patch rows, y is up;
@@ -7,8 +8,10 @@
 
 use bevy::math::{IVec2, Vec3};
 
-use crate::scene::palette::{LAND_HIGH, LAND_LOW, PRIMARY_ROAD, ROAD, WATER_DEEP, WATER_SHALLOW};
-use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, RoadClass};
+use crate::scene::palette::{LAND_HIGH, LAND_LOW, WATER_DEEP, WATER_SHALLOW};
+use crate::scene::streets::RoadBuffer;
+use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
+use crate::sim::streets::StreetGraph;
 use crate::sim::value::ValueContext;
 
 pub use crate::scene::buildings::Detail;
@@ -17,8 +20,6 @@ pub use crate::scene::buildings::Detail;
 pub use crate::sim::units::METRES_PER_PATCH;
 /// Heights are drawn this much taller than true scale, so gentle terrain still reads.
 pub const VERTICAL_EXAGGERATION: f32 = 1.5;
-/// How far roads float above the ground, so they never flicker into it.
-const ROAD_LIFT: f32 = 0.06;
 
 /// World height (units) of an elevation in metres.
 pub fn world_height(metres: f32) -> f32 {
@@ -329,26 +330,26 @@ fn ground_colour(metres: f32, relief: f32, water_level: f32) -> [f32; 4] {
 /// drawn exactly once even when the plot straddles a chunk border.
 pub fn chunk_mesh(
     grid: &PatchGrid,
+    graph: &StreetGraph,
     chunk: (u32, u32),
     max_density: u16,
     water_level: f32,
 ) -> MeshData {
-    chunk_mesh_at(grid, chunk, max_density, water_level, Detail::Near)
+    chunk_mesh_at(grid, graph, chunk, max_density, water_level, Detail::Near)
 }
 
 /// [`chunk_mesh`] with the buildings drawn at `detail` (the far view
 /// draws [`Detail::Far`]: blocks without roofs or windows).
 pub fn chunk_mesh_at(
     grid: &PatchGrid,
+    graph: &StreetGraph,
     chunk: (u32, u32),
     max_density: u16,
     water_level: f32,
     detail: Detail,
 ) -> MeshData {
-    let lo = IVec2::new((chunk.0 * CHUNK_SIDE) as i32, (chunk.1 * CHUNK_SIDE) as i32);
-    let hi = (lo + IVec2::splat(CHUNK_SIDE as i32))
-        .min(IVec2::new(grid.width() as i32, grid.height() as i32));
-    let parts = rect_parts_at(grid, lo, hi, max_density, water_level, detail);
+    let (lo, hi) = chunk_rect(grid, chunk);
+    let parts = rect_parts_at(grid, graph, lo, hi, max_density, water_level, detail);
     let mut mesh = MeshData::default();
     for part in parts.roads.iter().chain(&parts.buildings) {
         mesh.append(part);
@@ -376,57 +377,67 @@ pub const BUILDING_USES: usize = crate::sim::grid::LAND_USES - 1;
 /// The geometry of [`chunk_mesh`], split by material ([`ChunkParts`]).
 pub fn chunk_parts(
     grid: &PatchGrid,
+    graph: &StreetGraph,
     chunk: (u32, u32),
     max_density: u16,
     water_level: f32,
 ) -> ChunkParts {
+    let (lo, hi) = chunk_rect(grid, chunk);
+    rect_parts(grid, graph, lo, hi, max_density, water_level)
+}
+
+/// The patches of chunk `chunk`: lowest corner and the corner past it.
+pub fn chunk_rect(grid: &PatchGrid, chunk: (u32, u32)) -> (IVec2, IVec2) {
     let lo = IVec2::new((chunk.0 * CHUNK_SIDE) as i32, (chunk.1 * CHUNK_SIDE) as i32);
     let hi = (lo + IVec2::splat(CHUNK_SIDE as i32))
         .min(IVec2::new(grid.width() as i32, grid.height() as i32));
-    rect_parts(grid, lo, hi, max_density, water_level)
+    (lo, hi)
 }
 
-/// The roads on the patches from `lo` to `hi` (exclusive) and the buildings
-/// whose plot's lowest corner lies there, split by material.
+/// The street ribbons and junctions the patches from `lo` to `hi`
+/// (exclusive) own (an edge's ribbon belongs to the patches of its first
+/// node) and the buildings whose plot's lowest corner lies there, split by
+/// material.
 pub fn rect_parts(
     grid: &PatchGrid,
+    graph: &StreetGraph,
     lo: IVec2,
     hi: IVec2,
     max_density: u16,
     water_level: f32,
 ) -> ChunkParts {
-    rect_parts_at(grid, lo, hi, max_density, water_level, Detail::Near)
+    rect_parts_at(grid, graph, lo, hi, max_density, water_level, Detail::Near)
 }
 
 /// [`rect_parts`] with the buildings drawn at `detail`.
 pub fn rect_parts_at(
     grid: &PatchGrid,
+    graph: &StreetGraph,
     lo: IVec2,
     hi: IVec2,
     max_density: u16,
     water_level: f32,
     detail: Detail,
 ) -> ChunkParts {
-    let sea_deck = world_height(water_level);
     let mut parts = ChunkParts::default();
+    crate::scene::streets::draw_streets(
+        &mut parts.roads,
+        grid,
+        graph,
+        (lo, hi),
+        water_level,
+        detail,
+    );
+    // Buildings keep clear of every ribbon near them (a plot reaches at
+    // most a few patches past its chunk).
+    let buffer = RoadBuffer::near(graph, grid, lo - IVec2::splat(4), hi + IVec2::splat(4));
     let (x0, y0, x1, y1) = (lo.x, lo.y, hi.x, hi.y);
     for y in y0..y1 {
         for x in x0..x1 {
             let p = IVec2::new(x, y);
             let i = grid.index(p);
-            match grid.road[i] {
-                RoadClass::None => {}
-                class => {
-                    let k = usize::from(class == RoadClass::Primary);
-                    // A bridge over a lake or river rests on its own surface.
-                    let deck = if grid.water[i] && !grid.water_surface.is_empty() {
-                        world_height(grid.surface(i, water_level))
-                    } else {
-                        sea_deck
-                    };
-                    road_quad(&mut parts.roads[k], grid, p, class, deck);
-                    continue;
-                }
+            if grid.is_road(i) {
+                continue;
             }
             let k = match grid.land_use[i] {
                 LandUse::Empty => continue,
@@ -435,7 +446,13 @@ pub fn rect_parts_at(
             if grid.land_use[i].is_open() {
                 // Open ground is laid patch by patch, over the terrain.
                 let before = parts.buildings[k].positions.len();
-                crate::scene::buildings::draw_open(&mut parts.buildings[k], grid, p, detail);
+                crate::scene::buildings::draw_open(
+                    &mut parts.buildings[k],
+                    grid,
+                    p,
+                    detail,
+                    &buffer,
+                );
                 let added = parts.buildings[k].positions.len() - before;
                 parts.building_plots[k].extend(std::iter::repeat_n(grid.plot_id[i], added));
                 continue;
@@ -451,6 +468,7 @@ pub fn rect_parts_at(
                     plot.size,
                     max_density,
                     detail,
+                    &buffer,
                 );
                 let added = parts.buildings[k].positions.len() - parts.building_plots[k].len();
                 parts.building_plots[k].extend(std::iter::repeat_n(grid.plot_id[i], added));
@@ -507,38 +525,17 @@ pub fn lake_mesh(grid: &PatchGrid, lo: IVec2, hi: IVec2, water_level: f32) -> Me
     mesh
 }
 
-fn road_quad(mesh: &mut MeshData, grid: &PatchGrid, p: IVec2, class: RoadClass, deck: f32) {
-    let colour = linear(if class == RoadClass::Primary {
-        PRIMARY_ROAD
-    } else {
-        ROAD
-    });
-    let corner = |dx: i32, dy: i32| {
-        let (x, y) = (p.x + dx, p.y + dy);
-        // Over water the road is a bridge deck at the water surface.
-        Vec3::new(
-            x as f32,
-            corner_height(grid, x, y).max(deck) + ROAD_LIFT,
-            y as f32,
-        )
-    };
-    mesh.quad(
-        [corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)],
-        Vec3::Y,
-        colour,
-    );
-}
-
 /// Every chunk's geometry, for the benchmark and the first build of a view.
 pub fn all_chunks(
     grid: &PatchGrid,
+    graph: &StreetGraph,
     max_density: u16,
     water_level: f32,
 ) -> Vec<((u32, u32), MeshData)> {
     let (cw, ch) = grid.chunk_counts();
     (0..ch)
         .flat_map(|cy| (0..cw).map(move |cx| (cx, cy)))
-        .map(|c| (c, chunk_mesh(grid, c, max_density, water_level)))
+        .map(|c| (c, chunk_mesh(grid, graph, c, max_density, water_level)))
         .collect()
 }
 

@@ -19,6 +19,18 @@ pub const CEMETERY: [u8; 3] = [150, 160, 140];
 pub const ROAD: [u8; 3] = [118, 118, 118];
 /// Colour of primary roads.
 pub const PRIMARY_ROAD: [u8; 3] = [70, 70, 70];
+/// Colour of pavements (and kerbs) either side of a carriageway.
+pub const PAVEMENT: [u8; 3] = [172, 168, 158];
+/// Colour of a primary road's centre line.
+pub const CENTRE_LINE: [u8; 3] = [236, 232, 214];
+/// Colour of bridge decks' sides, ramps' walls and piers (concrete).
+pub const BRIDGE: [u8; 3] = [150, 146, 138];
+/// Colour of tree trunks.
+pub const TRUNK: [u8; 3] = [92, 70, 50];
+/// Colour of broadleaf crowns.
+pub const BROADLEAF: [u8; 3] = [58, 122, 46];
+/// Colour of conifer crowns.
+pub const CONIFER: [u8; 3] = [34, 84, 44];
 /// Colour of low land.
 pub const LAND_LOW: [u8; 3] = [62, 110, 48];
 /// Colour of high land.

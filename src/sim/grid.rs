@@ -509,6 +509,18 @@ impl PatchGrid {
         self.dirty_chunks[c as usize] = true;
     }
 
+    /// Notes that chunk `c` (as (cx, cy)) must be drawn again (its street
+    /// ribbons changed); chunks off the map are ignored.
+    pub fn mark_dirty_chunk(&mut self, c: (u32, u32)) {
+        let (cw, ch) = self.chunk_counts();
+        if c.0 < cw && c.1 < ch {
+            self.mark_dirty(IVec2::new(
+                (c.0 * CHUNK_SIDE) as i32,
+                (c.1 * CHUNK_SIDE) as i32,
+            ));
+        }
+    }
+
     /// The chunks (as (cx, cy)) changed since the last call, clearing the marks.
     pub fn take_dirty_chunks(&mut self) -> Vec<(u32, u32)> {
         let (cw, _) = self.chunk_counts();

@@ -57,15 +57,25 @@
 //! traces the graph again from the vertices there and from the ends of what
 //! it removed. [`StreetGraph::canonical`] gives a form that does not depend
 //! on the order of updates, so a test can compare it with a full rebuild.
+//!
+//! # Chunks
+//!
+//! The 3D view draws each edge as a ribbon of its class's width
+//! ([`crate::sim::units::road_width_m`]) in the chunk of its first node
+//! (`a`), and every node's junction surface in its own chunk. The graph
+//! keeps, for each chunk, the edges whose ribbon (widened by the widest
+//! road's half-width) touches it ([`StreetGraph::edges_touching`]), and the
+//! chunks that an added or removed edge or node touches
+//! ([`StreetGraph::take_changed_chunks`]), which the tick marks dirty.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 use bevy::math::{IVec2, Vec2};
 use bevy::prelude::*;
 
-use crate::sim::grid::{ORTHOGONAL, PatchGrid, RoadClass};
+use crate::sim::grid::{CHUNK_SIDE, ORTHOGONAL, PatchGrid, RoadClass};
 use crate::sim::primaries::{BandIndex, PrimaryNetwork, centre_of, is_station, patch_of};
-use crate::sim::units::METRES_PER_PATCH;
+use crate::sim::units::{METRES_PER_PATCH, PRIMARY_WIDTH_M};
 
 /// Douglas-Peucker tolerance, patches: straightens 1:1 to 1:3 staircases.
 pub const SIMPLIFY_TOLERANCE: f32 = 0.95;
@@ -73,6 +83,17 @@ pub const SIMPLIFY_TOLERANCE: f32 = 0.95;
 /// Douglas-Peucker tolerance (metres) along a primary's stations: keeps its
 /// polyline's vertices, drops the stations between them.
 pub const PRIMARY_TOLERANCE: f32 = 0.05;
+/// Douglas-Peucker tolerance (patches) of the line a street's ribbon is
+/// drawn along ([`StreetEdge::drawn`]): a 1:2 staircase made 8-connected
+/// strays 0.45 patch from its diagonal and becomes straight; a 1:3 one
+/// keeps a gentle bend or two, and the ribbon strays at most half a patch
+/// off its road patches.
+pub const DRAW_TOLERANCE: f32 = 0.5;
+/// Tolerance (patches) of the line a primary's ribbon is drawn along: a
+/// primary routed patch by patch (kept where its simplified line would be
+/// steeper or wetter) steps along the raster, and its ribbon is drawn along
+/// the line this leaves of its stations.
+pub const PRIMARY_DRAW_TOLERANCE: f32 = 0.6;
 
 /// Patches around a changed patch whose nodes and edges are traced again:
 /// far enough for every vertex whose squares, neighbours or degree the change
@@ -125,6 +146,11 @@ pub struct StreetEdge {
     pub class: RoadClass,
     /// The simplified polyline from `a` to `b`, metres.
     pub points: Vec<Vec2>,
+    /// The line the 3D view draws its ribbon along, metres: the chain made
+    /// 8-connected and simplified more tightly ([`DRAW_TOLERANCE`],
+    /// [`PRIMARY_DRAW_TOLERANCE`]), so a ribbon keeps close to its road
+    /// patches and off the plots beside them, yet shows no staircase.
+    pub drawn: Vec<Vec2>,
     /// Length of `points`, metres.
     pub length: f32,
     /// Length of the raster chain made 8-connected (a diagonal pair of steps
@@ -143,6 +169,12 @@ impl StreetEdge {
     /// The raster vertices from `a` to `b`.
     pub fn chain(&self) -> &[VertexKey] {
         &self.chain
+    }
+
+    /// The road patches of its chain's inner vertices (its ends' patches
+    /// belong to its nodes), sorted.
+    pub fn patches(&self) -> &[u32] {
+        &self.patches
     }
 }
 
@@ -164,6 +196,13 @@ pub struct StreetGraph {
     interior: HashMap<VertexKey, u32>,
     /// Which nodes and edges each road patch belongs to.
     owners: HashMap<u32, Vec<Owner>>,
+    /// Edges whose ribbon touches each chunk (see the module docs).
+    touching: HashMap<(u32, u32), BTreeSet<u32>>,
+    /// Chunks an edge or node touched as it came or went, since the last
+    /// [`StreetGraph::take_changed_chunks`].
+    changed_chunks: BTreeSet<(u32, u32)>,
+    /// Chunks across and down of the map the graph was last traced on.
+    chunk_counts: (u32, u32),
     /// Full rebuilds and incremental updates so far (for tests and `sprawl bench`).
     pub rebuilds: u32,
     /// Incremental updates applied.
@@ -208,6 +247,10 @@ impl StreetGraph {
             update_seconds,
             ..Self::default()
         };
+        self.chunk_counts = grid.chunk_counts();
+        // Every chunk is drawn again: what the old graph drew goes too.
+        let (cw, ch) = self.chunk_counts;
+        self.changed_chunks = (0..ch).flat_map(|y| (0..cw).map(move |x| (x, y))).collect();
         let mut raster = Raster::new(grid, network.index());
         let mut seeds = BTreeSet::new();
         let mut roads: Vec<u32> = grid.road_patches.clone();
@@ -237,6 +280,7 @@ impl StreetGraph {
     }
 
     fn apply(&mut self, grid: &PatchGrid, band: &BandIndex, changed: &[u32]) {
+        self.chunk_counts = grid.chunk_counts();
         let mut near: BTreeSet<u32> = BTreeSet::new();
         for &c in changed {
             let p = grid.position(c as usize);
@@ -294,6 +338,46 @@ impl StreetGraph {
             }
         }
         self.trace_from(&mut raster, seeds);
+    }
+
+    /// Ids of the edges whose ribbon touches chunk `c` (widened by the
+    /// widest road's half-width), in id order.
+    pub fn edges_touching(&self, c: (u32, u32)) -> impl Iterator<Item = u32> + '_ {
+        self.touching.get(&c).into_iter().flatten().copied()
+    }
+
+    /// The chunks whose ribbons or junctions changed since the last call
+    /// (edges and nodes added or removed there), clearing them.
+    pub fn take_changed_chunks(&mut self) -> Vec<(u32, u32)> {
+        std::mem::take(&mut self.changed_chunks)
+            .into_iter()
+            .collect()
+    }
+
+    /// The chunks a ribbon through `points` (metres) touches, widened by
+    /// the widest road's half-width, within the map's chunks.
+    fn chunks_of(&self, points: &[Vec2]) -> Vec<(u32, u32)> {
+        let (cw, ch) = self.chunk_counts;
+        if cw == 0 || ch == 0 {
+            return Vec::new();
+        }
+        let side = CHUNK_SIDE as f32 * METRES_PER_PATCH;
+        let reach = PRIMARY_WIDTH_M / 2.0 + 1.0;
+        let cell = |v: f32, n: u32| ((v / side).floor().max(0.0) as u32).min(n - 1);
+        let mut out = Vec::new();
+        let first = [points[0], points[0]];
+        let pairs = points.windows(2).chain(std::iter::once(&first[..]));
+        for w in pairs {
+            let (lo, hi) = (w[0].min(w[1]) - reach, w[0].max(w[1]) + reach);
+            for y in cell(lo.y, ch)..=cell(hi.y, ch) {
+                for x in cell(lo.x, cw)..=cell(hi.x, cw) {
+                    out.push((x, y));
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 
     /// Nodes, by key.
@@ -437,6 +521,8 @@ impl StreetGraph {
             loop_anchor,
             patches,
         };
+        let chunks = self.chunks_of(&[node.position]);
+        self.changed_chunks.extend(chunks);
         self.nodes.insert(k, node);
     }
 
@@ -479,6 +565,11 @@ impl StreetGraph {
         } else {
             simplify_keeping_corners(&eight, SIMPLIFY_TOLERANCE * METRES_PER_PATCH)
         };
+        let drawn = if primary {
+            simplify(&eight, PRIMARY_DRAW_TOLERANCE * METRES_PER_PATCH)
+        } else {
+            simplify_keeping_corners(&eight, DRAW_TOLERANCE * METRES_PER_PATCH)
+        };
         let class = if n > 2 {
             raster.class(chain[1])
         } else {
@@ -497,6 +588,7 @@ impl StreetGraph {
             class,
             length: polyline_length(&simple),
             points: simple,
+            drawn,
             chain_length,
             chain,
             patches,
@@ -516,6 +608,10 @@ impl StreetGraph {
         }
         for &i in &edge.patches {
             self.owners.entry(i).or_default().push(Owner::Edge(id));
+        }
+        for c in self.chunks_of(&edge.drawn) {
+            self.touching.entry(c).or_default().insert(id);
+            self.changed_chunks.insert(c);
         }
         self.nodes
             .get_mut(&edge.a)
@@ -542,6 +638,15 @@ impl StreetGraph {
         for i in &edge.patches {
             self.disown(*i, Owner::Edge(id));
         }
+        for c in self.chunks_of(&edge.drawn) {
+            if let Some(set) = self.touching.get_mut(&c) {
+                set.remove(&id);
+                if set.is_empty() {
+                    self.touching.remove(&c);
+                }
+            }
+            self.changed_chunks.insert(c);
+        }
         for end in [edge.a, edge.b] {
             if let Some(node) = self.nodes.get_mut(&end)
                 && let Some(at) = node.edges.iter().position(|e| *e == id)
@@ -557,6 +662,8 @@ impl StreetGraph {
         for i in &node.patches {
             self.disown(*i, Owner::Node(k));
         }
+        let chunks = self.chunks_of(&[node.position]);
+        self.changed_chunks.extend(chunks);
         node
     }
 
@@ -1041,6 +1148,9 @@ pub fn update_street_graph(
 ) {
     let changed = std::mem::take(&mut grid.street_changes);
     graph.update_with(&grid, &network, &changed);
+    for c in graph.take_changed_chunks() {
+        grid.mark_dirty_chunk(c);
+    }
 }
 
 /// Brings `world`'s street graph up to date (creating it if missing), for
@@ -1063,6 +1173,9 @@ pub fn refresh(world: &mut World) {
             let mut grid = world.resource_mut::<PatchGrid>();
             let changed = std::mem::take(&mut grid.street_changes);
             graph.update_with(&grid, &network, &changed);
+            for c in graph.take_changed_chunks() {
+                grid.mark_dirty_chunk(c);
+            }
         });
     });
 }

@@ -11,6 +11,23 @@ pub const METRES_PER_PATCH: f32 = 10.0;
 /// not block a road while a steady climb is caught.
 pub const GRADE_RUN: usize = 3;
 
+/// Width of a street (a tertiary road) from kerb line to kerb line, its
+/// pavements included, metres. The 3D view draws ribbons this wide and
+/// keeps buildings clear of half of it either side of the centreline.
+pub const STREET_WIDTH_M: f32 = 8.0;
+/// Width of a primary road, its pavements included, metres (a band of
+/// two patches, 20 m, leaves a verge of 2 m either side for its trees).
+pub const PRIMARY_WIDTH_M: f32 = 16.0;
+
+/// Width of a road of `primary` class or not, metres.
+pub fn road_width_m(primary: bool) -> f32 {
+    if primary {
+        PRIMARY_WIDTH_M
+    } else {
+        STREET_WIDTH_M
+    }
+}
+
 /// `patches` in metres.
 pub fn metres(patches: f32) -> f32 {
     patches * METRES_PER_PATCH

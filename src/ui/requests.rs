@@ -135,6 +135,7 @@ fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
             }
+            crate::sim::streets::refresh(world);
             let grid = world
                 .get_resource::<crate::sim::grid::PatchGrid>()
                 .ok_or("no city to export")?;
@@ -145,6 +146,7 @@ fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
             let summary = crate::io::gltf::write_glb(
                 &path,
                 grid,
+                world.resource::<crate::sim::streets::StreetGraph>(),
                 layout.colour_top(),
                 layout.water_level,
                 max_density,

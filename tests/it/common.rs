@@ -54,17 +54,23 @@ pub struct Grown {
     pub grid: PatchGrid,
     /// Running totals.
     pub stats: sprawl::sim::stats::CityStats,
+    /// The street graph, up to date with the grid.
+    pub streets: sprawl::sim::streets::StreetGraph,
 }
 
 /// [`small_level`] grown 1500 ticks, computed once per test binary.
 pub fn small_city() -> &'static Grown {
     static CITY: std::sync::OnceLock<Grown> = std::sync::OnceLock::new();
     CITY.get_or_init(|| {
-        let app = grow(&small_level(), 1500);
+        let mut app = grow(&small_level(), 1500);
+        sprawl::sim::streets::refresh(app.world_mut());
         let world = app.world();
         Grown {
             grid: world.resource::<PatchGrid>().clone(),
             stats: world.resource::<sprawl::sim::stats::CityStats>().clone(),
+            streets: world
+                .resource::<sprawl::sim::streets::StreetGraph>()
+                .clone(),
         }
     })
 }

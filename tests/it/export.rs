@@ -312,10 +312,21 @@ fn export_writes_from_the_command_line_and_refuses_bad_input_in_one_line() {
             .as_u64()
             .unwrap_or(0);
     }
+    // The whole map's file holds every building the 3D view draws: all but
+    // those the road buffer leaves no room for (GeoJSON keeps every lot).
+    let whole = dir.join("whole.glb");
+    let r = run(&["--load", w, "--gltf", whole.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let drawn = glb_json(&std::fs::read(&whole).unwrap())["extensions"]
+        ["EXT_structural_metadata"]["propertyTables"][0]["count"]
+        .as_u64()
+        .unwrap() as usize;
     assert_eq!(
-        features as usize, b_all,
-        "every building in exactly one chunk file"
+        features as usize, drawn,
+        "every drawn building in exactly one chunk file"
     );
+    println!("{drawn} of {b_all} buildings drawn clear of the streets");
+    assert!(drawn <= b_all && drawn * 100 >= b_all * 95);
     let r = run(&[
         "--load",
         w,
@@ -449,14 +460,24 @@ fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
     };
     let (relief, water_level) = (t.relief, t.water_level * t.relief);
     let max_density = sprawl::sim::params::SimParams::default().max_density;
-    let (bytes, summary) = sprawl::io::gltf::city_glb(&city.grid, relief, water_level, max_density);
+    let (bytes, summary) =
+        sprawl::io::gltf::city_glb(&city.grid, &city.streets, relief, water_level, max_density);
     let doc = glb_json(&bytes);
     // Every vertex and triangle of the view's geometry, plus the water surface.
     let whole = sprawl::io::gltf::whole_map(&city.grid);
     let terrain = sprawl::io::gltf::decimated_terrain(&city.grid, whole, relief, water_level);
-    let chunks = all_chunks(&city.grid, max_density, water_level);
+    let chunks = all_chunks(&city.grid, &city.streets, max_density, water_level);
+    let trees: usize = chunks
+        .iter()
+        .map(|(c, _)| {
+            let (lo, hi) = sprawl::scene::geometry::chunk_rect(&city.grid, *c);
+            let trees = sprawl::scene::streets::trees(&city.grid, &city.streets, lo, hi);
+            sprawl::scene::streets::trees_mesh(&trees).triangles()
+        })
+        .sum();
+    assert!(trees > 0, "the parks' trees are exported");
     let triangles: usize =
-        terrain.triangles() + 2 + chunks.iter().map(|(_, m)| m.triangles()).sum::<usize>();
+        terrain.triangles() + 2 + chunks.iter().map(|(_, m)| m.triangles()).sum::<usize>() + trees;
     assert_eq!(summary.triangles, triangles);
     let names: Vec<&str> = doc["nodes"]
         .as_array()
@@ -471,6 +492,7 @@ fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
     );
     assert!(names.iter().any(|n| n.ends_with("_buildings_residential")));
     assert!(names.iter().any(|n| n.ends_with("_buildings_commercial")));
+    assert!(names.iter().any(|n| n.ends_with("_trees")));
     let materials: Vec<&str> = doc["materials"]
         .as_array()
         .unwrap()
@@ -504,10 +526,22 @@ fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
     assert!(report.contains("0 errors, 0 warnings"), "{report}");
     // A city with nothing built is still a valid, near-empty file.
     let mut bare = PatchGrid::new(16, 16);
-    let (_, summary) = sprawl::io::gltf::city_glb(&bare, 10.0, 0.0, 24);
+    let (_, summary) = sprawl::io::gltf::city_glb(
+        &bare,
+        &sprawl::sim::streets::StreetGraph::build(&bare),
+        10.0,
+        0.0,
+        24,
+    );
     assert_eq!(summary.nodes, 1, "terrain only: no water, so no sea");
     bare.water[0] = true;
-    let (bytes, summary) = sprawl::io::gltf::city_glb(&bare, 10.0, 0.0, 24);
+    let (bytes, summary) = sprawl::io::gltf::city_glb(
+        &bare,
+        &sprawl::sim::streets::StreetGraph::build(&bare),
+        10.0,
+        0.0,
+        24,
+    );
     assert_eq!(summary.nodes, 2, "terrain and the sea");
     let path = dir.join("bare.glb");
     std::fs::write(&path, &bytes).unwrap();
@@ -527,7 +561,7 @@ fn glb_bin(bytes: &[u8]) -> &[u8] {
 fn every_building_in_the_glb_is_a_feature_with_its_properties() {
     let city = crate::common::small_city();
     let grid = &city.grid;
-    let (bytes, _) = sprawl::io::gltf::city_glb(grid, 40.0, 10.0, 24);
+    let (bytes, _) = sprawl::io::gltf::city_glb(grid, &city.streets, 40.0, 10.0, 24);
     // An importer reads it (the gltf crate checks the core structure).
     let parsed = gltf::Gltf::from_slice(&bytes).expect("the gltf crate reads the file");
     assert!(parsed.document.meshes().count() > 2);
@@ -543,12 +577,31 @@ fn every_building_in_the_glb_is_a_feature_with_its_properties() {
     assert!(doc.get("extensionsRequired").is_none(), "never required");
     let table = &doc["extensions"]["EXT_structural_metadata"]["propertyTables"][0];
     let count = table["count"].as_u64().unwrap() as usize;
+    // Every plot standing (open land's rows too), less the buildings the
+    // road buffer leaves no room for (see tests/it/ribbons.rs).
     let plots = grid
         .plots
         .iter()
         .filter(|p| p.land_use != LandUse::Empty)
+        .filter(|p| {
+            if p.land_use.is_open() {
+                return true;
+            }
+            let chunk = (
+                p.min.x as u32 / sprawl::sim::grid::CHUNK_SIDE,
+                p.min.y as u32 / sprawl::sim::grid::CHUNK_SIDE,
+            );
+            let (lo, hi) = sprawl::scene::geometry::chunk_rect(grid, chunk);
+            let buffer = sprawl::scene::streets::RoadBuffer::near(
+                &city.streets,
+                grid,
+                lo - bevy::math::IVec2::splat(4),
+                hi + bevy::math::IVec2::splat(4),
+            );
+            sprawl::scene::buildings::footprint(p.min, p.size, &buffer).is_some()
+        })
         .count();
-    assert_eq!(count, plots, "one row per standing building");
+    assert_eq!(count, plots, "one row per building drawn");
     let view = |k: &Value| -> &[u8] {
         let v = &doc["bufferViews"][k.as_u64().unwrap() as usize];
         let (o, l) = (

@@ -1,39 +1,60 @@
-//! The 3D view's plain geometry: blocks per plot, strips per road patch,
+//! The 3D view's plain geometry: blocks per plot, ribbons per street,
 //! heights from density, and chunk dirt marks that follow the simulation.
 
 use bevy::math::IVec2;
+use sprawl::scene::buildings::footprint;
 use sprawl::scene::geometry::{Detail, all_chunks, building_height, chunk_mesh, terrain_mesh};
+use sprawl::scene::streets::RoadBuffer;
 use sprawl::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
+use sprawl::sim::streets::StreetGraph;
 
 use crate::common::{grow, small_level};
 
 #[test]
-fn every_plot_is_one_block_and_every_road_patch_one_strip() {
-    let app = grow(&small_level(), 800);
+fn every_plot_is_one_block_at_far_detail_and_the_streets_are_ribbons() {
+    let mut app = grow(&small_level(), 800);
+    sprawl::sim::streets::refresh(app.world_mut());
     let grid = app.world().resource::<PatchGrid>();
-    let chunks = all_chunks(grid, 24, 10.0);
-    // At far detail (what distant chunks draw) each building is one block.
-    let far: usize = chunks
-        .iter()
-        .map(|(c, _)| {
-            sprawl::scene::geometry::chunk_mesh_at(grid, *c, 24, 10.0, Detail::Far).triangles()
-        })
-        .sum();
-    let triangles = far;
-    let standing = grid
-        .plots
-        .iter()
-        .filter(|p| p.land_use != LandUse::Empty && !p.land_use.is_open())
-        .count();
+    let graph = app.world().resource::<StreetGraph>();
+    let chunks = all_chunks(grid, graph, 24, 10.0);
+    // At far detail (what distant chunks draw) each building is one block:
+    // 5 faces (no floor) of 2 triangles; a patch of open ground (park,
+    // cemetery) one quad. A building the road buffer leaves too little
+    // room is not drawn (counted below).
+    let (mut buildings, mut ribbons, mut standing, mut dropped) = (0, 0, 0, 0);
+    let (cw, ch) = grid.chunk_counts();
+    for cy in 0..ch {
+        for cx in 0..cw {
+            let (lo, hi) = sprawl::scene::geometry::chunk_rect(grid, (cx, cy));
+            let parts =
+                sprawl::scene::geometry::rect_parts_at(grid, graph, lo, hi, 24, 10.0, Detail::Far);
+            buildings += parts.buildings.iter().map(|m| m.triangles()).sum::<usize>();
+            ribbons += parts.roads.iter().map(|m| m.triangles()).sum::<usize>();
+            let buffer = RoadBuffer::near(graph, grid, lo - IVec2::splat(4), hi + IVec2::splat(4));
+            for plot in grid.plots.iter().filter(|p| {
+                p.land_use != LandUse::Empty
+                    && !p.land_use.is_open()
+                    && p.min.cmpge(lo).all()
+                    && p.min.cmplt(hi).all()
+            }) {
+                standing += 1;
+                if footprint(plot.min, plot.size, &buffer).is_none() {
+                    dropped += 1;
+                }
+            }
+        }
+    }
     let open = (0..grid.len())
         .filter(|&i| grid.land_use[i].is_open())
         .count();
-    let roads = grid.road_patches.len();
-    // A block is 5 faces (no floor) of 2 triangles; a road strip and a
-    // patch of open ground (park, cemetery) are one quad each.
     assert!(open > 0, "the city has parks");
-    assert_eq!(triangles, standing * 10 + open * 2 + roads * 2);
-    let (cw, ch) = grid.chunk_counts();
+    println!(
+        "{standing} buildings, {dropped} left out by the road buffer; {ribbons} ribbon triangles"
+    );
+    assert_eq!(buildings, (standing - dropped) * 10 + open * 2);
+    assert!(dropped * 50 < standing, "{dropped} of {standing} left out");
+    // Every edge of the street graph is drawn, by the chunk of its first node.
+    assert!(ribbons > 0);
     assert_eq!(chunks.len() as u32, cw * ch);
     assert_eq!(cw, 128u32.div_ceil(CHUNK_SIDE));
 }
@@ -81,7 +102,7 @@ fn terrain_mesh_covers_the_map() {
     assert_eq!(mesh.triangles(), 128 * 128 * 2);
     let coarse = terrain_mesh(grid, 40.0, 10.0, 3);
     assert!(coarse.positions.len() < mesh.positions.len() / 8);
-    let chunk = chunk_mesh(grid, (0, 0), 24, 10.0);
+    let chunk = chunk_mesh(grid, &StreetGraph::build(grid), (0, 0), 24, 10.0);
     assert!(
         chunk.positions.len() == chunk.normals.len() && chunk.normals.len() == chunk.colors.len()
     );
@@ -112,7 +133,16 @@ fn drawn(grid: &PatchGrid, k: usize, detail: Detail) -> sprawl::scene::geometry:
     let plot = grid.plots[k];
     let mut mesh = sprawl::scene::geometry::MeshData::default();
     let i = grid.index(plot.min);
-    sprawl::scene::buildings::draw(&mut mesh, grid, i, plot.min, plot.size, 24, detail);
+    sprawl::scene::buildings::draw(
+        &mut mesh,
+        grid,
+        i,
+        plot.min,
+        plot.size,
+        24,
+        detail,
+        &RoadBuffer::default(),
+    );
     mesh
 }
 
@@ -206,15 +236,30 @@ fn building_forms_follow_use_and_storeys() {
 
 #[test]
 fn a_far_chunk_draws_fewer_triangles_than_its_near_mesh() {
-    let app = grow(&small_level(), 1500);
+    let mut app = grow(&small_level(), 1500);
+    sprawl::sim::streets::refresh(app.world_mut());
     let grid = app.world().resource::<PatchGrid>();
+    let graph = app.world().resource::<StreetGraph>();
     let (cw, ch) = grid.chunk_counts();
     let (mut near_sum, mut far_sum) = (0, 0);
     for cy in 0..ch {
         for cx in 0..cw {
-            let near =
-                sprawl::scene::geometry::chunk_mesh_at(grid, (cx, cy), 24, 10.0, Detail::Near);
-            let far = sprawl::scene::geometry::chunk_mesh_at(grid, (cx, cy), 24, 10.0, Detail::Far);
+            let near = sprawl::scene::geometry::chunk_mesh_at(
+                grid,
+                graph,
+                (cx, cy),
+                24,
+                10.0,
+                Detail::Near,
+            );
+            let far = sprawl::scene::geometry::chunk_mesh_at(
+                grid,
+                graph,
+                (cx, cy),
+                24,
+                10.0,
+                Detail::Far,
+            );
             assert!(far.triangles() <= near.triangles());
             near_sum += near.triangles();
             far_sum += far.triangles();

@@ -21,6 +21,7 @@ mod metrics;
 mod primaries;
 #[cfg(feature = "gui")]
 mod render;
+mod ribbons;
 mod roads;
 mod saves;
 mod streets;

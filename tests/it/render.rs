@@ -161,7 +161,7 @@ fn bevy_loads_the_exported_glb_with_every_mesh_and_material() {
     let dir = std::env::temp_dir().join(format!("sprawl-bevy-glb-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let city = crate::common::small_city();
-    let (bytes, summary) = sprawl::io::gltf::city_glb(&city.grid, 40.0, 10.0, 24);
+    let (bytes, summary) = sprawl::io::gltf::city_glb(&city.grid, &city.streets, 40.0, 10.0, 24);
     std::fs::write(dir.join("city.glb"), &bytes).unwrap();
     let mut app = App::new();
     app.add_plugins(
@@ -227,5 +227,50 @@ fn bevy_loads_the_exported_glb_with_every_mesh_and_material() {
         gltf.named_nodes.len(),
         summary.nodes,
         "every node keeps its name"
+    );
+}
+
+#[test]
+fn streets_stay_in_view_between_the_buildings() {
+    // Issue 15: the mask pass (roads white, the rest black, unlit) of the
+    // default oblique shot of the default city at 3000 ticks; the same
+    // camera with the buildings hidden. Before the street ribbons the
+    // road-grey pixels of this shot were about 0.5 % of the frame.
+    let dir = std::env::temp_dir().join(format!("sprawl-mask-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("mask.png");
+    let result = Command::new(env!("CARGO_BIN_EXE_sprawl"))
+        .args(["shot", "--level", "levels/default.ron", "--ticks", "3000"])
+        .args(["--size", "1280x720", "--view", "oblique", "--mask", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let count = |path: &std::path::Path| {
+        let img = image::open(path).expect("a PNG").to_rgb8();
+        assert_eq!(img.dimensions(), (1280, 720));
+        sprawl::render::screenshot::road_pixels(&img)
+    };
+    let visible = count(&out);
+    let bare = count(&sprawl::render::screenshot::no_buildings_path(&out));
+    let frame = 1280.0 * 720.0;
+    println!(
+        "{}visible road {:.2} % of the frame, {:.2} % with buildings hidden: {:.1} % left in view",
+        String::from_utf8_lossy(&result.stdout),
+        100.0 * visible as f64 / frame,
+        100.0 * bare as f64 / frame,
+        100.0 * visible as f64 / bare.max(1) as f64
+    );
+    assert!(
+        visible as f64 >= 0.03 * frame,
+        "visible road {visible} pixels"
+    );
+    assert!(
+        2 * visible >= bare,
+        "{visible} of {bare} road pixels in view"
     );
 }
