@@ -426,6 +426,11 @@ pub fn shot(args: &ShotArgs) -> Result<(), CliError> {
     {
         use crate::render::screenshot::{ShotRequest, ShotView, check_out_path};
         check_out_path(&args.out)?;
+        if args.mask && (args.hide_buildings || args.street_graph) {
+            return Err(CliError::Unsupported(
+                "--mask draws roads and buildings itself: leave out --hide-buildings and --street-graph".into(),
+            ));
+        }
         let view = match args.view {
             ShotViewArg::Overview => ShotView::Overview,
             ShotViewArg::Oblique => ShotView::Oblique,

@@ -17,10 +17,11 @@
 //! that the chunk holds, named `chunk_X_Y_roads_tertiary`,
 //! `chunk_X_Y_roads_primary` and `chunk_X_Y_buildings_USE` for each land use
 //! (`residential`, `commercial`, `industrial`, `park`, `civic`,
-//! `cemetery`: parks and cemeteries are ground), and `chunk_X_Y_trees` (the
+//! `cemetery`: parks and cemeteries are ground), `chunk_X_Y_bridges` (the
+//! sides of bridge decks and ramps, and piers), and `chunk_X_Y_trees` (the
 //! trees of parks, cemeteries and primaries' verges, merged). Roads are the
 //! view's street ribbons, junctions and bridges on piers. One material per
-//! kind (terrain, water, each road class, each land use, trees), shared by
+//! kind (terrain, water, each road class, each land use, trees, bridges), shared by
 //! every node of that kind;
 //! colours come from the one palette, as vertex colours over a white base
 //! (density shades the buildings). Meshes have positions, normals, vertex
@@ -51,7 +52,7 @@ use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
 use crate::sim::streets::StreetGraph;
 
 /// The materials, in their index order.
-const MATERIALS: [(&str, [f32; 4], f32); 11] = [
+const MATERIALS: [(&str, [f32; 4], f32); 12] = [
     ("terrain", [1.0, 1.0, 1.0, 1.0], 0.95),
     ("water", [0.13, 0.27, 0.55, 1.0], 0.1),
     ("road_tertiary", [1.0, 1.0, 1.0, 1.0], 0.9),
@@ -63,6 +64,7 @@ const MATERIALS: [(&str, [f32; 4], f32); 11] = [
     ("building_civic", [1.0, 1.0, 1.0, 1.0], 0.7),
     ("ground_cemetery", [1.0, 1.0, 1.0, 1.0], 0.95),
     ("trees", [1.0, 1.0, 1.0, 1.0], 0.9),
+    ("bridge", [1.0, 1.0, 1.0, 1.0], 0.85),
 ];
 
 /// Counts of what a `.glb` holds, for reports and tests.
@@ -497,8 +499,11 @@ pub fn city_glb(
 }
 
 /// The part `rect` of the city as `.glb` bytes: its terrain and water, the
-/// roads on it and the buildings whose plot's lowest corner lies on it, in
-/// the whole map's frame (so the pieces of a map fit together as they lie).
+/// street ribbons whose edge's first node lies on it (whole, as the view's
+/// chunks own them, so a ribbon may run past the rect and one that enters
+/// it from a node outside is in that node's piece), the junctions, trees
+/// and buildings (by their plot's lowest corner) of its patches, in the
+/// whole map's frame (so the pieces of a map fit together as they lie).
 pub fn rect_glb(
     grid: &PatchGrid,
     graph: &StreetGraph,
@@ -559,6 +564,12 @@ pub fn rect_glb(
                     Some((&parts.building_plots[k], &table)),
                 );
             }
+            b.add(
+                &format!("chunk_{cx}_{cy}_bridges"),
+                &parts.bridges,
+                4 + LandUse::ALL.len(),
+                None,
+            );
             let trees = crate::scene::streets::trees(grid, graph, c_lo, c_hi);
             b.add(
                 &format!("chunk_{cx}_{cy}_trees"),

@@ -379,6 +379,12 @@ fn rebuild_dirty_chunks(
                 }
                 mesh.append(&part);
             }
+            // Bridges' sides and piers are structure, not road surface.
+            let mut bridges = parts.bridges.clone();
+            if settings.mask != RoadMask::Off {
+                bridges.colors.iter_mut().for_each(|c| *c = MASK_OTHER);
+            }
+            mesh.append(&bridges);
             if settings.mask != RoadMask::RoadsWithoutBuildings {
                 for part in &parts.buildings {
                     let mut part = part.clone();

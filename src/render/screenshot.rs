@@ -231,6 +231,8 @@ pub fn render_view(
             } else {
                 Tonemapping::None
             },
+            // A mask pass counts whole pixels: no edge blended by MSAA.
+            if tonemap { Msaa::default() } else { Msaa::Off },
             transform,
         ))
         .id();

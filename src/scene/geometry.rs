@@ -351,7 +351,12 @@ pub fn chunk_mesh_at(
     let (lo, hi) = chunk_rect(grid, chunk);
     let parts = rect_parts_at(grid, graph, lo, hi, max_density, water_level, detail);
     let mut mesh = MeshData::default();
-    for part in parts.roads.iter().chain(&parts.buildings) {
+    for part in parts
+        .roads
+        .iter()
+        .chain(std::iter::once(&parts.bridges))
+        .chain(&parts.buildings)
+    {
         mesh.append(part);
     }
     mesh
@@ -364,6 +369,8 @@ pub fn chunk_mesh_at(
 pub struct ChunkParts {
     /// Road surfaces: tertiary, then primary.
     pub roads: [MeshData; 2],
+    /// Bridges' structure: the sides of decks and ramps, and piers.
+    pub bridges: MeshData,
     /// Buildings (and open public land) by use: index `LandUse as usize - 1`
     /// (residential, commercial, industrial, park, civic, cemetery).
     pub buildings: [MeshData; BUILDING_USES],
@@ -422,6 +429,7 @@ pub fn rect_parts_at(
     let mut parts = ChunkParts::default();
     crate::scene::streets::draw_streets(
         &mut parts.roads,
+        &mut parts.bridges,
         grid,
         graph,
         (lo, hi),

@@ -84,13 +84,22 @@ pub fn ground_at(grid: &PatchGrid, x: f32, z: f32) -> f32 {
     a + (b - a) * fz
 }
 
-/// One sample along a ribbon: where it is, which way the ribbon runs, how
-/// far the cross-section reaches (the mitre at a bend) and its height.
+/// The ground at world point `p`, or the water's surface where it lies
+/// over water (a ribbon's edge along a shore rides on it, never under it).
+fn surface_at(grid: &PatchGrid, p: Vec2, sea: f32) -> f32 {
+    let ground = ground_at(grid, p.x, p.y);
+    match grid.try_index(IVec2::new(p.x.floor() as i32, p.y.floor() as i32)) {
+        Some(i) if grid.water[i] => ground.max(world_height(grid.surface(i, sea)) + 0.005),
+        _ => ground,
+    }
+}
+
+/// One sample along a ribbon: where it is, which way its cross-section
+/// runs (square to its segment) and its height.
 #[derive(Clone, Copy, Debug)]
 struct Sample {
     at: Vec2,
     across: Vec2,
-    mitre: f32,
     /// Distance along the ribbon, world units.
     s: f32,
     /// The ground (or, over water, the water surface), world units.
@@ -118,22 +127,14 @@ fn samples(grid: &PatchGrid, edge: &StreetEdge, sea: f32) -> Vec<Sample> {
     for (j, w) in pts.windows(2).enumerate() {
         let len = (w[1] - w[0]).length();
         let n = (len / SAMPLE_STEP).ceil().max(1.0) as usize;
-        for k in usize::from(j > 0)..=n {
+        // Each segment is a rectangle of its own (its samples' cross-
+        // sections square to it, a bend's vertex sampled for both segments),
+        // and a disc fills each bend: the ribbon never leaves the road
+        // buffer and never folds on the inside of a bend.
+        for k in 0..=n {
             let t = k as f32 / n as f32;
             let at = w[0].lerp(w[1], t);
-            // At a bend the cross-section follows the bisector, reaching
-            // farther so both sides keep their width.
-            let (dir, mitre) = if k == 0 && j > 0 || k == n && j + 1 < dirs.len() {
-                let (d0, d1) = if k == 0 {
-                    (dirs[j - 1], dirs[j])
-                } else {
-                    (dirs[j], dirs[j + 1])
-                };
-                let mid = (d0 + d1).normalize_or(d1);
-                (mid, (1.0 / mid.dot(d1).max(0.5)).min(2.0))
-            } else {
-                (dirs[j], 1.0)
-            };
+            let dir = dirs[j];
             let i = grid.index(grid.clamp(IVec2::new(at.x.floor() as i32, at.y.floor() as i32)));
             let wet = grid.water[i];
             let bed = ground_at(grid, at.x, at.y);
@@ -145,7 +146,6 @@ fn samples(grid: &PatchGrid, edge: &StreetEdge, sea: f32) -> Vec<Sample> {
             out.push(Sample {
                 at,
                 across: Vec2::new(-dir.y, dir.x),
-                mitre,
                 s: s + len * t,
                 ground,
                 bed,
@@ -188,9 +188,9 @@ pub fn ribbon_profile(grid: &PatchGrid, edge: &StreetEdge, sea: f32) -> Vec<Prof
         .collect()
 }
 
-/// Triangles and vertices of a ribbon's surface and kerbs per piece
-/// between two samples, on land: strips (three, four with a primary's
-/// centre line) and two kerb faces, each a quad.
+/// Quads of a ribbon's surface and kerbs per piece between two samples,
+/// on land: strips (three, four with a primary's centre line) and two
+/// kerb faces near; one strip far.
 pub fn ribbon_quads_per_piece(class: RoadClass, detail: Detail) -> usize {
     match (detail, class) {
         (Detail::Far, _) => 1,
@@ -245,11 +245,13 @@ fn decks(samples: &mut [Sample]) {
 /// exaggerated: see [`world_height`]).
 const VERTICAL_PER_RUN: f32 = crate::scene::geometry::VERTICAL_EXAGGERATION;
 
-/// Draws `edge`'s ribbon (carriageway, pavements, centre line; over water
-/// a deck on piers) into `mesh`; far away ([`Detail::Far`]) one strip of
+/// Draws `edge`'s ribbon (carriageway, pavements, centre line) into
+/// `mesh`, and over water the sides of its deck and ramps and its piers
+/// into `structure`; far away ([`Detail::Far`]) one strip of
 /// carriageway, without pavements, kerbs or centre line.
 pub fn draw_ribbon(
     mesh: &mut MeshData,
+    structure: &mut MeshData,
     grid: &PatchGrid,
     edge: &StreetEdge,
     sea: f32,
@@ -280,12 +282,23 @@ pub fn draw_ribbon(
         let c = CENTRE_LINE_M / METRES_PER_PATCH / 2.0;
         strips.push((-c, c, lift + LINE_LIFT, linear(CENTRE_LINE)));
     }
+    // On land every vertex follows the terrain under it (a ribbon across a
+    // slope tilts with it); a deck or ramp stays level across.
     let point = |s: &Sample, off: f32, up: f32| {
-        let p = s.at + s.across * off * s.mitre;
-        Vec3::new(p.x, s.height + up, p.y)
+        let p = s.at + s.across * off;
+        let y = if s.height > s.ground + 0.02 || s.wet {
+            s.height.max(surface_at(grid, p, sea))
+        } else {
+            surface_at(grid, p, sea)
+        };
+        Vec3::new(p.x, y + up, p.y)
     };
     for w in samples.windows(2) {
         let (a, b) = (&w[0], &w[1]);
+        if (b.at - a.at).length_squared() < 1e-10 {
+            // A bend's vertex, sampled for both its segments.
+            continue;
+        }
         let below = Vec3::new(
             (a.at.x + b.at.x) / 2.0,
             a.height.min(b.height) - 1.0,
@@ -343,7 +356,7 @@ pub fn draw_ribbon(
                     (a.height + b.height) / 2.0 - DECK_DEPTH / 2.0,
                     (a.at.y + b.at.y) / 2.0,
                 );
-                mesh.quad_facing(
+                structure.quad_facing(
                     [
                         Vec3::new(pa.x, foot(a), pa.y),
                         Vec3::new(pb.x, foot(b), pb.y),
@@ -354,6 +367,35 @@ pub fn draw_ribbon(
                     concrete,
                 );
             }
+        }
+    }
+    // Bends: where two segments meet, a disc of carriageway ringed by
+    // pavement fills the wedge between their rectangles.
+    for w in samples.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        if (b.at - a.at).length_squared() >= 1e-10 || a.across.dot(b.across) > 0.9999 {
+            continue;
+        }
+        let raised = a.height > a.ground + 0.02 || a.wet;
+        let y = |p: Vec2| {
+            if raised {
+                a.height.max(surface_at(grid, p, sea))
+            } else {
+                surface_at(grid, p, sea)
+            }
+        };
+        if near {
+            ring(mesh, a.at, hw - pave, hw, &|p| y(p) + lift + KERB, pavement);
+            ring(
+                mesh,
+                a.at,
+                0.0,
+                hw - pave,
+                &|p| y(p) + lift + LINE_LIFT / 2.0,
+                road,
+            );
+        } else {
+            ring(mesh, a.at, 0.0, hw, &|p| y(p) + lift + KERB, road);
         }
     }
     // Piers: on the wet stretch, every PIER_SPACING along it.
@@ -373,7 +415,7 @@ pub fn draw_ribbon(
             c - along * t + s.across * w,
         ];
         pier(
-            mesh,
+            structure,
             corners,
             s.bed - 0.2,
             s.height - DECK_DEPTH,
@@ -382,9 +424,28 @@ pub fn draw_ribbon(
     }
 }
 
+/// A flat ring (a disc when `r0` is 0) about `c` from radius `r0` to `r1`,
+/// each vertex at height `y(p)`, facing up.
+fn ring(mesh: &mut MeshData, c: Vec2, r0: f32, r1: f32, y: &dyn Fn(Vec2) -> f32, colour: [f32; 4]) {
+    let at = |r: f32, k: usize| {
+        let a = k as f32 / JUNCTION_SIDES as f32 * std::f32::consts::TAU;
+        let p = c + Vec2::new(a.cos(), a.sin()) * r;
+        Vec3::new(p.x, y(p), p.y)
+    };
+    for k in 0..JUNCTION_SIDES {
+        let (a0, a1) = (at(r1, k), at(r1, k + 1));
+        let below = Vec3::new(c.x, a0.y.min(a1.y) - 1.0, c.y);
+        if r0 <= 0.0 {
+            mesh.tri_facing([Vec3::new(c.x, y(c), c.y), a0, a1], below, colour);
+        } else {
+            mesh.quad_facing([at(r0, k), a0, a1, at(r0, k + 1)], below, colour);
+        }
+    }
+}
+
 /// Where the side `off` of sample `s` lies on the ground plane.
 fn s_point(s: &Sample, off: f32) -> Vec2 {
-    s.at + s.across * off * s.mitre
+    s.at + s.across * off
 }
 
 /// An upright prism over the quad `corners` (ground plane) from `y0` to `y1`.
@@ -409,8 +470,8 @@ fn pier(mesh: &mut MeshData, corners: [Vec2; 4], y0: f32, y1: f32, colour: [f32;
     }
 }
 
-/// The radius of node `k`'s junction surface, world units: half the
-/// widest road that meets there.
+/// The radius of `node`'s junction surface, world units: half the widest
+/// road that meets there.
 fn junction_radius(graph: &StreetGraph, node: &crate::sim::streets::StreetNode) -> f32 {
     node.edges
         .iter()
@@ -450,7 +511,11 @@ fn draw_junction(
     for k in 0..JUNCTION_SIDES {
         let a = k as f32 / JUNCTION_SIDES as f32 * std::f32::consts::TAU;
         let (x, z) = (c.x + r * a.cos(), c.y + r * a.sin());
-        let ground = if wet { h } else { ground_at(grid, x, z) };
+        let ground = if wet {
+            h
+        } else {
+            surface_at(grid, Vec2::new(x, z), sea)
+        };
         let y = ground + RIBBON_LIFT + KERB + JUNCTION_LIFT;
         mesh.positions.push([x, y, z]);
         mesh.normals.push([0.0, 1.0, 0.0]);
@@ -503,9 +568,11 @@ pub fn owned_edges(graph: &StreetGraph, grid: &PatchGrid, lo: IVec2, hi: IVec2) 
 }
 
 /// Draws the ribbons and junctions the patches from `lo` to `hi` own into
-/// `roads` (by class: tertiary, primary).
+/// `roads` (by class: tertiary, primary), their bridges' sides and piers
+/// into `bridges`.
 pub fn draw_streets(
     roads: &mut [MeshData; 2],
+    bridges: &mut MeshData,
     grid: &PatchGrid,
     graph: &StreetGraph,
     (lo, hi): (IVec2, IVec2),
@@ -515,7 +582,7 @@ pub fn draw_streets(
     for e in owned_edges(graph, grid, lo, hi) {
         let edge = graph.edge(e);
         let k = usize::from(edge.class == RoadClass::Primary);
-        draw_ribbon(&mut roads[k], grid, edge, sea, detail);
+        draw_ribbon(&mut roads[k], bridges, grid, edge, sea, detail);
     }
     // Junctions: the nodes on these patches (found through the edges that
     // touch their chunks).
@@ -767,10 +834,11 @@ fn unit(seed: u64, k: u32) -> f32 {
     ((seed.rotate_right(k * 8) & 0xff) as f32) / 255.0
 }
 
-/// The trees on the patches from `lo` to `hi`: in parks and cemeteries,
-/// and on the verges of primaries, each clear of every ribbon by
+/// The trees of the patches from `lo` to `hi`: in their parks and
+/// cemeteries, and beside their primary band patches on the verge (which
+/// may lie just past `hi`), each clear of every ribbon by
 /// [`TREE_CLEARANCE`]. Placement is a hash of each patch, so the same
-/// land holds the same trees whenever it is drawn.
+/// land holds the same trees whenever it is drawn, whatever the rect.
 pub fn trees(grid: &PatchGrid, graph: &StreetGraph, lo: IVec2, hi: IVec2) -> Vec<Tree> {
     let buffer = RoadBuffer::near(graph, grid, lo, hi);
     let mut out = Vec::new();
@@ -827,12 +895,9 @@ pub fn trees(grid: &PatchGrid, graph: &StreetGraph, lo: IVec2, hi: IVec2) -> Vec
             if unit(s, 0) < 0.25 || buffer.clearance(at) < TREE_CLEARANCE {
                 continue;
             }
-            // On the primary's own band (its verge), never on a plot, and
-            // on these patches (so each tree belongs to one chunk).
+            // On the primary's own band (its verge), never on a plot. The
+            // tree belongs to the chunk of the band patch it stands beside.
             let spot = IVec2::new(at.x.floor() as i32, at.y.floor() as i32);
-            if spot.cmplt(lo).any() || spot.cmpge(hi).any() {
-                continue;
-            }
             if grid
                 .try_index(spot)
                 .is_none_or(|j| grid.water[j] || grid.road[j] != RoadClass::Primary)
@@ -842,12 +907,6 @@ pub fn trees(grid: &PatchGrid, graph: &StreetGraph, lo: IVec2, hi: IVec2) -> Vec
             out.push(tree_at(grid, at, s));
         }
     }
-    out.sort_by(|a, b| {
-        (a.position.x, a.position.z)
-            .partial_cmp(&(b.position.x, b.position.z))
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-    out.dedup_by(|a, b| (a.position - b.position).length() < 0.3);
     out
 }
 

@@ -233,6 +233,8 @@ impl StreetGraph {
     pub fn build_with(grid: &PatchGrid, network: &PrimaryNetwork) -> Self {
         let mut graph = Self::default();
         graph.rebuild(grid, network);
+        // A graph built afresh is drawn afresh: nothing drawn before changed.
+        graph.changed_chunks.clear();
         graph
     }
 
@@ -521,8 +523,9 @@ impl StreetGraph {
             loop_anchor,
             patches,
         };
-        let chunks = self.chunks_of(&[node.position]);
-        self.changed_chunks.extend(chunks);
+        for c in self.chunks_of(&[node.position]) {
+            self.note_changed(c);
+        }
         self.nodes.insert(k, node);
     }
 
@@ -611,7 +614,7 @@ impl StreetGraph {
         }
         for c in self.chunks_of(&edge.drawn) {
             self.touching.entry(c).or_default().insert(id);
-            self.changed_chunks.insert(c);
+            self.note_changed(c);
         }
         self.nodes
             .get_mut(&edge.a)
@@ -645,7 +648,7 @@ impl StreetGraph {
                     self.touching.remove(&c);
                 }
             }
-            self.changed_chunks.insert(c);
+            self.note_changed(c);
         }
         for end in [edge.a, edge.b] {
             if let Some(node) = self.nodes.get_mut(&end)
@@ -662,9 +665,22 @@ impl StreetGraph {
         for i in &node.patches {
             self.disown(*i, Owner::Node(k));
         }
-        let chunks = self.chunks_of(&[node.position]);
-        self.changed_chunks.extend(chunks);
+        for c in self.chunks_of(&[node.position]) {
+            self.note_changed(c);
+        }
         node
+    }
+
+    /// Notes that chunk `c`'s ribbons changed: it and the chunks before it
+    /// along each axis, whose plots may reach into it (a building belongs to
+    /// the chunk of its plot's lowest corner and is clipped clear of the
+    /// ribbons it reaches).
+    fn note_changed(&mut self, c: (u32, u32)) {
+        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            if let (Some(x), Some(y)) = (c.0.checked_sub(dx), c.1.checked_sub(dy)) {
+                self.changed_chunks.insert((x, y));
+            }
+        }
     }
 
     fn disown(&mut self, i: u32, owner: Owner) {

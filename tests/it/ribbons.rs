@@ -107,17 +107,47 @@ fn ribbons_follow_the_street_graph_at_their_class_width() {
                     p.height - p.ground
                 );
             }
-            let mut mesh = MeshData::default();
-            draw_ribbon(&mut mesh, &city.grid, edge, city.sea, Detail::Near);
+            let (mut mesh, mut structure) = (MeshData::default(), MeshData::default());
+            draw_ribbon(
+                &mut mesh,
+                &mut structure,
+                &city.grid,
+                edge,
+                city.sea,
+                Detail::Near,
+            );
+            assert_eq!(
+                structure.is_empty(),
+                wet.is_empty(),
+                "piers where it is wet"
+            );
             let hw = half_width(edge.class);
-            // Every vertex within the ribbon's half-width of the polyline
-            // (twice it at the outer corner of a bend, the mitre's cap).
+            // Every vertex of the surface within the class's half-width of
+            // the drawn line (each segment a rectangle, each bend a disc):
+            // inside the road buffer the buildings keep clear of.
             let far = mesh
                 .positions
                 .iter()
                 .map(|v| to_polyline(Vec2::new(v[0], v[2]), &pts))
                 .fold(0.0f32, f32::max);
-            assert!(far <= 2.0 * hw + 1e-3, "seed {seed}: a vertex {far:.3} out");
+            assert!(
+                far <= hw + 1e-3,
+                "seed {seed}: a vertex {far:.4} out, half-width {hw:.4}"
+            );
+            // No surface under water: a vertex over a water patch stands
+            // above that water's surface.
+            for v in &mesh.positions {
+                let q = IVec2::new(v[0].floor() as i32, v[2].floor() as i32);
+                if let Some(i) = city.grid.try_index(q)
+                    && city.grid.water[i]
+                {
+                    let water = world_height(city.grid.surface(i, city.sea));
+                    assert!(
+                        v[1] > water,
+                        "seed {seed}: the ribbon dips into the water at {q}: {v:?}, water {water}"
+                    );
+                }
+            }
             let raised = profile.iter().any(|p| p.height > p.ground + 0.02);
             if pts.len() == 2 && !raised {
                 // A straight ribbon on land: exactly its width, and four
@@ -144,6 +174,25 @@ fn ribbons_follow_the_street_graph_at_their_class_width() {
             bridges > 0,
             "seed {seed}: the default city bridges its river"
         );
+        // Every edge is drawn by exactly one chunk: its first node's.
+        let (cw, ch) = city.grid.chunk_counts();
+        let mut owned: Vec<u32> = Vec::new();
+        for cy in 0..ch {
+            for cx in 0..cw {
+                let (lo, hi) = chunk_rect(&city.grid, (cx, cy));
+                owned.extend(sprawl::scene::streets::owned_edges(
+                    &city.graph,
+                    &city.grid,
+                    lo,
+                    hi,
+                ));
+            }
+        }
+        owned.sort_unstable();
+        let n = owned.len();
+        owned.dedup();
+        assert_eq!(n, owned.len(), "an edge drawn by two chunks");
+        assert_eq!(n, edges, "every edge drawn");
     }
 }
 
@@ -234,13 +283,19 @@ fn trees_stand_on_parks_cemeteries_and_verges_only() {
         let whole = RoadBuffer::whole(graph);
         let (cw, ch) = grid.chunk_counts();
         let (mut open, mut verge) = (0, 0);
+        let key =
+            |t: &sprawl::scene::streets::Tree| (t.position.x.to_bits(), t.position.z.to_bits());
+        let mut seen = BTreeSet::new();
         for cy in 0..ch {
             for cx in 0..cw {
                 let (lo, hi) = chunk_rect(grid, (cx, cy));
                 for t in trees(grid, graph, lo, hi) {
                     let at = Vec2::new(t.position.x, t.position.z);
                     let p = IVec2::new(at.x.floor() as i32, at.y.floor() as i32);
-                    assert!(p.cmpge(lo).all() && p.cmplt(hi).all(), "a chunk's own tree");
+                    assert!(
+                        seen.insert(key(&t)),
+                        "seed {seed}: a tree drawn twice at {at:?}"
+                    );
                     let i = grid.index(p);
                     assert!(
                         whole.clearance(at) >= TREE_CLEARANCE - 1e-4,
@@ -324,7 +379,7 @@ fn a_changed_ribbon_marks_every_chunk_it_touches() {
             .resource::<StreetGraph>()
             .edges()
             .map(|(_, e)| {
-                e.points
+                e.drawn
                     .iter()
                     .map(|p| (p.x.to_bits(), p.y.to_bits()))
                     .collect()
