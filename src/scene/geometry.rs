@@ -437,8 +437,9 @@ pub fn rect_parts_at(
         detail,
     );
     // Buildings keep clear of every ribbon near them (a plot reaches at
-    // most a few patches past its chunk).
-    let buffer = RoadBuffer::near(graph, grid, lo - IVec2::splat(4), hi + IVec2::splat(4));
+    // most PLOT_REACH patches past its chunk).
+    let reach = IVec2::splat(crate::scene::streets::PLOT_REACH);
+    let buffer = RoadBuffer::near(graph, grid, lo - reach, hi + reach);
     let (x0, y0, x1, y1) = (lo.x, lo.y, hi.x, hi.y);
     for y in y0..y1 {
         for x in x0..x1 {

@@ -52,6 +52,10 @@ pub const PIER_SPACING: f32 = 2.5;
 const DECK_DEPTH: f32 = 0.09;
 /// Sides of a junction's disc.
 const JUNCTION_SIDES: usize = 16;
+/// Patches a plot whose lowest corner lies on some patches may reach past
+/// them (the longest plot side a level may allow, `max_plot_side` 6): the
+/// road buffer a rect's buildings are clipped against reaches this far.
+pub const PLOT_REACH: i32 = 6;
 /// Gap kept between a building and the road buffer, world units.
 pub const BUFFER_MARGIN: f32 = 0.03;
 /// Narrowest side a clipped footprint keeps, world units; a building that
@@ -619,8 +623,8 @@ pub struct RoadBuffer {
 }
 
 impl RoadBuffer {
-    /// The buffer of every ribbon and junction that touches the chunks the
-    /// patches from `lo` to `hi` overlap.
+    /// The buffer of every ribbon and junction that reaches the patches
+    /// from `lo` to `hi` (found through the chunks they overlap).
     pub fn near(graph: &StreetGraph, grid: &PatchGrid, lo: IVec2, hi: IVec2) -> Self {
         let mut edges: Vec<u32> = chunks_over(grid, lo, hi)
             .into_iter()
@@ -628,7 +632,14 @@ impl RoadBuffer {
             .collect();
         edges.sort_unstable();
         edges.dedup();
-        Self::of_edges(graph, edges)
+        let mut buffer = Self::of_edges(graph, edges);
+        // Only the pieces that reach the patches themselves (a long edge
+        // touching a chunk has most of its pieces elsewhere).
+        let (l, h) = (lo.as_vec2(), hi.as_vec2());
+        buffer
+            .capsules
+            .retain(|(a, b, r)| near_rect(*a, *b, r + BUFFER_MARGIN + TREE_CLEARANCE, l, h));
+        buffer
     }
 
     /// The buffer of every ribbon and junction of the city.
@@ -840,7 +851,8 @@ fn unit(seed: u64, k: u32) -> f32 {
 /// [`TREE_CLEARANCE`]. Placement is a hash of each patch, so the same
 /// land holds the same trees whenever it is drawn, whatever the rect.
 pub fn trees(grid: &PatchGrid, graph: &StreetGraph, lo: IVec2, hi: IVec2) -> Vec<Tree> {
-    let buffer = RoadBuffer::near(graph, grid, lo, hi);
+    // Verge trees may stand just past the rect.
+    let buffer = RoadBuffer::near(graph, grid, lo - IVec2::splat(2), hi + IVec2::splat(2));
     let mut out = Vec::new();
     let lo = lo.max(IVec2::ZERO);
     let hi = hi.min(IVec2::new(grid.width() as i32, grid.height() as i32));

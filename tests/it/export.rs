@@ -595,8 +595,8 @@ fn every_building_in_the_glb_is_a_feature_with_its_properties() {
             let buffer = sprawl::scene::streets::RoadBuffer::near(
                 &city.streets,
                 grid,
-                lo - bevy::math::IVec2::splat(4),
-                hi + bevy::math::IVec2::splat(4),
+                lo - bevy::math::IVec2::splat(sprawl::scene::streets::PLOT_REACH),
+                hi + bevy::math::IVec2::splat(sprawl::scene::streets::PLOT_REACH),
             );
             sprawl::scene::buildings::footprint(p.min, p.size, &buffer).is_some()
         })

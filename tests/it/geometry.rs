@@ -30,7 +30,12 @@ fn every_plot_is_one_block_at_far_detail_and_the_streets_are_ribbons() {
                 sprawl::scene::geometry::rect_parts_at(grid, graph, lo, hi, 24, 10.0, Detail::Far);
             buildings += parts.buildings.iter().map(|m| m.triangles()).sum::<usize>();
             ribbons += parts.roads.iter().map(|m| m.triangles()).sum::<usize>();
-            let buffer = RoadBuffer::near(graph, grid, lo - IVec2::splat(4), hi + IVec2::splat(4));
+            let buffer = RoadBuffer::near(
+                graph,
+                grid,
+                lo - IVec2::splat(sprawl::scene::streets::PLOT_REACH),
+                hi + IVec2::splat(sprawl::scene::streets::PLOT_REACH),
+            );
             for plot in grid.plots.iter().filter(|p| {
                 p.land_use != LandUse::Empty
                     && !p.land_use.is_open()

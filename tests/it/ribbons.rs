@@ -206,8 +206,12 @@ fn no_building_stands_in_a_street() {
         for cy in 0..ch {
             for cx in 0..cw {
                 let (lo, hi) = chunk_rect(grid, (cx, cy));
-                let buffer =
-                    RoadBuffer::near(graph, grid, lo - IVec2::splat(4), hi + IVec2::splat(4));
+                let buffer = RoadBuffer::near(
+                    graph,
+                    grid,
+                    lo - IVec2::splat(sprawl::scene::streets::PLOT_REACH),
+                    hi + IVec2::splat(sprawl::scene::streets::PLOT_REACH),
+                );
                 for y in lo.y..hi.y {
                     for x in lo.x..hi.x {
                         let p = IVec2::new(x, y);
