@@ -371,27 +371,24 @@ fn rebuild_dirty_chunks(
                 water_level,
                 detail,
             );
+            // A mask pass paints each part's vertices in its flat colour.
+            let mask = settings.mask != RoadMask::Off;
             let mut mesh = MeshData::default();
-            for part in &parts.roads {
-                let mut part = part.clone();
-                if settings.mask != RoadMask::Off {
-                    part.colors.iter_mut().for_each(|c| *c = MASK_ROAD);
+            let mut add = |part: &MeshData, colour: [f32; 4]| {
+                let start = mesh.colors.len();
+                mesh.append(part);
+                if mask {
+                    mesh.colors[start..].iter_mut().for_each(|c| *c = colour);
                 }
-                mesh.append(&part);
+            };
+            for part in &parts.roads {
+                add(part, MASK_ROAD);
             }
             // Bridges' sides and piers are structure, not road surface.
-            let mut bridges = parts.bridges.clone();
-            if settings.mask != RoadMask::Off {
-                bridges.colors.iter_mut().for_each(|c| *c = MASK_OTHER);
-            }
-            mesh.append(&bridges);
+            add(&parts.bridges, MASK_OTHER);
             if settings.mask != RoadMask::RoadsWithoutBuildings {
                 for part in &parts.buildings {
-                    let mut part = part.clone();
-                    if settings.mask != RoadMask::Off {
-                        part.colors.iter_mut().for_each(|c| *c = MASK_OTHER);
-                    }
-                    mesh.append(&part);
+                    add(part, MASK_OTHER);
                 }
             }
             mesh

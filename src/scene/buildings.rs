@@ -96,7 +96,7 @@ fn seed(min: IVec2, kind: LandUse) -> u64 {
 }
 
 /// A number in 0..1 from bits `k` of a seed.
-fn unit(seed: u64, k: u32) -> f32 {
+pub(crate) fn unit(seed: u64, k: u32) -> f32 {
     ((seed.rotate_right(k * 8) & 0xff) as f32) / 255.0
 }
 

@@ -22,6 +22,7 @@
 
 use bevy::math::{IVec2, Vec2, Vec3};
 
+use crate::scene::buildings::unit;
 use crate::scene::geometry::{Detail, MeshData, corner_height, linear, world_height};
 use crate::scene::palette::{BRIDGE, CENTRE_LINE, PAVEMENT, PRIMARY_ROAD, ROAD};
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, RoadClass};
@@ -507,29 +508,9 @@ fn draw_junction(
         .any(|e| graph.edge(*e).class == RoadClass::Primary)
         || node.class == RoadClass::Primary;
     let colour = linear(if primary { PRIMARY_ROAD } else { ROAD });
-    let base = mesh.positions.len() as u32;
-    let centre = Vec3::new(c.x, h + RIBBON_LIFT + KERB + JUNCTION_LIFT, c.y);
-    mesh.positions.push(centre.to_array());
-    mesh.normals.push([0.0, 1.0, 0.0]);
-    mesh.colors.push(colour);
-    for k in 0..JUNCTION_SIDES {
-        let a = k as f32 / JUNCTION_SIDES as f32 * std::f32::consts::TAU;
-        let (x, z) = (c.x + r * a.cos(), c.y + r * a.sin());
-        let ground = if wet {
-            h
-        } else {
-            surface_at(grid, Vec2::new(x, z), sea)
-        };
-        let y = ground + RIBBON_LIFT + KERB + JUNCTION_LIFT;
-        mesh.positions.push([x, y, z]);
-        mesh.normals.push([0.0, 1.0, 0.0]);
-        mesh.colors.push(colour);
-    }
-    for k in 0..JUNCTION_SIDES as u32 {
-        let (a, b) = (base + 1 + k, base + 1 + (k + 1) % JUNCTION_SIDES as u32);
-        // Counter-clockwise seen from above (x right, z down the screen).
-        mesh.indices.extend_from_slice(&[base, b, a]);
-    }
+    let lift = RIBBON_LIFT + KERB + JUNCTION_LIFT;
+    let y = |p: Vec2| if wet { h } else { surface_at(grid, p, sea) } + lift;
+    ring(mesh, c, 0.0, r, &y, colour);
 }
 
 /// Whether a point in metres lies on the patches from `lo` to `hi`.
@@ -553,21 +534,27 @@ fn chunks_over(grid: &PatchGrid, lo: IVec2, hi: IVec2) -> Vec<(u32, u32)> {
     out
 }
 
-/// The ids of the edges whose first node lies on the patches from `lo` to
-/// `hi`: the ribbons those patches draw.
-pub fn owned_edges(graph: &StreetGraph, grid: &PatchGrid, lo: IVec2, hi: IVec2) -> Vec<u32> {
+/// The ids of the edges whose ribbon touches the chunks the patches from
+/// `lo` to `hi` overlap, in id order.
+fn edges_near(graph: &StreetGraph, grid: &PatchGrid, lo: IVec2, hi: IVec2) -> Vec<u32> {
     let mut out: Vec<u32> = chunks_over(grid, lo, hi)
         .into_iter()
         .flat_map(|c| graph.edges_touching(c).collect::<Vec<_>>())
-        .filter(|e| {
-            let edge = graph.edge(*e);
-            graph
-                .node(edge.a)
-                .is_some_and(|n| within(n.position, lo, hi))
-        })
         .collect();
     out.sort_unstable();
     out.dedup();
+    out
+}
+
+/// The ids of the edges whose first node lies on the patches from `lo` to
+/// `hi`: the ribbons those patches draw.
+pub fn owned_edges(graph: &StreetGraph, grid: &PatchGrid, lo: IVec2, hi: IVec2) -> Vec<u32> {
+    let mut out = edges_near(graph, grid, lo, hi);
+    out.retain(|e| {
+        graph
+            .node(graph.edge(*e).a)
+            .is_some_and(|n| within(n.position, lo, hi))
+    });
     out
 }
 
@@ -626,12 +613,7 @@ impl RoadBuffer {
     /// The buffer of every ribbon and junction that reaches the patches
     /// from `lo` to `hi` (found through the chunks they overlap).
     pub fn near(graph: &StreetGraph, grid: &PatchGrid, lo: IVec2, hi: IVec2) -> Self {
-        let mut edges: Vec<u32> = chunks_over(grid, lo, hi)
-            .into_iter()
-            .flat_map(|c| graph.edges_touching(c).collect::<Vec<_>>())
-            .collect();
-        edges.sort_unstable();
-        edges.dedup();
+        let edges = edges_near(graph, grid, lo, hi);
         let mut buffer = Self::of_edges(graph, edges);
         // Only the pieces that reach the patches themselves (a long edge
         // touching a chunk has most of its pieces elsewhere).
@@ -841,10 +823,6 @@ fn tree_seed(p: IVec2, salt: u32) -> u64 {
     h.finish()
 }
 
-fn unit(seed: u64, k: u32) -> f32 {
-    ((seed.rotate_right(k * 8) & 0xff) as f32) / 255.0
-}
-
 /// The trees of the patches from `lo` to `hi`: in their parks and
 /// cemeteries, and beside their primary band patches on the verge (which
 /// may lie just past `hi`), each clear of every ribbon by
@@ -929,13 +907,8 @@ fn owned_or_touching_primaries(
     lo: IVec2,
     hi: IVec2,
 ) -> Vec<u32> {
-    let mut out: Vec<u32> = chunks_over(grid, lo, hi)
-        .into_iter()
-        .flat_map(|c| graph.edges_touching(c).collect::<Vec<_>>())
-        .filter(|e| graph.edge(*e).class == RoadClass::Primary)
-        .collect();
-    out.sort_unstable();
-    out.dedup();
+    let mut out = edges_near(graph, grid, lo, hi);
+    out.retain(|e| graph.edge(*e).class == RoadClass::Primary);
     out
 }
 
