@@ -130,6 +130,10 @@ pub enum MapColour {
     ParkWalk,
     /// Walk to the nearest school.
     SchoolWalk,
+    /// Building age, in bins of 1,000 ticks.
+    Age,
+    /// The lots, each in a colour of its own.
+    Lots,
 }
 
 fn parse_region(text: &str) -> Result<(i32, i32, i32, i32), String> {
@@ -284,6 +288,10 @@ pub enum OverlayArg {
     ParkWalk,
     /// Walk to the nearest school.
     SchoolWalk,
+    /// Building age, in bins of 1,000 ticks.
+    Age,
+    /// The lots, each in a colour of its own.
+    Lots,
 }
 
 /// Viewpoints of `sprawl shot`.
@@ -345,6 +353,10 @@ pub struct RunArgs {
     /// Pixels per patch in map.png.
     #[arg(long, value_name = "K", default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub scale: u32,
+    /// What colours map.png: land use (the paper's palette, hills shaded)
+    /// or a data layer (age, density, value, lots, ...).
+    #[arg(long, value_name = "C", default_value = "landuse")]
+    pub map_colour: MapColour,
     /// Threads the simulation's parallel phases use (default: one per core);
     /// the result is the same for any count.
     #[arg(long, value_name = "T", value_parser = clap::value_parser!(u32).range(1..=256))]
@@ -454,6 +466,8 @@ pub fn shot(args: &ShotArgs) -> Result<(), CliError> {
                 OverlayArg::IndustryValue => crate::scene::geometry::Overlay::IndustryValue,
                 OverlayArg::ParkWalk => crate::scene::geometry::Overlay::ParkWalk,
                 OverlayArg::SchoolWalk => crate::scene::geometry::Overlay::SchoolWalk,
+                OverlayArg::Age => crate::scene::geometry::Overlay::Age,
+                OverlayArg::Lots => crate::scene::geometry::Overlay::Lots,
             },
             show_buildings: !args.hide_buildings,
             show_street_graph: args.street_graph,
@@ -574,7 +588,16 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     {
         csv.write(&format!("{}\n", row.csv()))?;
     }
-    write_map_of(&app, &args.out.join("map.png"), args.scale)?;
+    if args.map_colour == MapColour::Landuse {
+        write_map_of(&app, &args.out.join("map.png"), args.scale)?;
+    } else {
+        write_export_map(
+            app.world(),
+            &args.out.join("map.png"),
+            args.scale as f32,
+            args.map_colour,
+        )?;
+    }
     csv.commit()?;
     let metrics = city_metrics(app.world_mut()).expect("a city was founded or loaded");
     write_metrics(&args.out.join("metrics.json"), &metrics)?;
@@ -742,10 +765,15 @@ fn write_export_map(
         MapColour::IndustryValue => Overlay::IndustryValue,
         MapColour::ParkWalk => Overlay::ParkWalk,
         MapColour::SchoolWalk => Overlay::SchoolWalk,
+        MapColour::Age => Overlay::Age,
+        MapColour::Lots => Overlay::Lots,
     };
+    let now = world
+        .get_resource::<crate::sim::SimClock>()
+        .map_or(0, |c| c.tick);
     let ctx = crate::sim::value::ValueContext::new(grid, params, layout);
     let img = crate::io::map::render_scaled(grid, scale, |i| {
-        overlay_colour(&ctx, overlay, i).unwrap_or_else(|| {
+        overlay_colour(&ctx, overlay, i, now).unwrap_or_else(|| {
             crate::scene::palette::patch_colour(
                 grid,
                 i,

@@ -35,8 +35,9 @@ use serde_json::{Value, json};
 use crate::io::atomic::{WriteError, write_atomic};
 use crate::scene::geometry::{VERTICAL_EXAGGERATION, building_height};
 use crate::sim::grid::{LandUse, PatchGrid, RoadClass};
+use crate::sim::lots::ring_area;
 use crate::sim::streets::StreetGraph;
-use crate::sim::units::METRES_PER_PATCH;
+use crate::sim::units::{METRES_PER_PATCH, square_metres};
 
 /// Mean Earth radius (IUGG), metres: the sphere the export projects onto.
 pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
@@ -146,9 +147,8 @@ pub fn rect_geojson(
     for plot in grid
         .plots
         .iter()
-        .filter(|p| p.land_use != LandUse::Empty && inside(p.min))
+        .filter(|p| p.land_use != LandUse::Empty && inside(p.first_patch()))
     {
-        let (lo, hi) = (plot.min, plot.min + plot.size);
         let mut density = 0u16;
         let mut built = 0u32;
         for q in plot.patches() {
@@ -156,24 +156,37 @@ pub fn rect_geojson(
             density = density.max(grid.density[i]);
             built = built.max(grid.tick_built[i]);
         }
-        let ring: Vec<[f64; 2]> = [
-            IVec2::new(lo.x, hi.y),
-            IVec2::new(hi.x, hi.y),
-            IVec2::new(hi.x, lo.y),
-            IVec2::new(lo.x, lo.y),
-        ]
-        .iter()
-        .map(|c| {
-            let (e, n) = corner(grid, *c);
-            place.place(e, n)
-        })
-        .collect();
+        // The plot's outline along patch edges: its outer ring, then any
+        // holes (a lot follows the patch raster).
+        let mut rings: Vec<(bool, Vec<[f64; 2]>)> = plot
+            .shape()
+            .rings(1.0)
+            .iter()
+            .map(|r| {
+                let outer = ring_area(r) > 0.0;
+                let ring: Vec<[f64; 2]> = r
+                    .iter()
+                    .map(|c| {
+                        let (e, n) = corner(grid, c.round().as_ivec2());
+                        place.place(e, n)
+                    })
+                    .collect();
+                (outer, wound(ring, outer))
+            })
+            .collect();
+        // The outer ring first, then the holes.
+        rings.sort_by_key(|(outer, _)| !outer);
+        let rings: Vec<Vec<[f64; 2]>> = rings.into_iter().map(|(_, r)| r).collect();
         let height = building_height(density) / VERTICAL_EXAGGERATION * METRES_PER_PATCH;
         features.push(json!({
             "type": "Feature",
-            "geometry": { "type": "Polygon", "coordinates": [wound(ring, true)] },
+            "geometry": { "type": "Polygon", "coordinates": rings },
             "properties": {
                 "kind": "building",
+                "lot": plot.lot,
+                "first_built_tick": plot.built,
+                "rebuilt_tick": plot.rebuilt,
+                "area_m2": square_metres(plot.area() as f64),
                 "use": use_name(plot.land_use),
                 "density": density,
                 "storeys": density,

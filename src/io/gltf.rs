@@ -88,6 +88,8 @@ struct Building {
     height_m: f32,
     density: u16,
     built_tick: u32,
+    first_built_tick: u32,
+    rebuilt_tick: u32,
 }
 
 /// Builds the JSON and the binary buffer of a glTF scene, mesh by mesh.
@@ -253,6 +255,8 @@ impl Builder {
         let height = self.view(&column(&|b| b.height_m.to_le_bytes().to_vec()), 0);
         let density = self.view(&column(&|b| b.density.to_le_bytes().to_vec()), 0);
         let built = self.view(&column(&|b| b.built_tick.to_le_bytes().to_vec()), 0);
+        let first = self.view(&column(&|b| b.first_built_tick.to_le_bytes().to_vec()), 0);
+        let rebuilt = self.view(&column(&|b| b.rebuilt_tick.to_le_bytes().to_vec()), 0);
         Some(json!({
             "schema": {
                 "id": "sprawl_city",
@@ -276,6 +280,14 @@ impl Builder {
                             "built_tick": {
                                 "type": "SCALAR", "componentType": "UINT32", "required": true,
                                 "description": "The tick the building was last built or raised."
+                            },
+                            "first_built_tick": {
+                                "type": "SCALAR", "componentType": "UINT32", "required": true,
+                                "description": "The tick the plot's first building went up."
+                            },
+                            "rebuilt_tick": {
+                                "type": "SCALAR", "componentType": "UINT32", "required": true,
+                                "description": "The tick the building was last replaced by one of another form (its age counts from here; the first-built tick until then)."
                             }
                         }
                     }
@@ -290,7 +302,9 @@ impl Builder {
                     "storeys": { "values": storeys },
                     "height_m": { "values": height },
                     "density": { "values": density },
-                    "built_tick": { "values": built }
+                    "built_tick": { "values": built },
+                    "first_built_tick": { "values": first },
+                    "rebuilt_tick": { "values": rebuilt }
                 }
             }]
         }))
@@ -417,6 +431,8 @@ fn building_of(grid: &PatchGrid, plot_id: u32) -> Building {
         },
         density,
         built_tick: built,
+        first_built_tick: plot.built,
+        rebuilt_tick: plot.rebuilt,
     }
 }
 

@@ -49,14 +49,24 @@ pub fn city_metrics(world: &mut World) -> Option<CityMetrics> {
         .get_resource::<crate::sim::params::SimParams>()
         .unwrap_or(&default_params);
     let empty = PrimaryNetwork::default();
-    Some(measure_with(
+    let (grid, graph) = (
         world.resource::<PatchGrid>(),
         world.resource::<StreetGraph>(),
+    );
+    let mut metrics = measure_with(
+        grid,
+        graph,
         world.get_resource::<PrimaryNetwork>().unwrap_or(&empty),
         world.get_resource::<crate::sim::setup::CityLayout>(),
         params,
         tick,
-    ))
+    );
+    if let Some(stats) = world.get_resource::<crate::sim::stats::CityStats>() {
+        metrics.lots.age.rebuilt = stats.rebuilt;
+        metrics.lots.age.demolished = stats.demolished;
+    }
+    metrics.lots.footprints = crate::scene::buildings::footprint_figures(grid, graph);
+    Some(metrics)
 }
 
 /// The metrics as pretty-printed JSON text.

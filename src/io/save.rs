@@ -30,6 +30,7 @@ use crate::sim::agents::{
     MAX_AGENT_ID, Position, kind_of,
 };
 use crate::sim::grid::{LAND_USES, LandUse, MAX_GRID_SIDE, PatchGrid, Plot, RoadClass, Zone};
+use crate::sim::lots::{FULL, LOT_SIDE, Shape, rect_mask};
 use crate::sim::params::{MAX_DENSITY_CAP, SimParams, check_coordinate};
 use crate::sim::planners::{Planner, PlannerKind};
 use crate::sim::primaries::{PrimaryBuilder, PrimaryNetwork};
@@ -40,7 +41,9 @@ use crate::sim::stats::{CityStats, StatsHistory};
 use crate::sim::zoning::MAX_SPAWN_POINTS;
 
 /// Version of the save format this build writes.
-pub const FORMAT_VERSION: u32 = 2;
+/// Version 3 adds each plot's patch mask, lot and building ticks
+/// (`plot_shapes`) and the lots (`lot_id`, `lots`).
+pub const FORMAT_VERSION: u32 = 3;
 /// Oldest version this build still reads.
 pub const OLDEST_VERSION: u32 = 1;
 /// Tag at the top of every save.
@@ -184,6 +187,32 @@ pub struct Layers {
     honey_residential: String,
     honey_commercial: String,
     plots: String,
+    /// Version 3: per plot, its patch mask (u64), lot id, first-built and
+    /// rebuilt ticks (u32 each).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "plain",
+        deserialize_with = "some"
+    )]
+    plot_shapes: Option<String>,
+    /// Version 3: lot id of each patch (u32).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "plain",
+        deserialize_with = "some"
+    )]
+    lot_id: Option<String>,
+    /// Version 3: every lot, as lowest corner and size (i32 each) and patch
+    /// mask (u64); a zero size is a dissolved lot.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "plain",
+        deserialize_with = "some"
+    )]
+    lots: Option<String>,
     road_patches: String,
     /// Version 2: one bit per patch, set where a developed-distance stamp
     /// was centred (city seeds and every patch ever built).
@@ -303,6 +332,23 @@ pub fn capture(world: &World) -> Result<WorldSave, SaveError> {
             b.push(p.land_use as u8);
             b
         }),
+        plot_shapes: Some(encode(&grid.plots, |p| {
+            let mut b = Vec::with_capacity(20);
+            b.extend(p.mask.to_le_bytes());
+            for v in [p.lot, p.built, p.rebuilt] {
+                b.extend(v.to_le_bytes());
+            }
+            b
+        })),
+        lot_id: Some(encode(&grid.lot_id, |v| v.to_le_bytes().to_vec())),
+        lots: Some(encode(&grid.lots, |s| {
+            let mut b = Vec::with_capacity(24);
+            for v in [s.min.x, s.min.y, s.size.x, s.size.y] {
+                b.extend(v.to_le_bytes());
+            }
+            b.extend(s.mask.to_le_bytes());
+            b
+        })),
         road_patches: encode(&grid.road_patches, |v| v.to_le_bytes().to_vec()),
         developed: Some(BASE64.encode(pack_bits(grid.len(), grid.developed_centres()))),
         water_surface: (!grid.water_surface.is_empty())
@@ -559,12 +605,82 @@ fn grid_from(save: &WorldSave) -> Result<(PatchGrid, Vec<String>), String> {
     }
     grid.plots = decode("plots", &l.plots, plot_count, 17, |c| {
         let i = |k: usize| i32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
-        Some(Plot {
-            min: IVec2::new(i(0), i(4)),
-            size: IVec2::new(i(8), i(12)),
-            land_use: LandUse::from_byte(c[16])?,
-        })
+        Some(Plot::rect(
+            IVec2::new(i(0), i(4)),
+            IVec2::new(i(8), i(12)),
+            LandUse::from_byte(c[16])?,
+            0,
+        ))
     })?;
+    if let Some(text) = &l.plot_shapes {
+        let shapes = decode("plot_shapes", text, plot_count, 20, |c| {
+            let u = |k: usize| u32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
+            let mask = u64::from_le_bytes(c[0..8].try_into().ok()?);
+            Some((mask, u(8), u(12), u(16)))
+        })?;
+        for (k, (plot, (mask, lot, built, rebuilt))) in
+            grid.plots.iter_mut().zip(shapes).enumerate()
+        {
+            if built > save.tick || rebuilt > save.tick || rebuilt < built {
+                return Err(format!(
+                    "layers.plot_shapes[{k}] has ticks {built} and {rebuilt} past the clock ({}) or out of order",
+                    save.tick
+                ));
+            }
+            if mask != FULL
+                && (plot.size.max_element() > LOT_SIDE
+                    || mask & !rect_mask(plot.size) != 0
+                    || mask == 0)
+            {
+                return Err(format!(
+                    "layers.plot_shapes[{k}] has a patch mask outside its {}x{} box",
+                    plot.size.x, plot.size.y
+                ));
+            }
+            plot.mask = mask;
+            plot.lot = lot;
+            plot.built = built;
+            plot.rebuilt = rebuilt;
+        }
+    } else {
+        // Files from before lots: a plot's building dates from its first patch.
+        let ticks: Vec<u32> = grid
+            .plots
+            .iter()
+            .map(|p| {
+                let live = p.land_use != LandUse::Empty && grid.contains(p.min);
+                if live {
+                    grid.tick_built[grid.index(p.min)]
+                } else {
+                    0
+                }
+            })
+            .collect();
+        for (plot, t) in grid.plots.iter_mut().zip(ticks) {
+            plot.built = t;
+            plot.rebuilt = t;
+        }
+    }
+    if let Some(text) = &l.lot_id {
+        grid.lot_id = decode("lot_id", text, n, 4, le_u32)?;
+    }
+    if let Some(text) = &l.lots {
+        let count = text.len() / 4 * 3 / 24;
+        if count > n {
+            return Err(format!(
+                "layers.lots lists {count} lots on a map of {n} patches"
+            ));
+        }
+        grid.lots = decode("lots", text, count, 24, |c| {
+            let i = |k: usize| i32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
+            Some(Shape {
+                min: IVec2::new(i(0), i(4)),
+                size: IVec2::new(i(8), i(12)),
+                mask: u64::from_le_bytes(c[16..24].try_into().ok()?),
+            })
+        })?;
+    }
+    grid.rebuild_free_lots();
     let road_count = l.road_patches.len() / 4 * 3 / 4;
     if road_count > n {
         return Err(format!(
@@ -677,7 +793,7 @@ fn check_grid(grid: &PatchGrid) -> Result<(), String> {
         if let Some(plot) = plot {
             let inside = plot.patches().any(|q| q == p);
             // A building is raised as a whole: one density on every patch.
-            let first = grid.density[grid.index(plot.min)];
+            let first = grid.density[grid.index(plot.first_patch())];
             if !inside || density != first {
                 return Err(format!(
                     "layers.plot_id at {at} names plot {id}, which does not cover it at one density"
@@ -702,6 +818,7 @@ fn check_grid(grid: &PatchGrid) -> Result<(), String> {
             ));
         }
     }
+    check_lots(grid)?;
     let mut listed = vec![false; n];
     for (k, &i) in grid.road_patches.iter().enumerate() {
         let i = i as usize;
@@ -718,6 +835,62 @@ fn check_grid(grid: &PatchGrid) -> Result<(), String> {
             "layers.road at ({}, {}) is a road the road_patches list misses",
             p.x, p.y
         ));
+    }
+    Ok(())
+}
+
+/// Lots must lie on the map, within a lot's box, and agree with the lot
+/// layer; a plot's lot must be a lot (or 0).
+fn check_lots(grid: &PatchGrid) -> Result<(), String> {
+    let lots = grid.lots.len();
+    for (k, lot) in grid.lots.iter().enumerate() {
+        if lot.size == IVec2::ZERO {
+            continue;
+        }
+        let sides = 1..=LOT_SIDE;
+        if !sides.contains(&lot.size.x)
+            || !sides.contains(&lot.size.y)
+            || !grid.contains(lot.min)
+            || !grid.contains(lot.min + lot.size - IVec2::ONE)
+            || (lot.mask != FULL && (lot.mask & !rect_mask(lot.size) != 0 || lot.mask == 0))
+        {
+            return Err(format!(
+                "layers.lots[{k}] at ({}, {}) size {}x{} lies outside the map or its box",
+                lot.min.x, lot.min.y, lot.size.x, lot.size.y
+            ));
+        }
+        if let Some(q) = lot
+            .patches()
+            .find(|q| grid.lot_id[grid.index(*q)] as usize != k + 1)
+        {
+            return Err(format!(
+                "layers.lots[{k}] covers ({}, {}), which the lot_id layer gives to another lot",
+                q.x, q.y
+            ));
+        }
+    }
+    for (i, &id) in grid.lot_id.iter().enumerate() {
+        let p = grid.position(i);
+        if id as usize > lots || (id != 0 && !grid.lots[id as usize - 1].contains(p)) {
+            return Err(format!(
+                "layers.lot_id at ({}, {}) is {id}, which names no lot covering it",
+                p.x, p.y
+            ));
+        }
+        if id != 0 && (grid.is_road(i) || grid.water[i]) {
+            return Err(format!(
+                "layers.lot_id at ({}, {}): a lot lies on a road or on water",
+                p.x, p.y
+            ));
+        }
+    }
+    for (k, plot) in grid.plots.iter().enumerate() {
+        if plot.lot as usize > lots {
+            return Err(format!(
+                "layers.plot_shapes[{k}] names lot {}, but there are only {lots} lots",
+                plot.lot
+            ));
+        }
     }
     Ok(())
 }

@@ -106,6 +106,7 @@ fn recolour_terrain(
     grid: Option<Res<PatchGrid>>,
     layout: Option<Res<CityLayout>>,
     params: Option<Res<SimParams>>,
+    clock: Option<Res<crate::sim::SimClock>>,
     mut scene: ResMut<CityScene>,
     mut meshes: ResMut<Assets<Mesh>>,
 ) {
@@ -125,7 +126,8 @@ fn recolour_terrain(
     scene.shown_overlay = Some(settings.overlay);
     scene.overlay_time = now;
     let ctx = ValueContext::new(&grid, &params, &layout);
-    let mut colours = geometry::terrain_colours(&ctx, settings.overlay, scene.terrain_step);
+    let now = clock.map_or(0, |c| c.tick);
+    let mut colours = geometry::terrain_colours(&ctx, settings.overlay, scene.terrain_step, now);
     if settings.mask != RoadMask::Off {
         colours.iter_mut().for_each(|c| *c = MASK_OTHER);
     }

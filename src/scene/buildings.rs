@@ -18,16 +18,22 @@ use bevy::math::{IVec2, Vec2, Vec3};
 use crate::scene::geometry::{MeshData, building_height, corner_height, linear};
 use crate::scene::palette::building_colour;
 use crate::scene::streets::RoadBuffer;
-use crate::sim::grid::{LandUse, PatchGrid};
+use crate::sim::grid::{LandUse, PatchGrid, Plot};
+use crate::sim::lot_metrics::FootprintFigures;
+use crate::sim::streets::StreetGraph;
 
-/// Gap left around each building inside its plot, in patches.
-pub const PLOT_INSET: f32 = 0.12;
-/// Storeys up to which a home is a detached house with a pitched roof.
-pub const HOUSE_MAX_STOREYS: u16 = 2;
-/// Storeys up to which commerce is a shop (a low box with a shop front).
-pub const SHOP_MAX_STOREYS: u16 = 3;
-/// Storeys from which a building is a tower on a podium.
-pub const TOWER_MIN_STOREYS: u16 = 10;
+/// Setback of a building from its lot's lines, by use, in patches (homes
+/// and works 2 m, commerce 0.8 m, civic buildings 1.5 m): the footprint is
+/// the lot's rectangle inset by it, then clipped clear of the road buffer.
+pub fn setback(kind: LandUse) -> f32 {
+    match kind {
+        LandUse::Commercial => 0.08,
+        LandUse::Civic => 0.15,
+        _ => 0.2,
+    }
+}
+/// The model's steps of form (see [`crate::sim::lots::form_of`]).
+pub use crate::sim::lots::{HOUSE_MAX_STOREYS, SHOP_MAX_STOREYS, TOWER_MIN_STOREYS};
 /// Storeys of a tower's podium.
 pub const PODIUM_STOREYS: u16 = 2;
 /// World units a storey adds (see [`building_height`]).
@@ -75,14 +81,15 @@ pub enum Form {
 /// buildings are schools; the town hall is told apart by its plot, see
 /// [`draw`]).
 pub fn form(kind: LandUse, storeys: u16) -> Form {
-    match kind {
-        LandUse::Industrial => Form::Shed,
-        LandUse::Civic => Form::School,
-        LandUse::Park | LandUse::Cemetery => Form::Ground,
-        _ if storeys >= TOWER_MIN_STOREYS => Form::Tower,
-        LandUse::Residential if storeys <= HOUSE_MAX_STOREYS => Form::House,
-        LandUse::Commercial if storeys <= SHOP_MAX_STOREYS => Form::Shop,
-        _ => Form::Block,
+    use crate::sim::lots::{BuildingForm, form_of};
+    match form_of(kind, storeys) {
+        BuildingForm::House => Form::House,
+        BuildingForm::Terrace | BuildingForm::Block => Form::Block,
+        BuildingForm::Shop => Form::Shop,
+        BuildingForm::Tower => Form::Tower,
+        BuildingForm::Shed => Form::Shed,
+        BuildingForm::Civic => Form::School,
+        BuildingForm::Open => Form::Ground,
     }
 }
 
@@ -128,13 +135,66 @@ fn flat_roof(base: [f32; 4], seed: u64) -> [f32; 4] {
     shade(base, 1.1 + 0.1 * unit(seed, 1))
 }
 
-/// The footprint of the building on plot (`min`, `size`): the plot inset
-/// by [`PLOT_INSET`], clipped clear of the road buffer (see
-/// [`RoadBuffer::clip`]); `None` when too little of it is left to build on.
-pub fn footprint(min: IVec2, size: IVec2, buffer: &RoadBuffer) -> Option<(Vec2, Vec2)> {
-    let lo = min.as_vec2() + Vec2::splat(PLOT_INSET);
-    let hi = (min + size).as_vec2() - Vec2::splat(PLOT_INSET);
+/// The footprint of a `kind` building on the rectangle (`min`, `size`) of
+/// its lot: the rectangle inset by the use's [`setback`], clipped clear of
+/// the road buffer (see [`RoadBuffer::clip`]); `None` when too little of it
+/// is left to build on.
+pub fn footprint(
+    kind: LandUse,
+    min: IVec2,
+    size: IVec2,
+    buffer: &RoadBuffer,
+) -> Option<(Vec2, Vec2)> {
+    let inset = setback(kind);
+    let lo = min.as_vec2() + Vec2::splat(inset);
+    let hi = (min + size).as_vec2() - Vec2::splat(inset);
     buffer.clip(lo, hi)
+}
+
+/// The footprint of the building on `plot`: on the largest rectangle of
+/// its lot ([`Plot::rect_of_building`]; lots follow the patch raster, so
+/// a lot's oriented rectangle is axis-aligned), see [`footprint`].
+pub fn plot_footprint(plot: &Plot, buffer: &RoadBuffer) -> Option<(Vec2, Vec2)> {
+    let (min, size) = plot.rect_of_building();
+    footprint(plot.land_use, min, size, buffer)
+}
+
+/// The footprint figures of every building on a lot (see
+/// [`crate::sim::lot_metrics::FootprintFigures`]): each clipped against
+/// the road buffer near it, as the view draws it.
+pub fn footprint_figures(grid: &PatchGrid, graph: &StreetGraph) -> FootprintFigures {
+    use crate::sim::units::square_metres;
+    let mut out = FootprintFigures::default();
+    let mut areas: [Vec<f64>; 3] = Default::default();
+    let mut cover: [Vec<f64>; 3] = Default::default();
+    for plot in &grid.plots {
+        let k = match plot.land_use {
+            LandUse::Residential => 0,
+            LandUse::Commercial => 1,
+            LandUse::Industrial => 2,
+            _ => continue,
+        };
+        if plot.lot == 0 {
+            continue;
+        }
+        out.buildings += 1;
+        let lo = plot.min - IVec2::ONE;
+        let hi = plot.min + plot.size + IVec2::ONE;
+        let buffer = RoadBuffer::near(graph, grid, lo, hi);
+        match plot_footprint(plot, &buffer) {
+            Some((a, b)) => {
+                let area = square_metres(((b - a).x * (b - a).y) as f64);
+                areas[k].push(area);
+                cover[k].push(area / square_metres(plot.area() as f64));
+            }
+            None => out.dropped += 1,
+        }
+    }
+    for k in 0..3 {
+        out.median_area_m2[k] = crate::sim::city_metrics::median(std::mem::take(&mut areas[k]));
+        out.median_coverage[k] = crate::sim::city_metrics::median(std::mem::take(&mut cover[k]));
+    }
+    out
 }
 
 /// Draws the building on plot (`min`, `size`) whose patch `i` holds its
@@ -150,7 +210,8 @@ pub fn draw(
     detail: Detail,
     buffer: &RoadBuffer,
 ) {
-    let Some((f_lo, f_hi)) = footprint(min, size, buffer) else {
+    let kind = grid.land_use[i];
+    let Some((f_lo, f_hi)) = footprint(kind, min, size, buffer) else {
         return;
     };
     let (mut low, mut high) = (f32::MAX, f32::MIN);
@@ -161,7 +222,6 @@ pub fn draw(
             high = high.max(e);
         }
     }
-    let kind = grid.land_use[i];
     let storeys = grid.density[i];
     let base = linear(building_colour(kind, storeys, max_density));
     let mut shape = form(kind, storeys);

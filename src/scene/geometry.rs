@@ -467,14 +467,15 @@ pub fn rect_parts_at(
                 continue;
             }
             if let Some(plot) = grid.plot_at(i)
-                && plot.min == p
+                && plot.first_patch() == p
             {
+                let (min, size) = plot.rect_of_building();
                 crate::scene::buildings::draw(
                     &mut parts.buildings[k],
                     grid,
                     i,
-                    plot.min,
-                    plot.size,
+                    min,
+                    size,
                     max_density,
                     detail,
                     &buffer,
@@ -572,11 +573,17 @@ pub enum Overlay {
     ParkWalk,
     /// Walk to the nearest school along the streets.
     SchoolWalk,
+    /// Age of each building (ticks since it was built or last replaced by
+    /// one of another form), in bins of 1,000 ticks.
+    Age,
+    /// The lots: each lot in a colour of its own (vacant lots pale),
+    /// roads dark, land in no lot grey.
+    Lots,
 }
 
 impl Overlay {
     /// Every overlay, in menu order.
-    pub const ALL: [Overlay; 10] = [
+    pub const ALL: [Overlay; 12] = [
         Overlay::None,
         Overlay::LandValue,
         Overlay::RoadDistance,
@@ -587,6 +594,8 @@ impl Overlay {
         Overlay::IndustryValue,
         Overlay::ParkWalk,
         Overlay::SchoolWalk,
+        Overlay::Age,
+        Overlay::Lots,
     ];
 
     /// Menu label.
@@ -602,6 +611,8 @@ impl Overlay {
             Overlay::IndustryValue => "Value to industry",
             Overlay::ParkWalk => "Walk to a park",
             Overlay::SchoolWalk => "Walk to a school",
+            Overlay::Age => "Building age",
+            Overlay::Lots => "Lots",
         }
     }
 
@@ -663,6 +674,21 @@ impl Overlay {
                 "poor for works (steep, near homes, central)",
                 "good for works (flat, by a primary and water, away from homes)",
             ),
+            Overlay::Age => {
+                let mut v =
+                    ramp_legend(AGE_RAMP, "new (under 1,000 ticks)", "6,000 ticks or older");
+                v.push((OPEN_LAND, "no building".into()));
+                v
+            }
+            Overlay::Lots => vec![
+                (LOT_SAMPLE, "a lot built on (each its own colour)".into()),
+                (VACANT_LOT, "a vacant lot (paler)".into()),
+                (
+                    OPEN_LAND,
+                    "land in no lot (open country, backland, public land)".into(),
+                ),
+                (LOT_ROAD, "road".into()),
+            ],
             Overlay::ParkWalk | Overlay::SchoolWalk => {
                 let mut v = ramp_legend(WALK_RAMP, "beside it", "at the walking limit");
                 v.push((
@@ -675,6 +701,12 @@ impl Overlay {
     }
 }
 
+const AGE_RAMP: [[u8; 3]; 3] = [[255, 236, 150], [214, 110, 60], [70, 40, 60]];
+/// Ticks of age at the old end of [`AGE_RAMP`].
+const AGE_SPAN: u32 = 6000;
+const LOT_SAMPLE: [u8; 3] = [190, 120, 160];
+const VACANT_LOT: [u8; 3] = [214, 210, 190];
+const LOT_ROAD: [u8; 3] = [50, 50, 56];
 const WALK_RAMP: [[u8; 3]; 3] = [[40, 170, 60], [230, 210, 60], [200, 60, 40]];
 const OPEN_LAND: [u8; 3] = [150, 150, 140];
 const VALUE_RAMP: [[u8; 3]; 3] = [[20, 30, 90], [40, 160, 130], [250, 230, 60]];
@@ -721,9 +753,9 @@ fn ramp(colours: [[u8; 3]; 3], t: f32) -> [u8; 3] {
     [0, 1, 2].map(|k| (a[k] as f32 + (b[k] as f32 - a[k] as f32) * u) as u8)
 }
 
-/// Colour of patch `i` under `overlay` (sRGB), or `None` for the natural
-/// ground colour. Land value is computed now, for this patch.
-pub fn overlay_colour(ctx: &ValueContext, overlay: Overlay, i: usize) -> Option<[u8; 3]> {
+/// Colour of patch `i` under `overlay` (sRGB) at tick `now`, or `None`
+/// for the natural ground colour. Land value is computed now, for this patch.
+pub fn overlay_colour(ctx: &ValueContext, overlay: Overlay, i: usize, now: u32) -> Option<[u8; 3]> {
     let (grid, relief, max_density) = (ctx.grid, ctx.layout.colour_top(), ctx.params.max_density);
     let water = [38, 78, 140];
     Some(match overlay {
@@ -745,6 +777,30 @@ pub fn overlay_colour(ctx: &ValueContext, overlay: Overlay, i: usize) -> Option<
             _ => crate::scene::palette::ROAD,
         },
         Overlay::IndustryValue => ramp(VALUE_RAMP, ((ctx.industrial_land(i) + 3.0) / 5.0).max(0.0)),
+        Overlay::Age => match grid.plot_at(i) {
+            Some(plot) if !grid.is_road(i) && !plot.land_use.is_open() => {
+                let bin = now.saturating_sub(plot.rebuilt) / 1000 * 1000;
+                ramp(AGE_RAMP, bin as f32 / AGE_SPAN as f32)
+            }
+            _ if grid.is_road(i) => crate::scene::palette::ROAD,
+            _ => OPEN_LAND,
+        },
+        Overlay::Lots => match grid.lot_id[i] {
+            _ if grid.is_road(i) => LOT_ROAD,
+            0 => OPEN_LAND,
+            id => {
+                // A colour per lot from its id: neighbours rarely match.
+                let mut h = crate::sim::grid::Fnv64::new();
+                h.write_u32(id);
+                let v = h.finish();
+                let c = [0, 1, 2].map(|k| 90 + ((v >> (k * 8)) & 0x7f) as u8);
+                if grid.plot_id[i] == 0 {
+                    crate::scene::palette::lerp(c, [235, 232, 220], 0.7)
+                } else {
+                    c
+                }
+            }
+        },
         Overlay::ParkWalk | Overlay::SchoolWalk => {
             let service = if overlay == Overlay::ParkWalk {
                 crate::sim::services::Service::Park
@@ -787,8 +843,8 @@ pub fn overlay_colour(ctx: &ValueContext, overlay: Overlay, i: usize) -> Option<
     })
 }
 
-/// Vertex colours of [`terrain_mesh`] (same `step`) under an overlay.
-pub fn terrain_colours(ctx: &ValueContext, overlay: Overlay, step: u32) -> Vec<[f32; 4]> {
+/// Vertex colours of [`terrain_mesh`] (same `step`) under an overlay at tick `now`.
+pub fn terrain_colours(ctx: &ValueContext, overlay: Overlay, step: u32, now: u32) -> Vec<[f32; 4]> {
     let (grid, relief, water_level) =
         (ctx.grid, ctx.layout.colour_top(), ctx.layout.colour_floor());
     let step = step.max(1) as i32;
@@ -800,7 +856,7 @@ pub fn terrain_colours(ctx: &ValueContext, overlay: Overlay, step: u32) -> Vec<[
         for c in 0..cols {
             let (x, y) = ((c * step).min(w), (r * step).min(h));
             let i = grid.index(IVec2::new(x.min(w - 1), y.min(h - 1)));
-            out.push(match overlay_colour(ctx, overlay, i) {
+            out.push(match overlay_colour(ctx, overlay, i, now) {
                 Some(rgb) => linear(rgb),
                 None => {
                     let metres =

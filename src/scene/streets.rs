@@ -53,10 +53,11 @@ pub const PIER_SPACING: f32 = 2.5;
 const DECK_DEPTH: f32 = 0.09;
 /// Sides of a junction's disc.
 const JUNCTION_SIDES: usize = 16;
-/// Patches a plot whose lowest corner lies on some patches may reach past
-/// them (the longest plot side a level may allow, `max_plot_side` 6): the
-/// road buffer a rect's buildings are clipped against reaches this far.
-pub const PLOT_REACH: i32 = 6;
+/// Patches a plot whose first patch lies on some patches may reach past
+/// them (a lot's box is [`LOT_SIDE`](crate::sim::lots::LOT_SIDE) a side;
+/// public plots are smaller): the road buffer a rect's buildings are
+/// clipped against reaches this far.
+pub const PLOT_REACH: i32 = crate::sim::lots::LOT_SIDE;
 /// Gap kept between a building and the road buffer, world units.
 pub const BUFFER_MARGIN: f32 = 0.03;
 /// Narrowest side a clipped footprint keeps, world units; a building that
@@ -645,6 +646,13 @@ impl RoadBuffer {
                 }
             }
         }
+        // A canonical order: the clip a footprint gets never depends on how
+        // the graph numbered its edges (grown or rebuilt from a file).
+        let key = |c: &(Vec2, Vec2, f32)| {
+            [c.0.x, c.0.y, c.1.x, c.1.y, c.2].map(f32::to_bits)
+        };
+        capsules.sort_unstable_by_key(key);
+        capsules.dedup_by_key(|c| key(c));
         Self { capsules }
     }
 

@@ -63,6 +63,9 @@ pub struct CityMetrics {
     /// Industry, parks, civic buildings and cemeteries against the homes.
     #[serde(default)]
     pub land_uses: crate::sim::land_use_metrics::LandUseFigures,
+    /// Lots, their frontage and sizes by use, and the buildings' ages.
+    #[serde(default)]
+    pub lots: crate::sim::lot_metrics::LotFigures,
 }
 
 /// How the built land sits on the terrain, against the land within the
@@ -500,6 +503,64 @@ impl CityMetrics {
                 "land_uses.home_median_distance_m",
                 opt(self.land_uses.home_median_distance_m),
             ),
+            ("lots.count", self.lots.lots as f64),
+            ("lots.vacant", self.lots.vacant as f64),
+            ("lots.frontage_share", opt(self.lots.frontage_share)),
+            (
+                "lots.residential.median_area_m2",
+                opt(self.lots.residential.median_area_m2),
+            ),
+            (
+                "lots.commercial.median_area_m2",
+                opt(self.lots.commercial.median_area_m2),
+            ),
+            (
+                "lots.industrial.median_area_m2",
+                opt(self.lots.industrial.median_area_m2),
+            ),
+            (
+                "lots.residential.median_frontage_m",
+                opt(self.lots.residential.median_frontage_m),
+            ),
+            (
+                "lots.commercial.median_frontage_m",
+                opt(self.lots.commercial.median_frontage_m),
+            ),
+            (
+                "lots.industrial.median_frontage_m",
+                opt(self.lots.industrial.median_frontage_m),
+            ),
+            (
+                "lots.residential.median_aspect",
+                opt(self.lots.residential.median_aspect),
+            ),
+            (
+                "lots.commercial.median_aspect",
+                opt(self.lots.commercial.median_aspect),
+            ),
+            (
+                "lots.industrial.median_aspect",
+                opt(self.lots.industrial.median_aspect),
+            ),
+            ("lots.age.median_ticks", opt(self.lots.age.median_ticks)),
+            ("lots.age.rebuilt", self.lots.age.rebuilt as f64),
+            ("lots.age.demolished", self.lots.age.demolished as f64),
+            (
+                "lots.footprints.dropped",
+                self.lots.footprints.dropped as f64,
+            ),
+            (
+                "lots.footprints.residential_median_m2",
+                opt(self.lots.footprints.median_area_m2[0]),
+            ),
+            (
+                "lots.footprints.commercial_median_m2",
+                opt(self.lots.footprints.median_area_m2[1]),
+            ),
+            (
+                "lots.footprints.industrial_median_m2",
+                opt(self.lots.footprints.median_area_m2[2]),
+            ),
         ]
     }
 
@@ -550,6 +611,7 @@ pub fn measure_with(
         people: people_figures(grid, params),
         value: value_figures(grid, layout, params),
         terrain: terrain_figures(grid, seeds),
+        lots: crate::sim::lot_metrics::lot_figures(grid, None, tick),
     }
 }
 
@@ -983,7 +1045,7 @@ fn trip_circuity(graph: &StreetGraph, nodes: &[VertexKey]) -> (Option<f64>, u32)
 }
 
 /// The median of `v` (the mean of the middle two for an even count); `None` when empty.
-pub(crate) fn median(mut v: Vec<f64>) -> Option<f64> {
+pub fn median(mut v: Vec<f64>) -> Option<f64> {
     if v.is_empty() {
         return None;
     }

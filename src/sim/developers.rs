@@ -14,6 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::sim::agents::{AgentId, AgentRng, Developer, Position};
 use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, Plot, Zone};
 use crate::sim::journal::{BuildingRecord, CommitJournal, farthest_road};
+use crate::sim::lots::{self, Limits, LotPlan};
 use crate::sim::parallel::{
     Adaptive, DEVELOPERS_IN_PARALLEL, Phase, Planned, SimThreads, TickOptions, TickProfile,
     plan_all, thread_count,
@@ -125,8 +126,9 @@ struct DeveloperStart {
 enum Action {
     /// Nothing: no plot raised the value.
     Nothing,
-    /// Build `plot` (value of its patches before and after).
-    Build(Plot, f32, f32),
+    /// Cut the lots of the plan and build `plot` on its lot (value of its
+    /// patches before and after).
+    Build(Box<LotPlan>, Plot, f32, f32),
     /// Raise plot `id` from `density` by one (value before and after).
     Densify(u32, u16, f32, f32),
 }
@@ -307,7 +309,7 @@ impl Planner<'_> {
             // The town has the works it needs: wait where it stands.
             (Action::Nothing, (pos, pos))
         } else {
-            self.develop(pos, dev.kind, dev.idle_ticks, &mut rng)
+            self.develop(pos, dev.kind, dev.idle_ticks)
         };
         let window = (window.0.min(hop_window.0), window.1.max(hop_window.1));
         if matches!(action, Action::Nothing) {
@@ -374,6 +376,7 @@ impl Planner<'_> {
 
     /// The window of patches read when looking at `plot` and its neighbours.
     fn window_around(&self, p: IVec2, plot: &Plot) -> (IVec2, IVec2) {
+        // (The bounding box: a plot's patches all lie within it.)
         let r = IVec2::splat(self.params.neighbourhood_radius as i32 + 1);
         let lo = p.min(plot.min);
         let hi = p.max(plot.min + plot.size - IVec2::ONE);
@@ -381,13 +384,7 @@ impl Planner<'_> {
     }
 
     /// Builds or densifies at `p`, if that raises the value.
-    fn develop(
-        &self,
-        p: IVec2,
-        kind: LandUse,
-        idle: u32,
-        rng: &mut impl Rng,
-    ) -> (Action, (IVec2, IVec2)) {
+    fn develop(&self, p: IVec2, kind: LandUse, idle: u32) -> (Action, (IVec2, IVec2)) {
         let i = self.grid.index(p);
         let here = (p, p);
         if self.grid.land_use[i] == kind {
@@ -399,7 +396,7 @@ impl Planner<'_> {
             let roam = self.params.developer_roam_distance;
             if plot
                 .patches()
-                .any(|q| self.grid.road_distance[self.grid.index(q)] as u32 > roam)
+                .all(|q| self.grid.road_distance[self.grid.index(q)] as u32 > roam)
             {
                 return (Action::Nothing, here);
             }
@@ -408,10 +405,43 @@ impl Planner<'_> {
         if !self.may_build(p, kind) {
             return (Action::Nothing, here);
         }
-        let (proposed, plot) = self.propose_plot(p, kind, rng);
-        let (lo, hi) = self.window_around(p, &proposed);
-        let (lo2, hi2) = self.window_around(p, &plot);
-        (self.build(plot, idle), (lo.min(lo2), hi.max(hi2)))
+        let coarse = Limits {
+            max_area: self.params.block_lot_max,
+            max_frontage: lots::COARSE_FRONTAGE,
+            irregularity: self.params.lot_irregularity,
+        };
+        let (plan, read) = lots::plan_lot(self.grid, coarse, p, kind);
+        let Some(plan) = plan else {
+            return (Action::Nothing, read);
+        };
+        let shape = plan.shape(self.grid);
+        let plot = Plot::on(shape, kind, 0, 0);
+        let (lo, hi) = self.window_around(p, &plot);
+        let window = (lo.min(plan.window.0), hi.max(plan.window.1));
+        if !shape.patches().all(|q| self.may_build_on_lot(q, kind)) {
+            return (Action::Nothing, window);
+        }
+        (self.build(plot, idle, plan), window)
+    }
+
+    /// Whether a developer of `kind` may build on patch `p` of a lot it
+    /// took: open land it may build (zones, the corridors kept free for
+    /// roads), at any distance (the lot's frontage serves it).
+    fn may_build_on_lot(&self, p: IVec2, kind: LandUse) -> bool {
+        let Some(i) = self.grid.try_index(p) else {
+            return false;
+        };
+        self.grid.land_use[i] == LandUse::Empty
+            && !self.grid.is_road(i)
+            && self.grid.is_buildable_land(i)
+            && self.grid.zone[i].allows(kind)
+            && !(self.params.dead_ends_kept_free
+                && continues_dead_end(
+                    self.grid,
+                    p,
+                    (self.params.service_distance + self.params.dead_end_corridor) as i32,
+                ))
+            && !reserved_for_grid(self.grid, self.layout, self.params, p)
     }
 
     /// Whether a developer of `kind` may put a new building on `p`.
@@ -433,29 +463,6 @@ impl Planner<'_> {
             && !reserved_for_grid(self.grid, self.layout, self.params, p)
     }
 
-    /// A plot of random size containing `p` (the one proposed, and the one
-    /// taken: the proposal, or just `p` when the proposal does not fit).
-    fn propose_plot(&self, p: IVec2, kind: LandUse, rng: &mut impl Rng) -> (Plot, Plot) {
-        let side = self.params.max_plot_side as i32;
-        let size = IVec2::new(rng.random_range(1..=side), rng.random_range(1..=side));
-        let offset = IVec2::new(rng.random_range(0..size.x), rng.random_range(0..size.y));
-        let plot = Plot {
-            min: p - offset,
-            size,
-            land_use: kind,
-        };
-        if plot.patches().all(|q| self.may_build(q, kind)) {
-            (plot, plot)
-        } else {
-            let single = Plot {
-                min: p,
-                size: IVec2::ONE,
-                land_use: kind,
-            };
-            (plot, single)
-        }
-    }
-
     /// Building `plot`, if the building raises the value of its land and
     /// is worth at least the going value of comparable land nearby, less
     /// `going_value_slack` for every tick the developer has gone without
@@ -469,7 +476,7 @@ impl Planner<'_> {
     /// (water, elevation), so a plot is built when its land is about as
     /// good as the land already built nearby. Those terms, which cancel
     /// against the bare patch, steer here.
-    fn build(&self, plot: Plot, idle: u32) -> Action {
+    fn build(&self, plot: Plot, idle: u32, lots: LotPlan) -> Action {
         let ctx = self.context();
         let (mut before, mut after, mut land) = (0.0, 0.0, 0.0);
         for q in plot.patches() {
@@ -526,7 +533,7 @@ impl Planner<'_> {
                 return Action::Nothing;
             }
         }
-        Action::Build(plot, before, after)
+        Action::Build(Box::new(lots), plot, before, after)
     }
 
     /// The built patches within the neighbourhood radius of `plot`, outside
@@ -541,7 +548,7 @@ impl Planner<'_> {
         for y in lo.y..=hi.y {
             for x in lo.x..=hi.x {
                 let q = IVec2::new(x, y);
-                let inside = q.cmpge(plot.min).all() && q.cmplt(plot.min + plot.size).all();
+                let inside = plot.contains(q);
                 let j = self.grid.index(q);
                 if inside || !self.grid.land_use[j].is_developed() {
                     continue;
@@ -589,9 +596,17 @@ fn commit(
     tick: u32,
     action: &Action,
 ) -> bool {
-    let (plot, id, density, (before, after)) = match *action {
+    let (plot, id, density, (before, after)) = match action {
         Action::Nothing => return false,
-        Action::Build(plot, before, after) => {
+        Action::Build(lots, plot, before, after) => {
+            let (before, after) = (*before, *after);
+            let lot = lots::apply(grid, lots, |i| written.note(i));
+            let plot = Plot {
+                lot,
+                built: tick,
+                rebuilt: tick,
+                ..*plot
+            };
             let id = grid.add_plot(plot);
             let kind = plot.land_use as usize;
             let (w, h) = (grid.width(), grid.height());
@@ -620,7 +635,14 @@ fn commit(
             }
             (plot, id, 1, (before, after))
         }
-        Action::Densify(id, density, before, after) => {
+        &Action::Densify(id, density, before, after) => {
+            let kind = grid.plots[id as usize - 1].land_use;
+            if lots::form_of(kind, density) != lots::form_of(kind, density + 1) {
+                // A step of form: the building is replaced, and its age
+                // starts again.
+                grid.plots[id as usize - 1].rebuilt = tick;
+                stats.rebuilt = stats.rebuilt.saturating_add(1);
+            }
             let plot = grid.plots[id as usize - 1];
             for q in plot.patches() {
                 let j = grid.index(q);
@@ -642,6 +664,12 @@ fn commit(
             density,
             area: plot.area() as u32,
             farthest_road: farthest_road(grid, plot.patches()),
+            nearest_road: plot
+                .patches()
+                .map(|q| grid.road_distance[grid.index(q)])
+                .min()
+                .unwrap_or(u16::MAX),
+            frontage: lots::frontage(grid, plot.patches()),
             value_before: before,
             value_after: after,
             terms: ctx.terms(plot.min, plot.land_use, density, id),

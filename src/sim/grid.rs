@@ -12,6 +12,8 @@ use bevy::math::IVec2;
 use bevy::prelude::Resource;
 use serde::{Deserialize, Serialize};
 
+use crate::sim::lots::{FULL, Shape};
+
 /// Distance stamp value for patches no road (or building) has stamped yet.
 pub const UNSTAMPED: u16 = u16::MAX;
 
@@ -228,27 +230,95 @@ impl Zone {
     }
 }
 
-/// A building plot: an axis-aligned rectangle of patches developed as one unit.
+/// A building plot: the patches of one lot (or a rectangle of public
+/// land) developed as one unit, and when its building went up.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Plot {
-    /// Lowest corner of the plot, in patches.
+    /// Lowest corner of the plot's bounding box, in patches.
     pub min: IVec2,
-    /// Size of the plot, in patches (at least 1x1).
+    /// Size of the plot's bounding box, in patches (at least 1x1).
     pub size: IVec2,
+    /// Patches of the box the plot covers (see [`Shape`]): [`FULL`] for
+    /// the whole box.
+    #[serde(default = "full_mask")]
+    pub mask: u64,
     /// Land use of every patch in the plot.
     pub land_use: LandUse,
+    /// Id of the lot it stands on (0: public land, or a plot from before
+    /// lots).
+    #[serde(default)]
+    pub lot: u32,
+    /// Tick its first building went up.
+    #[serde(default)]
+    pub built: u32,
+    /// Tick its building was last replaced by one of another form (the
+    /// first building's tick until then): its age counts from here.
+    #[serde(default)]
+    pub rebuilt: u32,
+}
+
+fn full_mask() -> u64 {
+    FULL
 }
 
 impl Plot {
+    /// A full rectangle of patches of `kind`, built at `tick`, on no lot.
+    pub fn rect(min: IVec2, size: IVec2, kind: LandUse, tick: u32) -> Self {
+        Self::on(Shape::rect(min, size), kind, 0, tick)
+    }
+
+    /// A plot of `kind` covering `shape` (lot `lot`), built at `tick`.
+    pub fn on(shape: Shape, kind: LandUse, lot: u32, tick: u32) -> Self {
+        Self {
+            min: shape.min,
+            size: shape.size,
+            mask: shape.mask,
+            land_use: kind,
+            lot,
+            built: tick,
+            rebuilt: tick,
+        }
+    }
+
+    /// The patches it covers.
+    pub fn shape(&self) -> Shape {
+        Shape {
+            min: self.min,
+            size: self.size,
+            mask: self.mask,
+        }
+    }
+
     /// Every patch of the plot, row by row.
-    pub fn patches(&self) -> impl Iterator<Item = IVec2> + '_ {
-        (0..self.size.y)
-            .flat_map(move |dy| (0..self.size.x).map(move |dx| self.min + IVec2::new(dx, dy)))
+    pub fn patches(&self) -> impl Iterator<Item = IVec2> + 'static {
+        let shape = self.shape();
+        (0..shape.size.y).flat_map(move |dy| {
+            (0..shape.size.x)
+                .map(move |dx| shape.min + IVec2::new(dx, dy))
+                .filter(move |p| shape.contains(*p))
+        })
+    }
+
+    /// The plot's first patch, row by row: the patch that owns its
+    /// building (the chunk holding it draws it).
+    pub fn first_patch(&self) -> IVec2 {
+        self.patches().next().unwrap_or(self.min)
+    }
+
+    /// Whether the plot covers patch `p`.
+    pub fn contains(&self, p: IVec2) -> bool {
+        self.shape().contains(p)
     }
 
     /// Number of patches the plot covers.
     pub fn area(&self) -> i32 {
-        self.size.x * self.size.y
+        self.shape().area()
+    }
+
+    /// The rectangle its building stands on: the largest rectangle of
+    /// patches inside the plot (lowest corner and size).
+    pub fn rect_of_building(&self) -> (IVec2, IVec2) {
+        self.shape().largest_rect()
     }
 }
 
@@ -285,6 +355,17 @@ pub struct PatchGrid {
     pub density: Vec<u16>,
     /// Plot id of each patch: 0 for none, otherwise an index + 1 into [`PatchGrid::plots`].
     pub plot_id: Vec<u32>,
+    /// Lot id of each patch: 0 for none, otherwise an index + 1 into
+    /// [`PatchGrid::lots`] (see [`crate::sim::lots`]).
+    #[serde(default)]
+    pub lot_id: Vec<u32>,
+    /// Every lot cut; lot ids index this list (minus one); an empty shape
+    /// is a lot dissolved, whose id the next lot reuses.
+    #[serde(default)]
+    pub lots: Vec<Shape>,
+    /// Ids of dissolved lots, lowest first (derived from [`PatchGrid::lots`]).
+    #[serde(skip)]
+    free_lots: BinaryHeap<Reverse<u32>>,
     /// Painted zone of each patch.
     pub zone: Vec<Zone>,
     /// Road style region of each patch: an index into the level's road styles (0 = the global style).
@@ -380,6 +461,9 @@ impl PatchGrid {
             land_use: vec![LandUse::Empty; n],
             density: vec![0; n],
             plot_id: vec![0; n],
+            lot_id: vec![0; n],
+            lots: Vec::new(),
+            free_lots: BinaryHeap::new(),
             zone: vec![Zone::Unzoned; n],
             road_style: vec![0; n],
             tick_built: vec![0; n],
@@ -679,6 +763,73 @@ impl PatchGrid {
         }
     }
 
+    /// Stores a new lot and sets the lot layer under it; returns its id
+    /// (the lowest id of a dissolved lot, if there is one).
+    pub fn add_lot(&mut self, shape: Shape) -> u32 {
+        let id = match self.free_lots.pop() {
+            Some(Reverse(id)) => {
+                self.lots[id as usize - 1] = shape;
+                id
+            }
+            None => {
+                self.lots.push(shape);
+                self.lots.len() as u32
+            }
+        };
+        for q in shape.patches() {
+            let i = self.index(q);
+            self.lot_id[i] = id;
+        }
+        id
+    }
+
+    /// Dissolves lot `id`: its patches leave the lot layer and its id will
+    /// be reused; returns the patches it held (none if already gone).
+    pub fn dissolve_lot(&mut self, id: u32) -> Vec<usize> {
+        let Some(shape) = id
+            .checked_sub(1)
+            .and_then(|k| self.lots.get(k as usize))
+            .copied()
+        else {
+            return Vec::new();
+        };
+        if shape.size == IVec2::ZERO {
+            return Vec::new();
+        }
+        let mut patches = Vec::new();
+        for q in shape.patches() {
+            let i = self.index(q);
+            if self.lot_id[i] == id {
+                self.lot_id[i] = 0;
+                patches.push(i);
+            }
+        }
+        self.lots[id as usize - 1] = Shape::default();
+        self.free_lots.push(Reverse(id));
+        patches
+    }
+
+    /// Rebuilds the list of reusable lot ids from the lots (after loading).
+    pub fn rebuild_free_lots(&mut self) {
+        self.free_lots = self
+            .lots
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.size == IVec2::ZERO)
+            .map(|(k, _)| Reverse(k as u32 + 1))
+            .collect();
+    }
+
+    /// The vacant lot on patch `i` loses its land to a road or public use:
+    /// it is dissolved (a built lot stays with its building).
+    pub fn release_lot_at(&mut self, i: usize) -> Vec<usize> {
+        match self.lot_id[i] {
+            0 => Vec::new(),
+            id if self.plot_id[i] == 0 => self.dissolve_lot(id),
+            _ => Vec::new(),
+        }
+    }
+
     /// Marks plot `id` as demolished; its id will be reused. Releasing a
     /// plot that is already gone does nothing.
     pub fn release_plot(&mut self, id: u32) {
@@ -744,6 +895,27 @@ impl PatchGrid {
     /// class, for the derived structures that follow the roads (the street
     /// graph and the accessibility field).
     pub fn note_road_change(&mut self, i: u32) {
+        let k = i as usize;
+        if self.is_road(k) {
+            // A road over a vacant lot dissolves it.
+            self.release_lot_at(k);
+        } else {
+            // A road taken up: a vacant lot beside it left with no
+            // frontage is dissolved.
+            let p = self.position(k);
+            for d in ORTHOGONAL {
+                let Some(j) = self.try_index(p + d) else {
+                    continue;
+                };
+                let id = self.lot_id[j];
+                if id != 0
+                    && self.plot_id[j] == 0
+                    && crate::sim::lots::frontage(self, self.lots[id as usize - 1].patches()) == 0
+                {
+                    self.dissolve_lot(id);
+                }
+            }
+        }
         self.street_changes.push(i);
         self.access.changes.push(i);
         self.park_walk.changes.push(i);
@@ -858,6 +1030,23 @@ impl PatchGrid {
             h.write_u32(plot.size.x as u32);
             h.write_u32(plot.size.y as u32);
             h.write_u8(plot.land_use as u8);
+            h.write_u64(plot.mask);
+            h.write_u32(plot.lot);
+            h.write_u32(plot.built);
+            h.write_u32(plot.rebuilt);
+        }
+        for (i, id) in self.lot_id.iter().enumerate() {
+            if *id != 0 {
+                h.write_u32(i as u32);
+                h.write_u32(*id);
+            }
+        }
+        for lot in &self.lots {
+            h.write_u32(lot.min.x as u32);
+            h.write_u32(lot.min.y as u32);
+            h.write_u32(lot.size.x as u32);
+            h.write_u32(lot.size.y as u32);
+            h.write_u64(lot.mask);
         }
         // The town hall (none, and not hashed, before model version 9).
         if self.town_hall != 0 {

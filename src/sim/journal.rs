@@ -82,6 +82,11 @@ pub struct BuildingRecord {
     pub area: u32,
     /// Largest road-distance stamp among the plot's patches.
     pub farthest_road: u16,
+    /// Smallest road-distance stamp among the plot's patches (where its lot
+    /// meets the street).
+    pub nearest_road: u16,
+    /// Patch edges of the plot facing a road at the commit (its lot's frontage).
+    pub frontage: u32,
     /// Summed value of the plot's patches before (bare land or the old density).
     pub value_before: f32,
     /// Summed value after.

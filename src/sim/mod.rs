@@ -9,6 +9,8 @@ pub mod grid;
 pub mod journal;
 pub mod land_use_metrics;
 pub mod level;
+pub mod lot_metrics;
+pub mod lots;
 pub mod metrics;
 pub mod parallel;
 pub mod params;
@@ -80,7 +82,16 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///     the districts large enough to call for a park or a school (small
 ///     ones no longer hide them) and seek the town hall again at each look
 ///     when none fits at first, without holding back schools.
-pub const MODEL_VERSION: u32 = 10;
+/// 11. Lots: developers build on lots cut from the blocks the streets
+///     close (a recursive oriented-bounding-box split) and along the
+///     frontier (street-side lots of a set depth), split or merged to their
+///     use's sizes (`sim::lots`), instead of random squares of 1x1 to 3x3
+///     patches; every lot keeps a street frontage (a stub that is a built
+///     lot's only frontage is not taken up); a building raised past a step
+///     of form (house, terrace, block, tower; shop) is replaced and its age
+///     restarts; a building whose every patch lies beyond the roam
+///     distance (not any one patch) is no longer raised.
+pub const MODEL_VERSION: u32 = 11;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every

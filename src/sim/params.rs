@@ -321,8 +321,22 @@ pub struct SimParams {
     pub developer_roam_distance: u32,
     /// Farthest a developer hops (patches of 10 m) in one tick. Default 4.
     pub developer_hop: u32,
-    /// Largest plot side (patches of 10 m); plots span 1x1 up to this square. Default 3.
-    pub max_plot_side: u32,
+    /// Largest area (patches of 100 m²) of the lots a block is first cut
+    /// into (see [`crate::sim::lots`]); a developer cuts them again to its
+    /// use's sizes. Default 24 (2,400 m²).
+    pub block_lot_max: u32,
+    /// How far a lot cut strays from the middle of the side it crosses, as
+    /// a fraction of that side (Vanegas et al.'s irregularity). Default 0.3.
+    pub lot_irregularity: f32,
+    /// The pre-lots plot size (model versions up to 10: plots were random
+    /// squares up to this side); read from old files and dropped with a
+    /// note, since plots are now lots. Never written.
+    #[serde(
+        rename = "max_plot_side",
+        skip_serializing,
+        deserialize_with = "plain_some_u32"
+    )]
+    pub legacy_max_plot_side: Option<u32>,
     /// Highest density a building may reach. Default 24.
     pub max_density: u16,
     /// Half-size (patches of 10 m) of the neighbourhood developers look at. Default 2.
@@ -478,7 +492,9 @@ impl Default for SimParams {
             seed_road_length: 4,
             developer_roam_distance: 4,
             developer_hop: 4,
-            max_plot_side: 3,
+            block_lot_max: 24,
+            lot_irregularity: 0.3,
+            legacy_max_plot_side: None,
             max_density: 24,
             neighbourhood_radius: 2,
             value: ValueWeights::default(),
@@ -712,7 +728,8 @@ impl SimParams {
             field!(Roads, "road_density_radius", "road density radius", U32, &mut self.road_density_radius, 1, 16, false),
             field!(Developers, "developer_roam_distance", "roam distance from roads", U32, &mut self.developer_roam_distance, 0, 12),
             field!(Developers, "developer_hop", "hop", U32, &mut self.developer_hop, 1, 16),
-            field!(Developers, "max_plot_side", "max plot side", U32, &mut self.max_plot_side, 1, 6),
+            field!(Developers, "block_lot_max", "block lots up to (patches)", U32, &mut self.block_lot_max, 1, 64),
+            field!(Developers, "lot_irregularity", "lot cut irregularity", F32, &mut self.lot_irregularity, 0, 0.5),
             field!(Developers, "max_density", "max density", U16, &mut self.max_density, 1, d),
             field!(Developers, "neighbourhood_radius", "neighbourhood radius", U32, &mut self.neighbourhood_radius, 1, 6),
             field!(Value, "value.water", "water", F32, &mut v.water, -10, 10),
@@ -827,6 +844,11 @@ impl SimParams {
                 "max_road_slope {slope} m a patch is now max_road_grade {grade} %{clamped} (a grade measured over 30 m); a max_road_grade given beside it is replaced"
             ));
         }
+        if let Some(side) = self.legacy_max_plot_side.take() {
+            notes.push(format!(
+                "max_plot_side {side} is dropped: plots are lots cut from blocks since model version 11 (see block_lot_max)"
+            ));
+        }
         notes
     }
 
@@ -895,6 +917,10 @@ impl SimParams {
 /// Reads a plain number (as old files wrote it) into `Some`.
 fn plain_some<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f32>, D::Error> {
     f32::deserialize(d).map(Some)
+}
+
+fn plain_some_u32<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u32>, D::Error> {
+    u32::deserialize(d).map(Some)
 }
 
 /// Farthest coordinate (patches of 10 m, either sign) an area or grid origin may name.

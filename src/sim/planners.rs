@@ -332,11 +332,12 @@ impl Work<'_> {
             {
                 end += 1;
             }
-            let plot = Plot {
-                min: self.grid.position(start),
-                size: IVec2::new((end - k) as i32, 1),
-                land_use: kind,
-            };
+            let plot = Plot::rect(
+                self.grid.position(start),
+                IVec2::new((end - k) as i32, 1),
+                kind,
+                self.tick,
+            );
             ids.push(self.commit(plot, storeys));
             k = end;
         }
@@ -349,6 +350,9 @@ impl Work<'_> {
         let kind = plot.land_use as usize;
         for q in plot.patches() {
             let i = self.grid.index(q);
+            // Public land is not cut into lots: a vacant lot it takes is
+            // dissolved (its remainder is cut again when next wanted).
+            self.grid.release_lot_at(i);
             self.grid.set_use(i, plot.land_use);
             self.grid.density[i] = storeys;
             self.grid.plot_id[i] = id;
@@ -452,11 +456,7 @@ impl Work<'_> {
         {
             if let Some((min, size)) = self.rect_near(seed, 20, TOWN_HALL_PLOT) {
                 let id = self.commit(
-                    Plot {
-                        min,
-                        size,
-                        land_use: LandUse::Civic,
-                    },
+                    Plot::rect(min, size, LandUse::Civic, self.tick),
                     TOWN_HALL_STOREYS,
                 );
                 self.grid.town_hall = id;
@@ -484,11 +484,7 @@ impl Work<'_> {
             return None;
         };
         let id = self.commit(
-            Plot {
-                min,
-                size,
-                land_use: LandUse::Civic,
-            },
+            Plot::rect(min, size, LandUse::Civic, self.tick),
             SCHOOL_STOREYS,
         );
         let patches: Vec<usize> = self.grid.plots[id as usize - 1]
@@ -514,11 +510,7 @@ impl Work<'_> {
                 if !self.grid.contains(q + s - IVec2::ONE) {
                     continue;
                 }
-                let plot = Plot {
-                    min: q,
-                    size: s,
-                    land_use: LandUse::Civic,
-                };
+                let plot = Plot::rect(q, s, LandUse::Civic, self.tick);
                 let mut street = false;
                 let fits = plot.patches().all(|r| {
                     let i = self.grid.index(r);

@@ -437,13 +437,53 @@ fn commit_segment(
         written.note(p);
     }
     if params.stubs_pruned {
-        for q in stubs_left(grid, path, params.min_intersection_spacing as i32, false) {
+        let stubs = stubs_left(grid, path, params.min_intersection_spacing as i32, false);
+        for &q in &stubs {
             remove_road(grid, layout, q);
+            written.note(q);
+        }
+        for q in demolish_stranded(grid, stats, &stubs) {
             written.note(q);
         }
     }
     written.roads_added = true;
     stats.road_patches = grid.road_patches.len() as u32;
+}
+
+/// After the road patches `gone` were taken up: a building beside them
+/// whose lot is left with no road patch 4-adjacent to it is demolished and
+/// its lot dissolved (no lot is ever left without a street). Returns the
+/// patches demolished.
+pub fn demolish_stranded(
+    grid: &mut PatchGrid,
+    stats: &mut CityStats,
+    gone: &[IVec2],
+) -> Vec<IVec2> {
+    let mut out = Vec::new();
+    for &q in gone {
+        for d in ORTHOGONAL {
+            let Some(j) = grid.try_index(q + d) else {
+                continue;
+            };
+            let id = grid.lot_id[j];
+            if id == 0 || grid.is_road(j) {
+                continue;
+            }
+            let lot = grid.lots[id as usize - 1];
+            if crate::sim::lots::frontage(grid, lot.patches()) > 0 {
+                continue;
+            }
+            if grid.plot_id[j] != 0 {
+                if grid.land_use[j].is_public() {
+                    continue;
+                }
+                out.extend(lot.patches());
+                demolish_plot(grid, stats, j);
+            }
+            grid.dissolve_lot(id);
+        }
+    }
+    out
 }
 
 /// The road patches of the stubs that laying `path` left: dead-end runs of

@@ -68,6 +68,10 @@ pub struct CityStats {
     pub connector_rejections: [u32; 5],
     /// Plots demolished because a road was cut through them.
     pub demolished: u32,
+    /// Buildings replaced by one of another form as they were raised past
+    /// a step of form (see [`crate::sim::lots::form_of`]).
+    #[serde(default)]
+    pub rebuilt: u32,
 }
 
 /// A per-use array from a file, which may list fewer uses (files written

@@ -671,14 +671,18 @@ impl StreetGraph {
         node
     }
 
-    /// Notes that chunk `c`'s ribbons changed: it and the chunks before it
-    /// along each axis, whose plots may reach into it (a building belongs to
-    /// the chunk of its plot's lowest corner and is clipped clear of the
-    /// ribbons it reaches).
+    /// Notes that chunk `c`'s ribbons changed: it and the chunks whose
+    /// plots may reach into it (a building belongs to the chunk of its
+    /// plot's first patch, row by row, and is clipped clear of the ribbons
+    /// it reaches; a lot's box reaches one chunk on either side along x and
+    /// the next one along y).
     fn note_changed(&mut self, c: (u32, u32)) {
-        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-            if let (Some(x), Some(y)) = (c.0.checked_sub(dx), c.1.checked_sub(dy)) {
-                self.changed_chunks.insert((x, y));
+        for dy in [0, 1] {
+            for dx in [-1i64, 0, 1] {
+                let x = c.0 as i64 - dx;
+                if let (Ok(x), Some(y)) = (u32::try_from(x), c.1.checked_sub(dy)) {
+                    self.changed_chunks.insert((x, y));
+                }
             }
         }
     }

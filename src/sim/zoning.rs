@@ -364,6 +364,27 @@ pub struct PatchReport {
     pub school_walk_m: Option<f32>,
     /// Whether the patch holds the town hall.
     pub town_hall: bool,
+    /// The lot the patch lies in, if any: its id, area (m²), frontage (m)
+    /// and whether it is built on.
+    pub lot: Option<LotReport>,
+    /// The building standing here, if any: the tick it first went up, the
+    /// tick it was last replaced by one of another form, and its form.
+    pub building: Option<(u32, u32, crate::sim::lots::BuildingForm)>,
+}
+
+/// A lot, as the inspector shows it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LotReport {
+    /// Lot id.
+    pub id: u32,
+    /// Area, m².
+    pub area_m2: f64,
+    /// Street frontage, m.
+    pub frontage_m: f64,
+    /// Aspect ratio (long over short side of its minimum rectangle).
+    pub aspect: f64,
+    /// Whether a building stands on it.
+    pub built: bool,
 }
 
 /// Inspects patch `p`.
@@ -400,5 +421,30 @@ pub fn inspect(
         park_walk_m: crate::sim::services::walk_from(grid, &grid.park_walk.steps, p, params),
         school_walk_m: crate::sim::services::walk_from(grid, &grid.school_walk.steps, p, params),
         town_hall: crate::sim::land_use_metrics::is_town_hall(grid, p),
+        lot: match grid.lot_id[i] {
+            0 => None,
+            id => {
+                let shape = grid.lots[id as usize - 1];
+                let (area_m2, frontage_m, aspect) =
+                    crate::sim::lot_metrics::lot_measures(grid, &shape);
+                Some(LotReport {
+                    id,
+                    area_m2,
+                    frontage_m,
+                    aspect,
+                    built: grid.plot_id[i] != 0,
+                })
+            }
+        },
+        building: grid
+            .plot_at(i)
+            .filter(|p| p.land_use != LandUse::Empty)
+            .map(|p| {
+                (
+                    p.built,
+                    p.rebuilt,
+                    crate::sim::lots::form_of(p.land_use, grid.density[i]),
+                )
+            }),
     })
 }

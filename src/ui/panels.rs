@@ -39,10 +39,11 @@ fn draw_panel(
     layout: Option<Res<CityLayout>>,
     stats_history: Option<Res<StatsHistory>>,
     mut plot_cache: Local<PlotCache>,
-    city_epoch: Option<Res<CityEpoch>>,
+    (city_epoch, clock): (Option<Res<CityEpoch>>, Option<Res<crate::sim::SimClock>>),
     graph: Option<Res<crate::sim::streets::StreetGraph>>,
 ) -> Result {
     let epoch = city_epoch.map_or(0, |e| e.0);
+    let tick = clock.map_or(0, |c| c.tick);
     let ctx = contexts.ctx_mut()?;
     egui::Window::new("Overseer")
         .anchor(egui::Align2::RIGHT_TOP, [-8.0, 8.0])
@@ -85,7 +86,13 @@ fn draw_panel(
                     egui::CollapsingHeader::new("Statistics")
                         .default_open(true)
                         .show(ui, |ui| {
-                            stats_section(ui, history, grid.as_deref(), &mut plot_cache, epoch);
+                            stats_section(
+                                ui,
+                                history,
+                                grid.as_deref(),
+                                &mut plot_cache,
+                                (epoch, tick),
+                            );
                         });
                 }
                 if let (Some(graph), Some(grid), Some(params)) =
@@ -101,7 +108,7 @@ fn draw_panel(
                     egui::CollapsingHeader::new("Inspector")
                         .default_open(true)
                         .show(ui, |ui| {
-                            inspector_section(ui, &ui_state, grid, params, layout);
+                            inspector_section(ui, &ui_state, grid, params, layout, tick);
                         });
                 }
                 ui.separator();
@@ -489,6 +496,9 @@ struct PlotCache {
     profile: (Vec<PlotPoint>, Vec<PlotPoint>, String),
     /// (city epoch, samples) and when the profile was last measured.
     profile_from: Option<((u64, u64), std::time::Instant)>,
+    /// Standing buildings by age, bins of
+    /// [`crate::sim::lot_metrics::AGE_BIN_TICKS`], measured with the profile.
+    ages: Vec<u32>,
 }
 
 /// The figures plotted, read from a history row.
@@ -538,15 +548,22 @@ impl PlotCache {
 impl PlotCache {
     /// Measures the density profile again when the city moved on and a
     /// second has passed (a scan of the map, never per tick).
-    fn refresh_profile(&mut self, grid: &PatchGrid, history: &StatsHistory, epoch: u64) {
-        let key = (epoch, history.samples);
+    fn refresh_profile(
+        &mut self,
+        grid: &PatchGrid,
+        history: &StatsHistory,
+        (epoch, now): (u64, u32),
+    ) {
+        let (key, tick) = ((epoch, history.samples), now);
         let now = std::time::Instant::now();
         if let Some((k, at)) = self.profile_from
             && (k == key || now.duration_since(at).as_secs_f32() < 1.0)
         {
             return;
         }
-        self.profile_from = Some((key, now));
+        self.profile_from = Some((key, std::time::Instant::now()));
+        let lots = crate::sim::lot_metrics::lot_figures(grid, None, tick);
+        self.ages = lots.age.histogram.counts;
         let d = crate::sim::city_metrics::density_figures(grid);
         let r = d.r_m as f64;
         let rings: Vec<PlotPoint> = d
@@ -585,7 +602,7 @@ fn stats_section(
     history: &StatsHistory,
     grid: Option<&PatchGrid>,
     cache: &mut PlotCache,
-    epoch: u64,
+    (epoch, tick): (u64, u32),
 ) {
     cache.refresh(history, epoch);
     let series = |k: usize| cache.points(k);
@@ -629,7 +646,7 @@ fn stats_section(
         plot.line(Line::new("value", series(5)).color(egui::Color32::from_rgb(220, 200, 60)));
     });
     if let Some(grid) = grid {
-        cache.refresh_profile(grid, history, epoch);
+        cache.refresh_profile(grid, history, (epoch, tick));
         ui.label("Net density by distance from the centre (m)");
         let (rings, curve, text) = &cache.profile;
         Plot::new("density_profile")
@@ -646,6 +663,20 @@ fn stats_section(
                 );
             });
         ui.small(text.as_str());
+        ui.label("Buildings by age (bins of 1,000 ticks since built or rebuilt)");
+        let bin = crate::sim::lot_metrics::AGE_BIN_TICKS as f64;
+        let bars: Vec<egui_plot::Bar> = cache
+            .ages
+            .iter()
+            .enumerate()
+            .map(|(k, n)| egui_plot::Bar::new((k as f64 + 0.5) * bin, *n as f64).width(bin * 0.9))
+            .collect();
+        Plot::new("ages").height(90.0).show(ui, |plot| {
+            plot.bar_chart(
+                egui_plot::BarChart::new("buildings", bars)
+                    .color(egui::Color32::from_rgb(214, 110, 60)),
+            );
+        });
     }
 }
 
@@ -655,6 +686,7 @@ fn inspector_section(
     grid: &PatchGrid,
     params: &SimParams,
     layout: &CityLayout,
+    now: u32,
 ) {
     let Some(p) = state.inspected.or(state.hovered) else {
         ui.label("Point at the terrain (click with Inspect to pin a patch).");
@@ -736,7 +768,35 @@ fn inspector_section(
             "honey",
             format!("residential {}, commercial {}", r.honey[0], r.honey[1]),
         );
-        row("built at tick", r.tick_built.to_string());
+        row("last raised at tick", r.tick_built.to_string());
+        if let Some((built, rebuilt, form)) = r.building {
+            row("building", format!("{form:?}"));
+            row(
+                "age",
+                if rebuilt > built {
+                    format!(
+                        "{} ticks (first built at {built}, rebuilt at {rebuilt})",
+                        now.saturating_sub(rebuilt)
+                    )
+                } else {
+                    format!("{} ticks (built at {built})", now.saturating_sub(built))
+                },
+            );
+        }
+        row(
+            "lot",
+            match r.lot {
+                Some(l) => format!(
+                    "#{}: {:.0} m², frontage {:.0} m, aspect {:.1}{}",
+                    l.id,
+                    l.area_m2,
+                    l.frontage_m,
+                    l.aspect,
+                    if l.built { "" } else { " (vacant)" }
+                ),
+                None => "none".into(),
+            },
+        );
     });
     ui.label("Value terms if built as:");
     egui::Grid::new("terms").striped(true).show(ui, |ui| {

@@ -314,13 +314,26 @@ fn every_building_raises_the_value_of_its_plot_and_stands_near_a_road() {
             .map(|b| b.value_after - b.value_before)
             .fold(f32::MAX, f32::min);
         let farthest = run.buildings.iter().map(|b| b.farthest_road).max().unwrap();
+        let nearest = run.buildings.iter().map(|b| b.nearest_road).max().unwrap();
+        let fronted = run.buildings.iter().filter(|b| b.frontage > 0).count();
         println!(
-            "buildings: seed {} {} commits, smallest value gain {gain:.4}, farthest {farthest} patches from a road (roam {})",
+            "buildings: seed {} {} commits, smallest value gain {gain:.4}; every lot within {nearest} patches of a street, its farthest patch {farthest} (roam {}); {fronted} with a frontage",
             run.seed,
             run.buildings.len(),
             run.params.developer_roam_distance
         );
         assert!(gain > 0.0, "a commit that did not raise value");
-        assert!(farthest as u32 <= run.params.developer_roam_distance);
+        // Every building stands on a lot that fronts a road (a street or a
+        // primary), and the lot reaches no deeper than a lot's box.
+        assert_eq!(
+            fronted,
+            run.buildings.len(),
+            "a building on a lot with no frontage"
+        );
+        assert!(nearest as u32 <= run.params.developer_roam_distance);
+        assert!(
+            (farthest as i32)
+                <= run.params.developer_roam_distance as i32 + sprawl::sim::lots::LOT_SIDE
+        );
     }
 }

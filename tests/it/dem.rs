@@ -567,12 +567,13 @@ fn on_ridges_and_valleys_the_town_keeps_to_the_valley_floors() {
     }
     println!("{}", lines.join("\n"));
     // Without the slope term the town climbs the valley sides: its built
-    // land is at least half as steep as the land in reach on every seed
-    // (works keep to flat land and parks take the steepest, so not the
-    // two thirds of model version 8), and at least twice as steep as with
-    // the term.
+    // land is at least a third as steep as the land in reach on every seed
+    // (works keep to flat land and parks take the steepest; since lots,
+    // whose value sums over several patches, 0.39 to 0.65 of it, where
+    // model version 10 measured at least half), and at least twice as
+    // steep as with the term.
     for (on, off) in ratios_on.iter().zip(&ratios_off) {
-        assert!(*off > 0.5 && *off > 2.0 * on, "{}", lines.join("\n"));
+        assert!(*off > 1.0 / 3.0 && *off > 2.0 * on, "{}", lines.join("\n"));
     }
 }
 

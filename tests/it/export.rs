@@ -122,11 +122,12 @@ fn a_grown_city_exports_every_building_street_and_body_of_water() {
 fn local_metres_put_the_south_west_corner_at_zero_and_north_up() {
     let mut grid = PatchGrid::new(20, 10);
     // A one-patch building in the top row (row 0 is the north edge).
-    let id = grid.add_plot(sprawl::sim::grid::Plot {
-        min: IVec2::new(3, 0),
-        size: IVec2::ONE,
-        land_use: LandUse::Residential,
-    });
+    let id = grid.add_plot(sprawl::sim::grid::Plot::rect(
+        IVec2::new(3, 0),
+        IVec2::ONE,
+        LandUse::Residential,
+        0,
+    ));
     let i = grid.index(IVec2::new(3, 0));
     grid.land_use[i] = LandUse::Residential;
     grid.density[i] = 2;
@@ -587,9 +588,10 @@ fn every_building_in_the_glb_is_a_feature_with_its_properties() {
             if p.land_use.is_open() {
                 return true;
             }
+            let first = p.first_patch();
             let chunk = (
-                p.min.x as u32 / sprawl::sim::grid::CHUNK_SIDE,
-                p.min.y as u32 / sprawl::sim::grid::CHUNK_SIDE,
+                first.x as u32 / sprawl::sim::grid::CHUNK_SIDE,
+                first.y as u32 / sprawl::sim::grid::CHUNK_SIDE,
             );
             let (lo, hi) = sprawl::scene::geometry::chunk_rect(grid, chunk);
             let buffer = sprawl::scene::streets::RoadBuffer::near(
@@ -598,7 +600,7 @@ fn every_building_in_the_glb_is_a_feature_with_its_properties() {
                 lo - bevy::math::IVec2::splat(sprawl::scene::streets::PLOT_REACH),
                 hi + bevy::math::IVec2::splat(sprawl::scene::streets::PLOT_REACH),
             );
-            sprawl::scene::buildings::footprint(p.min, p.size, &buffer).is_some()
+            sprawl::scene::buildings::plot_footprint(p, &buffer).is_some()
         })
         .count();
     assert_eq!(count, plots, "one row per building drawn");

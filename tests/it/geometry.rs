@@ -2,7 +2,7 @@
 //! heights from density, and chunk dirt marks that follow the simulation.
 
 use bevy::math::IVec2;
-use sprawl::scene::buildings::footprint;
+use sprawl::scene::buildings::plot_footprint;
 use sprawl::scene::geometry::{Detail, all_chunks, building_height, chunk_mesh, terrain_mesh};
 use sprawl::scene::streets::RoadBuffer;
 use sprawl::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
@@ -39,11 +39,11 @@ fn every_plot_is_one_block_at_far_detail_and_the_streets_are_ribbons() {
             for plot in grid.plots.iter().filter(|p| {
                 p.land_use != LandUse::Empty
                     && !p.land_use.is_open()
-                    && p.min.cmpge(lo).all()
-                    && p.min.cmplt(hi).all()
+                    && p.first_patch().cmpge(lo).all()
+                    && p.first_patch().cmplt(hi).all()
             }) {
                 standing += 1;
-                if footprint(plot.min, plot.size, &buffer).is_none() {
+                if plot_footprint(plot, &buffer).is_none() {
                     dropped += 1;
                 }
             }
@@ -118,11 +118,8 @@ fn terrain_mesh_covers_the_map() {
 fn street_of_buildings(buildings: &[(IVec2, IVec2, LandUse, u16)]) -> PatchGrid {
     let mut grid = PatchGrid::new(24, 24);
     for &(min, size, land_use, storeys) in buildings {
-        grid.plots.push(sprawl::sim::grid::Plot {
-            min,
-            size,
-            land_use,
-        });
+        grid.plots
+            .push(sprawl::sim::grid::Plot::rect(min, size, land_use, 0));
         let id = grid.plots.len() as u32;
         for q in grid.plots[id as usize - 1].patches().collect::<Vec<_>>() {
             let i = grid.index(q);

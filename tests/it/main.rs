@@ -17,6 +17,7 @@ mod golden;
 mod input;
 mod land_uses;
 mod levels;
+mod lots;
 mod metrics;
 mod primaries;
 #[cfg(feature = "gui")]

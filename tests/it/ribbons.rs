@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 
 use bevy::math::{IVec2, Vec2};
 use sprawl::io::level::Level;
-use sprawl::scene::buildings::footprint;
+use sprawl::scene::buildings::{footprint, setback};
 use sprawl::scene::geometry::{Detail, MeshData, chunk_rect, world_height};
 use sprawl::scene::streets::{
     RoadBuffer, TREE_CLEARANCE, centreline, draw_ribbon, half_width, ribbon_profile,
@@ -219,17 +219,19 @@ fn no_building_stands_in_a_street() {
                         let Some(plot) = grid.plot_at(i) else {
                             continue;
                         };
-                        if plot.min != p || plot.land_use.is_open() || grid.is_road(i) {
+                        if plot.first_patch() != p || plot.land_use.is_open() || grid.is_road(i) {
                             continue;
                         }
                         standing += 1;
-                        let Some((f_lo, f_hi)) = footprint(plot.min, plot.size, &buffer) else {
+                        let (r_min, r_size) = plot.rect_of_building();
+                        let Some((f_lo, f_hi)) = footprint(plot.land_use, r_min, r_size, &buffer)
+                        else {
                             dropped += 1;
                             continue;
                         };
-                        let inset = sprawl::scene::buildings::PLOT_INSET;
-                        if (f_hi - f_lo).x < plot.size.x as f32 - 2.0 * inset - 1e-4
-                            || (f_hi - f_lo).y < plot.size.y as f32 - 2.0 * inset - 1e-4
+                        let inset = setback(plot.land_use);
+                        if (f_hi - f_lo).x < r_size.x as f32 - 2.0 * inset - 1e-4
+                            || (f_hi - f_lo).y < r_size.y as f32 - 2.0 * inset - 1e-4
                         {
                             clipped += 1;
                         }
@@ -240,8 +242,8 @@ fn no_building_stands_in_a_street() {
                             "seed {seed}: the building at {p} stands in a street"
                         );
                         assert!(
-                            f_lo.cmpge(plot.min.as_vec2()).all()
-                                && f_hi.cmple((plot.min + plot.size).as_vec2()).all()
+                            f_lo.cmpge(r_min.as_vec2()).all()
+                                && f_hi.cmple((r_min + r_size).as_vec2()).all()
                         );
                         // What is drawn stays on the footprint.
                         let mut mesh = MeshData::default();
@@ -249,8 +251,8 @@ fn no_building_stands_in_a_street() {
                             &mut mesh,
                             grid,
                             i,
-                            plot.min,
-                            plot.size,
+                            r_min,
+                            r_size,
                             24,
                             Detail::Near,
                             &buffer,
@@ -273,10 +275,11 @@ fn no_building_stands_in_a_street() {
         );
         assert!(standing > 1000);
         assert!(clipped > 0, "diagonal streets trim some footprints");
-        // Left out: plots the model puts beside a primary that runs
+        // Left out: lots too shallow beside a primary that runs
         // diagonally, where its band of two patches is narrower than the
-        // 16 m ribbon (1.3 % on seed 1 at 2500 ticks).
-        assert!(dropped * 50 < standing, "{dropped} of {standing} left out");
+        // 16 m ribbon (none of 1,600 on seeds 1 and 2 at 2500 ticks since
+        // lots, 1.3 % before).
+        assert!(dropped * 200 < standing, "{dropped} of {standing} left out");
     }
 }
 

@@ -64,7 +64,7 @@ fn refused(text: &str) -> String {
 
 #[test]
 fn another_format_version_is_refused() {
-    let text = saved_text(20).replacen("version: 2,", "version: 7,", 1);
+    let text = saved_text(20).replacen("version: 3,", "version: 7,", 1);
     assert!(refused(&text).contains("version 7"));
 }
 
@@ -343,7 +343,9 @@ fn as_version_1(app: &bevy::prelude::App) -> String {
     use base64::Engine;
     let b64 = base64::engine::general_purpose::STANDARD;
     let g = grid(app);
-    let text = to_ron(&capture(app.world()).unwrap()).replacen("version: 2,", "version: 1,", 1);
+    // (The lot layers of version 3 stay: a version 1 file of a city grown
+    // under lots, read through version 1's derived layers.)
+    let text = to_ron(&capture(app.world()).unwrap()).replacen("version: 3,", "version: 1,", 1);
     let a = text.find("developed: \"").unwrap();
     let b = a + text[a..].find('\n').unwrap() + 1;
     let line_start = text[..a].rfind('\n').unwrap() + 1;
@@ -397,9 +399,9 @@ fn a_version_1_file_loads_says_so_and_continues_exactly() {
     assert!(notes[0].contains("version 1"), "{notes:?}");
     step(&mut resumed, 300);
     assert_eq!(grid(&straight).digest(), grid(&resumed).digest());
-    // Saved again, it is a version 2 file.
+    // Saved again, it is a version 3 file.
     let again = to_ron(&capture(resumed.world()).unwrap());
-    assert!(again.contains("version: 2,"));
+    assert!(again.contains("version: 3,"));
 }
 
 #[test]
@@ -441,8 +443,13 @@ fn a_version_1_file_written_by_the_old_build_loads_exactly_and_runs_on() {
         let notes = sprawl::io::save::load_world(app.world_mut(), &path).unwrap();
         assert_eq!(
             notes.len(),
-            3,
-            "the format, slope and model notes only: {notes:?}"
+            4,
+            "the format, slope, plot-size and model notes only: {notes:?}"
+        );
+        assert!(
+            notes
+                .iter()
+                .any(|n| n.contains("max_plot_side 3 is dropped"))
         );
         assert!(notes[0].contains("version 1 world file"), "{notes:?}");
         assert!(

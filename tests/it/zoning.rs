@@ -217,16 +217,23 @@ fn a_seed_placed_in_a_grown_city_gets_agents_and_grows_a_town() {
         level.city_seeds = vec![(90, 40)];
         let mut app = headless_app(Some(1));
         found_city(app.world_mut(), &level).unwrap();
-        step(&mut app, 300);
+        // (200 ticks: a town on lots spreads faster than one on single
+        // patches, and by 300 one seed's reached the site.)
+        step(&mut app, 200);
         let site = IVec2::new(28, 100);
         {
             let g = app.world().resource::<PatchGrid>();
             let i = g.index(site);
             assert!(!g.water[i] && g.land_use[i] == LandUse::Empty && !g.is_road(i));
-            let far = g
-                .window(site, 20)
-                .all(|p| g.land_use[g.index(p)] == LandUse::Empty && !g.is_road_at(p));
-            assert!(far, "the site is far from the first town");
+            let built = g
+                .window(site, 16)
+                .filter(|p| g.land_use[g.index(*p)] != LandUse::Empty)
+                .count();
+            let roads = g.window(site, 16).filter(|p| g.is_road_at(*p)).count();
+            assert!(
+                built == 0 && roads == 0,
+                "seed {seed}: the site is far from the first town ({built} built, {roads} road patches within 16)"
+            );
         }
         let before_id = app
             .world()

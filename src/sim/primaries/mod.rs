@@ -856,6 +856,8 @@ impl PrimaryNetwork {
                 unstamped.push(q);
             }
         }
+        // Buildings whose lots lost their only street go with it.
+        crate::sim::roads::demolish_stranded(grid, stats, &unstamped);
         crate::sim::roads::restamp_many(grid, layout, &unstamped);
         stats.road_patches = grid.road_patches.len() as u32;
         relax_primary_distance(grid, &band, primary_reach(params));
