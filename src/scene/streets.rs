@@ -648,9 +648,7 @@ impl RoadBuffer {
         }
         // A canonical order: the clip a footprint gets never depends on how
         // the graph numbered its edges (grown or rebuilt from a file).
-        let key = |c: &(Vec2, Vec2, f32)| {
-            [c.0.x, c.0.y, c.1.x, c.1.y, c.2].map(f32::to_bits)
-        };
+        let key = |c: &(Vec2, Vec2, f32)| [c.0.x, c.0.y, c.1.x, c.1.y, c.2].map(f32::to_bits);
         capsules.sort_unstable_by_key(key);
         capsules.dedup_by_key(|c| key(c));
         Self { capsules }

@@ -366,6 +366,9 @@ pub struct PatchGrid {
     /// Ids of dissolved lots, lowest first (derived from [`PatchGrid::lots`]).
     #[serde(skip)]
     free_lots: BinaryHeap<Reverse<u32>>,
+    /// Patches in lots, vacant or built on (derived from the lots).
+    #[serde(skip)]
+    lot_patches: u32,
     /// Painted zone of each patch.
     pub zone: Vec<Zone>,
     /// Road style region of each patch: an index into the level's road styles (0 = the global style).
@@ -464,6 +467,7 @@ impl PatchGrid {
             lot_id: vec![0; n],
             lots: Vec::new(),
             free_lots: BinaryHeap::new(),
+            lot_patches: 0,
             zone: vec![Zone::Unzoned; n],
             road_style: vec![0; n],
             tick_built: vec![0; n],
@@ -780,6 +784,7 @@ impl PatchGrid {
             let i = self.index(q);
             self.lot_id[i] = id;
         }
+        self.lot_patches += shape.area() as u32;
         id
     }
 
@@ -806,11 +811,19 @@ impl PatchGrid {
         }
         self.lots[id as usize - 1] = Shape::default();
         self.free_lots.push(Reverse(id));
+        self.lot_patches = self.lot_patches.saturating_sub(patches.len() as u32);
         patches
     }
 
-    /// Rebuilds the list of reusable lot ids from the lots (after loading).
+    /// Patches in lots, vacant or built on.
+    pub fn lot_patches(&self) -> u32 {
+        self.lot_patches
+    }
+
+    /// Rebuilds the list of reusable lot ids and the count of lot patches
+    /// from the lots (after loading).
     pub fn rebuild_free_lots(&mut self) {
+        self.lot_patches = self.lots.iter().map(|s| s.area().max(0) as u32).sum();
         self.free_lots = self
             .lots
             .iter()

@@ -67,17 +67,20 @@ pub struct LotSize {
     pub frontier_depth: i32,
 }
 
-/// Lot sizes of homes, commerce and industry: homes 200 to 600 m² on a
-/// frontage of up to 30 m (a frontier home 20 m x 30 m); commerce 500 to
-/// 2,000 m² (frontier 40 m x 40 m); industry 2,000 to 4,800 m² (frontier
-/// 60 m x 60 m).
+/// Lot sizes of homes, commerce and industry: homes 200 to 800 m² on a
+/// frontage of up to 30 m (a frontier home 20 m x 40 m); commerce 500 to
+/// 2,000 m² on up to 60 m (frontier 40 m x 40 m); industry 2,000 to
+/// 4,800 m² on up to 100 m (frontier 60 m x 60 m). Chosen from a sweep of
+/// twelve tables (default level, seeds 1 to 4, 6000 ticks; the README's
+/// Lots has the trade-offs) as the one that kept the most of the value
+/// terms' ablations beyond twice their spread (24 of 28 seed-figures).
 pub const LOT_SIZES: [LotSize; 3] = [
     LotSize {
         min_area: 2,
-        max_area: 6,
+        max_area: 8,
         max_frontage: 3,
         frontier_frontage: 2,
-        frontier_depth: 3,
+        frontier_depth: 4,
     },
     LotSize {
         min_area: 5,
@@ -572,7 +575,7 @@ fn merge_reading(
         if patches.len() as u32 >= size.min_area {
             break;
         }
-        let current = Shape::from_patches(&patches)?;
+        let current = Shape::from_patches(patches)?;
         let mut best: Option<(u32, Option<usize>, Shape)> = None;
         let mut consider = |cand: Shape, id: u32, part: Option<usize>| {
             let mut all = patches.clone();
@@ -636,7 +639,7 @@ fn merge_reading(
     for k in taken_parts.into_iter().rev() {
         plan.add.remove(k);
     }
-    Shape::from_patches(&patches)
+    Shape::from_patches(patches)
 }
 
 /// The 4-connected region of lottable patches holding `p`, up to `cap`

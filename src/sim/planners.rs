@@ -15,7 +15,7 @@
 //!   one another lie beyond `school_walk_m` of every school;
 //! * a **cemetery**: one for every `residents_per_cemetery` residents, of
 //!   `cemetery_patches` patches beyond the town's edge (1.4 to 2.6 times
-//!   the radius of a disc of its built area, beside a street or a primary
+//!   the radius of a disc of its built area and vacant lots, beside a street or a primary
 //!   out of town), on quiet, hilly land.
 //!
 //! Every planner looks every `planner_interval` ticks, in agent-id order,
@@ -536,7 +536,15 @@ impl Work<'_> {
         }
         let seeds = &self.layout.spawn_points;
         let centre = seeds.iter().fold(IVec2::ZERO, |a, s| a + *s) / seeds.len().max(1) as i32;
-        let built = self.stats.developed_patches();
+        // The town's area: what is built and laid out, and its vacant lots
+        // (land already cut for building).
+        let private: u32 = LandUse::BUILT
+            .iter()
+            .filter(|k| k.is_developed())
+            .map(|k| self.stats.built_patches[*k as usize])
+            .sum();
+        let vacant = self.grid.lot_patches().saturating_sub(private);
+        let built = self.stats.developed_patches() + vacant;
         let edge = (built as f32 / std::f32::consts::PI).sqrt();
         let mut candidates: Vec<(i64, usize)> = Vec::new();
         for _ in 0..CEMETERY_DRAWS {

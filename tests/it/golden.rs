@@ -11,21 +11,21 @@ use sprawl::sim::{MODEL_VERSION, headless_app, step, world_digest};
 /// Ticks each level runs before its digest is taken.
 const TICKS: u32 = 400;
 
-/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 10.
+/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 11.
 const GOLDEN: [(&str, u64); 7] = [
-    ("levels/default.ron", 0x200ab1e7bef3d00e),
-    ("levels/diagonal.ron", 0xcc4117bf360e0d66),
-    ("levels/grid.ron", 0x462511d27a7b1593),
-    ("levels/heightmap.ron", 0xc141c47dbf8cd1d1),
-    ("levels/jacksboro.ron", 0x0f8cd92f1768043c),
-    ("levels/lax.ron", 0x5cda161c9adf5683),
-    ("levels/mixed.ron", 0xfc21c25684f61a1c),
+    ("levels/default.ron", 0x8f588c9e193951a3),
+    ("levels/diagonal.ron", 0x1288445f73c4a8b5),
+    ("levels/grid.ron", 0xd3438852ff3bf70e),
+    ("levels/heightmap.ron", 0x9dc374c503f529c3),
+    ("levels/jacksboro.ron", 0x40862ede39141516),
+    ("levels/lax.ron", 0x17d635a02d8a398b),
+    ("levels/mixed.ron", 0xc86edb7c69c68fc3),
 ];
 
 #[test]
 fn shipped_levels_grow_exactly_the_pinned_worlds() {
     assert_eq!(
-        MODEL_VERSION, 10,
+        MODEL_VERSION, 11,
         "the model version changed: re-pin the digests below for the new version"
     );
     let mut wrong = Vec::new();

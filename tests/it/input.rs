@@ -380,8 +380,31 @@ fn the_primary_tool_lays_a_road_where_it_is_drawn_and_ctrl_z_takes_it_up() {
         })
     };
     let (sa, a) = open_land(&mut game, spots(250)).expect("open land in view");
-    let (sb, b) = open_land(&mut game, spots(450).filter(|s| s.distance(sa) > 200.0))
-        .expect("more open land in view");
+    // The second point: open land whose line from the first crosses no
+    // building too dense for a road to demolish (the tool refuses those).
+    let mut second = None;
+    for s in spots(450).filter(|s| s.distance(sa) > 200.0) {
+        let Some((sb, b)) = open_land(&mut game, std::iter::once(s)) else {
+            continue;
+        };
+        let g = game.app.world().resource::<PatchGrid>();
+        let limit = game
+            .app
+            .world()
+            .resource::<sprawl::sim::params::SimParams>()
+            .max_demolish_density;
+        let n = (b - a).abs().max_element() * 4;
+        let clear = (0..=n).all(|k| {
+            let m = a.as_vec2().lerp(b.as_vec2(), k as f32 / n.max(1) as f32);
+            g.window(m.round().as_ivec2(), 2)
+                .all(|q| g.density[g.index(q)] <= limit)
+        });
+        if clear {
+            second = Some((sb, b));
+            break;
+        }
+    }
+    let (sb, b) = second.expect("more open land in view, with a clear line to it");
     let before = game.app.world().resource::<PatchGrid>().digest();
     game.cursor(sa);
     game.button(MouseButton::Left, ButtonState::Pressed);

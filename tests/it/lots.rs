@@ -223,9 +223,12 @@ fn a_split_stays_put_when_an_unrelated_street_is_added() {
         let mut after = grid.clone();
         let far = *sites.last().unwrap();
         let street: Vec<IVec2> = (0..3).map(|k| far + IVec2::new(k, 0)).collect();
+        // The lots the street is laid over: vacant ones (it goes round
+        // nothing built).
         let touched: Vec<u32> = street
             .iter()
             .filter_map(|q| after.try_index(*q))
+            .filter(|i| after.land_use[*i] == LandUse::Empty)
             .map(|i| after.lot_id[i])
             .filter(|id| *id != 0)
             .collect();
