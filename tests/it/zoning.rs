@@ -120,21 +120,22 @@ fn honey_draws_its_developers() {
     println!(
         "commercial share, jobs, commercial and developed patches near the spot: {plain:?} without honey, {honeyed:?} with"
     );
-    // Honey calls commerce to the spot: more commercial patches and far
-    // more jobs there than without it. Under model version 10 the town
-    // builds round the spot with or without honey (120 and 199 developed
-    // patches by tick 1200), commerce already holds 58 % of them without
-    // it, and honey brings homes along as well as commerce (53 %), so the
-    // commercial share no longer tells them apart as under model versions
-    // 8 and 9; the commercial patches (70 and 106) and their jobs (104 and
-    // 2 302) do.
+    // Honey calls commerce to the spot: more commercial patches there, and
+    // a larger share of what is built, than without it. Under model
+    // version 10 the town built round the spot either way (120 and 199
+    // developed patches by tick 1200) and commerce held 58 % of it without
+    // honey, so the patches (70 and 106) and their jobs (104 and 2 302)
+    // told the two apart. Since lots (model 11) both towns build 178
+    // patches there, and honey takes commerce from 88 patches (49 %) to
+    // 121 (68 %) on lots of its own; the jobs stay level (741 and 739),
+    // the honeyed lots being lower.
     assert!(
         honeyed.2 as f32 > 1.3 * plain.2 as f32,
         "commercial patches {plain:?} vs {honeyed:?}"
     );
     assert!(
-        honeyed.1 as f32 > 1.5 * plain.1 as f32,
-        "jobs {plain:?} vs {honeyed:?}"
+        honeyed.0 > plain.0 + 0.1,
+        "commercial share {plain:?} vs {honeyed:?}"
     );
 }
 
