@@ -168,11 +168,8 @@ pub fn footprint_figures(grid: &PatchGrid, graph: &StreetGraph) -> FootprintFigu
     let mut areas: [Vec<f64>; 3] = Default::default();
     let mut cover: [Vec<f64>; 3] = Default::default();
     for plot in &grid.plots {
-        let k = match plot.land_use {
-            LandUse::Residential => 0,
-            LandUse::Commercial => 1,
-            LandUse::Industrial => 2,
-            _ => continue,
+        let Some(k) = crate::sim::lot_metrics::private_slot(plot.land_use) else {
+            continue;
         };
         if plot.lot == 0 {
             continue;

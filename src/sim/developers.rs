@@ -444,23 +444,12 @@ impl Planner<'_> {
             && !reserved_for_grid(self.grid, self.layout, self.params, p)
     }
 
-    /// Whether a developer of `kind` may put a new building on `p`.
+    /// Whether a developer of `kind` may put a new building on `p`: land
+    /// it may build on a lot, within its roaming distance of a street.
     fn may_build(&self, p: IVec2, kind: LandUse) -> bool {
-        let Some(i) = self.grid.try_index(p) else {
-            return false;
-        };
-        self.grid.land_use[i] == LandUse::Empty
-            && !self.grid.is_road(i)
-            && self.grid.is_buildable_land(i)
-            && self.grid.zone[i].allows(kind)
-            && self.grid.road_distance[i] as u32 <= self.params.developer_roam_distance
-            && !(self.params.dead_ends_kept_free
-                && continues_dead_end(
-                    self.grid,
-                    p,
-                    (self.params.service_distance + self.params.dead_end_corridor) as i32,
-                ))
-            && !reserved_for_grid(self.grid, self.layout, self.params, p)
+        self.may_build_on_lot(p, kind)
+            && self.grid.road_distance[self.grid.index(p)] as u32
+                <= self.params.developer_roam_distance
     }
 
     /// Building `plot`, if the building raises the value of its land and

@@ -118,6 +118,17 @@ pub struct FootprintFigures {
     pub median_coverage: [Option<f64>; 3],
 }
 
+/// The slot of a private use in the per-use figures: homes 0, commerce 1,
+/// works 2; `None` for any other use.
+pub fn private_slot(kind: LandUse) -> Option<usize> {
+    match kind {
+        LandUse::Residential => Some(0),
+        LandUse::Commercial => Some(1),
+        LandUse::Industrial => Some(2),
+        _ => None,
+    }
+}
+
 /// Area (m²), frontage (m) and aspect ratio of a lot.
 pub fn lot_measures(grid: &PatchGrid, shape: &Shape) -> (f64, f64, f64) {
     let area = square_metres(shape.area() as f64);
@@ -153,11 +164,8 @@ pub fn lot_figures(grid: &PatchGrid, stats: Option<&CityStats>, tick: u32) -> Lo
             continue;
         }
         ages.push(tick.saturating_sub(plot.rebuilt) as f64);
-        let slot = match kind {
-            LandUse::Residential => 0,
-            LandUse::Commercial => 1,
-            LandUse::Industrial => 2,
-            _ => continue,
+        let Some(slot) = private_slot(kind) else {
+            continue;
         };
         if plot.lot == 0 {
             continue;

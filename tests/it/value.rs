@@ -122,18 +122,7 @@ fn sd(v: &[f64]) -> f64 {
 /// on every seed, by more than twice the outcome's standard deviation
 /// across seeds (the larger of the two variants').
 fn assert_ablation(name: &str, on: &[f64], off: &[f64], sign: f64) {
-    let limit = 2.0 * sd(on).max(sd(off));
-    let moves: Vec<f64> = off.iter().zip(on).map(|(a, b)| sign * (a - b)).collect();
-    println!(
-        "{name}: on {on:.3?}, off {off:.3?}; moved {moves:.3?} in the expected direction, 2 sd = {limit:.3}"
-    );
-    for (k, m) in moves.iter().enumerate() {
-        assert!(
-            *m > limit,
-            "{name}, seed {}: moved {m:.4} (2 sd = {limit:.4})",
-            SEEDS[k]
-        );
-    }
+    assert_ablation_on(name, on, off, sign, SEEDS.len());
 }
 
 #[test]
