@@ -3,8 +3,11 @@
 //!
 //! # Features
 //!
-//! * every standing plot as a `Polygon` (`kind: "building"`, its `use`,
-//!   `density`, `storeys`, `height_m`, `built_tick`);
+//! * every standing plot as a `Polygon`, its lot's outline (`kind:
+//!   "building"`, its `use`, `density`, `storeys`, `height_m`, `built_tick`,
+//!   `first_built_tick`, `rebuilt_tick`, `lot`, `area_m2`, `patches`; open
+//!   ground, parks and cemeteries, has no storeys and no height), the same
+//!   attributes as the glTF's property table;
 //! * every street-graph edge as a `LineString` (`kind: "street"`, `class`,
 //!   `width_m`, `length_m`);
 //! * every body of water as a `Polygon` with its islands as holes
@@ -33,7 +36,7 @@ use bevy::math::{IVec2, Vec2};
 use serde_json::{Value, json};
 
 use crate::io::atomic::{WriteError, write_atomic};
-use crate::scene::geometry::{VERTICAL_EXAGGERATION, building_height};
+use crate::io::gltf::building_on;
 use crate::sim::grid::{LandUse, PatchGrid, RoadClass};
 use crate::sim::lots::ring_area;
 use crate::sim::streets::StreetGraph;
@@ -149,13 +152,7 @@ pub fn rect_geojson(
         .iter()
         .filter(|p| p.land_use != LandUse::Empty && inside(p.first_patch()))
     {
-        let mut density = 0u16;
-        let mut built = 0u32;
-        for q in plot.patches() {
-            let i = grid.index(q);
-            density = density.max(grid.density[i]);
-            built = built.max(grid.tick_built[i]);
-        }
+        let b = building_on(grid, plot);
         // The plot's outline along patch edges: its outer ring, then any
         // holes (a lot follows the patch raster).
         let mut rings: Vec<(bool, Vec<[f64; 2]>)> = plot
@@ -177,21 +174,20 @@ pub fn rect_geojson(
         // The outer ring first, then the holes.
         rings.sort_by_key(|(outer, _)| !outer);
         let rings: Vec<Vec<[f64; 2]>> = rings.into_iter().map(|(_, r)| r).collect();
-        let height = building_height(density) / VERTICAL_EXAGGERATION * METRES_PER_PATCH;
         features.push(json!({
             "type": "Feature",
             "geometry": { "type": "Polygon", "coordinates": rings },
             "properties": {
                 "kind": "building",
                 "lot": plot.lot,
-                "first_built_tick": plot.built,
-                "rebuilt_tick": plot.rebuilt,
+                "first_built_tick": b.first_built_tick,
+                "rebuilt_tick": b.rebuilt_tick,
                 "area_m2": square_metres(plot.area() as f64),
                 "use": use_name(plot.land_use),
-                "density": density,
-                "storeys": density,
-                "height_m": (height as f64 * 100.0).round() / 100.0,
-                "built_tick": built,
+                "density": b.density,
+                "storeys": b.storeys,
+                "height_m": (b.height_m as f64 * 100.0).round() / 100.0,
+                "built_tick": b.built_tick,
                 "patches": plot.area(),
             }
         }));

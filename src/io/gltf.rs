@@ -48,7 +48,7 @@ use crate::scene::geometry::{
     METRES_PER_PATCH, MeshData, VERTICAL_EXAGGERATION, building_height, rect_parts, terrain_piece,
     world_height,
 };
-use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
+use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, Plot};
 use crate::sim::streets::StreetGraph;
 
 /// The materials, in their index order.
@@ -80,16 +80,25 @@ pub struct GlbSummary {
     pub bytes: usize,
 }
 
-/// One building of the property table.
+/// One building's attributes, as both exports write them (a row of the
+/// glTF property table, a GeoJSON feature's properties).
 #[derive(Clone, Copy, Debug)]
-struct Building {
-    land_use: u8,
-    storeys: u16,
-    height_m: f32,
-    density: u16,
-    built_tick: u32,
-    first_built_tick: u32,
-    rebuilt_tick: u32,
+pub(crate) struct Building {
+    /// The plot's land use (`LandUse as u8`).
+    pub(crate) land_use: u8,
+    /// Storeys: the plot's density (0 on open ground).
+    pub(crate) storeys: u16,
+    /// Height in metres as the view draws it, without exaggeration (0 on
+    /// open ground).
+    pub(crate) height_m: f32,
+    /// The plot's density (its densest patch; 0 on open ground).
+    pub(crate) density: u16,
+    /// The tick the building was last built or raised.
+    pub(crate) built_tick: u32,
+    /// The tick the plot's first building went up.
+    pub(crate) first_built_tick: u32,
+    /// The tick of the last change of form (its age counts from here).
+    pub(crate) rebuilt_tick: u32,
 }
 
 /// Builds the JSON and the binary buffer of a glTF scene, mesh by mesh.
@@ -411,7 +420,11 @@ fn water_surface(lo: IVec2, hi: IVec2, water_level: f32) -> MeshData {
 
 /// The property-table row of the building on plot `plot_id`.
 fn building_of(grid: &PatchGrid, plot_id: u32) -> Building {
-    let plot = grid.plots[plot_id as usize - 1];
+    building_on(grid, &grid.plots[plot_id as usize - 1])
+}
+
+/// The attributes of the building on `plot`.
+pub(crate) fn building_on(grid: &PatchGrid, plot: &Plot) -> Building {
     let (mut density, mut built) = (0u16, 0u32);
     for q in plot.patches() {
         let i = grid.index(q);

@@ -47,7 +47,18 @@ fn read_back(text: &str) -> (usize, usize, usize, f64, usize, Vec<geojson::Featu
                 }
                 if kind == "building" {
                     b += 1;
-                    for p in ["use", "density", "storeys", "height_m", "built_tick"] {
+                    for p in [
+                        "use",
+                        "density",
+                        "storeys",
+                        "height_m",
+                        "built_tick",
+                        "first_built_tick",
+                        "rebuilt_tick",
+                        "lot",
+                        "area_m2",
+                        "patches",
+                    ] {
                         assert!(f.property(p).is_some(), "building {p}");
                     }
                 } else {
@@ -86,6 +97,42 @@ fn a_grown_city_exports_every_building_street_and_body_of_water() {
         .filter(|p| p.land_use != LandUse::Empty)
         .count();
     assert_eq!(b, plots);
+    // Features come in plot order; each carries its plot's attributes.
+    let standing: Vec<_> = city
+        .grid
+        .plots
+        .iter()
+        .filter(|p| p.land_use != LandUse::Empty)
+        .collect();
+    let buildings: Vec<_> = features
+        .iter()
+        .filter(|f| f.property("kind").and_then(|k| k.as_str()) == Some("building"))
+        .collect();
+    let mut rebuilt = 0;
+    for (f, plot) in buildings.iter().zip(&standing) {
+        let int = |k: &str| f.property(k).and_then(|v| v.as_u64()).unwrap();
+        assert_eq!(int("lot"), plot.lot as u64);
+        assert_eq!(int("patches"), plot.area() as u64);
+        assert_eq!(int("first_built_tick"), plot.built as u64);
+        assert_eq!(int("rebuilt_tick"), plot.rebuilt as u64);
+        let density = plot
+            .patches()
+            .map(|q| city.grid.density[city.grid.index(q)])
+            .max()
+            .unwrap();
+        let last = plot
+            .patches()
+            .map(|q| city.grid.tick_built[city.grid.index(q)])
+            .max()
+            .unwrap();
+        assert_eq!(int("built_tick"), last as u64);
+        let expected = if plot.land_use.is_open() { 0 } else { density };
+        assert_eq!(int("storeys"), expected as u64);
+        let height = f.property("height_m").and_then(|v| v.as_f64()).unwrap();
+        assert_eq!(height == 0.0, expected == 0, "open ground has no height");
+        rebuilt += usize::from(plot.rebuilt > plot.built);
+    }
+    assert!(rebuilt > 0, "some buildings of the test city were rebuilt");
     assert_eq!(s, graph.edge_count());
     let water = city.grid.water.iter().filter(|w| **w).count() as f64;
     assert!(w >= 1, "the test level has water");
@@ -616,6 +663,21 @@ fn every_building_in_the_glb_is_a_feature_with_its_properties() {
     let (uses, storeys) = (column("land_use"), column("storeys"));
     assert_eq!(uses.len(), count);
     assert_eq!(storeys.len(), 2 * count);
+    let (heights, densities) = (column("height_m"), column("density"));
+    let (built, first, rebuilt) = (
+        column("built_tick"),
+        column("first_built_tick"),
+        column("rebuilt_tick"),
+    );
+    assert_eq!(heights.len(), 4 * count);
+    assert_eq!(densities.len(), 2 * count);
+    for c in [built, first, rebuilt] {
+        assert_eq!(c.len(), 4 * count);
+    }
+    let u16_at = |c: &[u8], k: usize| u16::from_le_bytes([c[2 * k], c[2 * k + 1]]);
+    let u32_at = |c: &[u8], k: usize| u32::from_le_bytes(c[4 * k..4 * k + 4].try_into().unwrap());
+    let f32_at = |c: &[u8], k: usize| f32::from_le_bytes(c[4 * k..4 * k + 4].try_into().unwrap());
+    let mut aged = std::collections::BTreeSet::new();
     let accessor_floats = |a: u64| -> Vec<f32> {
         let acc = &doc["accessors"][a as usize];
         view(&acc["bufferView"])
@@ -662,16 +724,45 @@ fn every_building_in_the_glb_is_a_feature_with_its_properties() {
                 .map(|q| grid.density[grid.index(q)])
                 .max()
                 .unwrap();
-            assert_eq!(uses[id as usize], plot.land_use as u8);
-            let s = u16::from_le_bytes([storeys[2 * id as usize], storeys[2 * id as usize + 1]]);
+            let k = id as usize;
+            assert_eq!(uses[k], plot.land_use as u8);
             // Parks and cemeteries are open ground: no storeys.
             let expected = if plot.land_use.is_open() { 0 } else { density };
-            assert_eq!(s, expected);
+            assert_eq!(u16_at(storeys, k), expected);
+            assert_eq!(u16_at(densities, k), expected);
+            // The height is the view's, in metres without exaggeration; the
+            // top of the feature's own vertices stands at least that high
+            // above the terrain under it (roofs and towers reach higher).
+            let height = f32_at(heights, k);
+            let want = if expected == 0 {
+                0.0
+            } else {
+                sprawl::scene::geometry::building_height(expected)
+                    / sprawl::scene::geometry::VERTICAL_EXAGGERATION
+                    * 10.0
+            };
+            assert!((height - want).abs() < 1e-3, "height {height} vs {want}");
+            let last = plot
+                .patches()
+                .map(|q| grid.tick_built[grid.index(q)])
+                .max()
+                .unwrap();
+            assert_eq!(u32_at(built, k), last, "last raised");
+            assert_eq!(u32_at(first, k), plot.built, "first built");
+            assert_eq!(u32_at(rebuilt, k), plot.rebuilt, "rebuilt");
+            assert!(plot.built <= plot.rebuilt && plot.rebuilt <= last);
+            if plot.rebuilt > plot.built {
+                aged.insert(id);
+            }
             checked += 1;
         }
     }
     assert_eq!(seen.len(), count, "every row is some building's");
-    println!("{checked} buildings checked against the world");
+    assert!(!aged.is_empty(), "the test city has rebuilt some buildings");
+    println!(
+        "{count} buildings ({checked} pieces, a building's mesh per chunk and use) checked against the world, {} of them rebuilt",
+        aged.len()
+    );
 }
 
 #[test]
