@@ -7,7 +7,9 @@ use std::time::Instant;
 
 use crate::cli::{CliError, city_app_from_level};
 use crate::io::level::{GeneratedTerrain, Level, TerrainSource};
-use crate::scene::geometry;
+use bevy::math::{IVec2, Vec3};
+
+use crate::scene::geometry::{self, Detail, MeshData};
 use crate::sim::agents::AgentCounts;
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
@@ -223,57 +225,193 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         graph.update_seconds * 1e6 / args.ticks.max(1) as f64
     );
 
+    let layout = world.resource::<crate::sim::setup::CityLayout>();
+    let now = world.resource::<crate::sim::SimClock>().tick;
+    let look = geometry::Look::near(max_density, water_level, now);
     let t = Instant::now();
-    let chunks = geometry::all_chunks(grid, graph, max_density, water_level);
+    let chunks = geometry::all_chunks(grid, graph, look);
     let full_ms = t.elapsed().as_secs_f64() * 1000.0;
     let triangles: usize = chunks.iter().map(|(_, m)| m.triangles()).sum();
-    let (busiest, _) = chunks
-        .iter()
-        .max_by_key(|(_, m)| m.triangles())
-        .map(|(c, m)| (*c, m.triangles()))
-        .unwrap_or(((0, 0), 0));
-    let t = Instant::now();
-    let rounds = 20;
-    for _ in 0..rounds {
-        std::hint::black_box(geometry::chunk_mesh(
-            grid,
-            graph,
-            busiest,
-            max_density,
-            water_level,
-        ));
-    }
-    let chunk_ms = t.elapsed().as_secs_f64() * 1000.0 / rounds as f64;
-    println!(
-        "mesh full build    {full_ms:.1} ms for {} chunks",
-        chunks.len()
-    );
-    println!("mesh dirty chunk   {chunk_ms:.2} ms (busiest chunk, near detail)");
     // The far level of detail (plain blocks), which chunks beyond the
     // view's LOD distance draw: the view builds both for every chunk.
     let t = Instant::now();
-    let far: usize = chunks
+    let far_meshes: Vec<MeshData> = chunks
         .iter()
-        .map(|(c, _)| {
-            geometry::chunk_mesh_at(
-                grid,
-                graph,
-                *c,
-                max_density,
-                water_level,
-                geometry::Detail::Far,
-            )
-            .triangles()
-        })
-        .sum();
+        .map(|(c, _)| geometry::chunk_mesh(grid, graph, *c, look.at(Detail::Far)))
+        .collect();
     let far_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let far: usize = far_meshes.iter().map(|m| m.triangles()).sum();
     let drawn = chunks.iter().filter(|(_, m)| !m.is_empty()).count();
-    println!("city triangles     {triangles} near detail, {far} far ({far_ms:.1} ms to build)");
     println!(
-        "mesh entities      {} (a near and a far mesh for each of {drawn} chunks with roads or buildings, terrain, water)",
+        "mesh full build    {full_ms:.1} ms for {} chunks near, {far_ms:.1} ms far",
+        chunks.len()
+    );
+    println!("city triangles     {triangles} near detail, {far} far");
+    println!(
+        "mesh entities      {} (a near and a far mesh for each of {drawn} chunks with roads or buildings, terrain, water; trees are instances)",
         2 * drawn + 2
     );
+    in_view(grid, graph, layout, &chunks, &far_meshes);
+    let busiest = chunks
+        .iter()
+        .max_by_key(|(_, m)| m.triangles())
+        .map(|(c, _)| *c)
+        .unwrap_or((0, 0));
+    dirty_chunk(grid, graph, busiest, look);
     Ok(())
+}
+
+/// The axis-aligned box of a mesh's vertices.
+fn bounds(mesh: &MeshData) -> (Vec3, Vec3) {
+    mesh.positions.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(lo, hi), p| (lo.min(Vec3::from(*p)), hi.max(Vec3::from(*p))),
+    )
+}
+
+/// Prints what the game's default camera sees of the city: the chunk
+/// meshes in its frustum at the detail their distance gives (as the
+/// view's visibility ranges pick it, by the distance to the mesh's box's
+/// centre), the trees within their range, and the terrain.
+fn in_view(
+    grid: &PatchGrid,
+    graph: &crate::sim::streets::StreetGraph,
+    layout: &crate::sim::setup::CityLayout,
+    near: &[((u32, u32), MeshData)],
+    far: &[MeshData],
+) {
+    use crate::scene::camera::{LOD_DISTANCE, TREE_DISTANCE, WINDOW, default_orbit};
+    let orbit = default_orbit(grid, layout);
+    let eye = orbit.eye();
+    let frustum = orbit.frustum(WINDOW.0 as f32 / WINDOW.1 as f32);
+    let (mut near_tris, mut far_tris, mut near_n, mut far_n) = (0, 0, 0, 0);
+    for ((_, n), f) in near.iter().zip(far) {
+        if n.is_empty() {
+            continue;
+        }
+        let (lo, hi) = bounds(n);
+        if eye.distance((lo + hi) / 2.0) < LOD_DISTANCE && frustum.intersects(lo, hi) {
+            near_tris += n.triangles();
+            near_n += 1;
+        }
+        let (lo, hi) = bounds(f);
+        if eye.distance((lo + hi) / 2.0) >= LOD_DISTANCE && frustum.intersects(lo, hi) {
+            far_tris += f.triangles();
+            far_n += 1;
+        }
+    }
+    let tree_tris = [false, true].map(|c| crate::scene::streets::tree_mesh(c).triangles());
+    let (mut trees, mut tree_total) = (0, 0);
+    for (c, _) in near {
+        let (lo, hi) = geometry::chunk_rect(grid, *c);
+        for tree in crate::scene::streets::trees(grid, graph, lo, hi) {
+            let (at, _) = crate::scene::streets::tree_scale(&tree);
+            if eye.distance(at) < TREE_DISTANCE && frustum.intersects(at, at) {
+                trees += 1;
+                tree_total += tree_tris[usize::from(tree.conifer)];
+            }
+        }
+    }
+    // The view's terrain is one mesh over the whole map (see render::city).
+    let step = grid.width().max(grid.height()).div_ceil(768).max(1);
+    let terrain = 2 * (grid.width() / step) as usize * (grid.height() / step) as usize;
+    println!(
+        "in view            default camera ({}x{}, {:.0} units from the first seed): {} triangles: {near_tris} in {near_n} near chunk meshes, {far_tris} in {far_n} far ones, {tree_total} in {trees} trees, {terrain} of terrain",
+        WINDOW.0,
+        WINDOW.1,
+        orbit.distance,
+        near_tris + far_tris + tree_total + terrain
+    );
+}
+
+/// Prints what a dirty chunk costs to rebuild as the view rebuilds it
+/// (its near and far meshes and its trees), for the chunk with the most
+/// triangles: when one building on it is raised a storey (the pieces
+/// kept from the last rebuild give the rest), when it is drawn from
+/// nothing (a chunk seen the first time), and at a step of weathering
+/// (every building drawn again, the roads kept).
+fn dirty_chunk(
+    grid: &PatchGrid,
+    graph: &crate::sim::streets::StreetGraph,
+    chunk: (u32, u32),
+    look: geometry::Look,
+) {
+    use crate::scene::cache::PieceCache;
+    let (lo, hi) = geometry::chunk_rect(grid, chunk);
+    let mut grid = grid.clone();
+    let mut caches = [PieceCache::default(), PieceCache::default()];
+    // As the view does it: both levels of detail, each merged into one
+    // mesh, and the trees placed; returns the pieces drawn again.
+    let rebuild = |grid: &PatchGrid, look: geometry::Look, caches: &mut [PieceCache; 2]| {
+        let lods = geometry::rect_lods_cached(grid, graph, lo, hi, look, caches);
+        std::hint::black_box(lods.map(|parts| parts.merged()));
+        std::hint::black_box(crate::scene::streets::trees(grid, graph, lo, hi));
+        caches[0].misses + caches[1].misses
+    };
+    rebuild(&grid, look, &mut caches);
+    let pieces = caches[0].len() + caches[1].len();
+    // The median of `ROUNDS` timings of `f` (this machine's speed wanders
+    // from run to run; the median keeps one slow round out).
+    const ROUNDS: usize = 41;
+    let median = |f: &mut dyn FnMut(usize)| -> f64 {
+        let mut times: Vec<f64> = (0..ROUNDS)
+            .map(|k| {
+                let t = Instant::now();
+                f(k);
+                t.elapsed().as_secs_f64() * 1000.0
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        times[ROUNDS / 2]
+    };
+    // The first building of the chunk whose storeys can change.
+    let building = (lo.y..hi.y)
+        .flat_map(|y| (lo.x..hi.x).map(move |x| IVec2::new(x, y)))
+        .find_map(|p| {
+            let i = grid.index(p);
+            let plot = grid.plot_at(i)?;
+            (plot.first_patch() == p && !plot.land_use.is_open()).then_some(*plot)
+        });
+    let mut drawn = 0;
+    let raised = building.map(|plot| {
+        let patches: Vec<usize> = plot.patches().map(|q| grid.index(q)).collect();
+        let d = grid.density[patches[0]];
+        let up = if d < look.max_density { d + 1 } else { d - 1 };
+        median(&mut |k| {
+            for &i in &patches {
+                grid.density[i] = if k % 2 == 0 { up } else { d };
+            }
+            drawn = rebuild(&grid, look, &mut caches);
+        })
+    });
+    let unchanged = median(&mut |_| {
+        rebuild(&grid, look, &mut caches);
+    });
+    let cold = median(&mut |_| {
+        std::hint::black_box(geometry::rect_parts(&grid, graph, lo, hi, look).merged());
+        std::hint::black_box(
+            geometry::rect_parts(&grid, graph, lo, hi, look.at(Detail::Far)).merged(),
+        );
+        std::hint::black_box(crate::scene::streets::trees(&grid, graph, lo, hi));
+    });
+    let step = crate::scene::buildings::WEATHER_STEP_TICKS;
+    let mut weathered = 0;
+    let weathering = median(&mut |k| {
+        let now = look.now + if k % 2 == 0 { step } else { 0 };
+        weathered = rebuild(&grid, geometry::Look { now, ..look }, &mut caches);
+    });
+    println!(
+        "mesh dirty chunk   busiest chunk {chunk:?} ({pieces} pieces, near and far), rebuilt as the view does (both meshes merged, trees placed), median of {ROUNDS}:"
+    );
+    match raised {
+        Some(ms) => println!(
+            "                   {ms:.3} ms with one building raised a storey ({drawn} pieces drawn again)"
+        ),
+        None => println!("                   (no building on it to raise)"),
+    }
+    println!(
+        "                   {unchanged:.3} ms unchanged; {cold:.3} ms drawn cold (no cache); {weathering:.3} ms at a step of weathering ({weathered} pieces drawn again)"
+    );
 }
 
 fn grid_bytes(grid: &PatchGrid) -> usize {

@@ -667,15 +667,18 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
     }
     if let Some(path) = &args.gltf {
         let layout = world.resource::<CityLayout>();
-        let max_density = world.resource::<SimParams>().max_density;
+        let look = crate::scene::geometry::Look::near(
+            world.resource::<SimParams>().max_density,
+            layout.water_level,
+            world.resource::<crate::sim::SimClock>().tick,
+        );
         if args.per_chunk {
             let files = crate::io::gltf::chunk_glbs(
                 grid,
                 world.resource::<crate::sim::streets::StreetGraph>(),
                 rect,
                 layout.colour_top(),
-                layout.water_level,
-                max_density,
+                look,
                 |k, n| {
                     if k == n || k % 16 == 1 {
                         eprintln!("export: chunk {k} of {n}");
@@ -720,8 +723,7 @@ pub fn export(args: &ExportArgs) -> Result<(), CliError> {
                 world.resource::<crate::sim::streets::StreetGraph>(),
                 rect,
                 layout.colour_top(),
-                layout.water_level,
-                max_density,
+                look,
             )?;
             eprintln!(
                 "export: wrote {} ({} nodes, {} vertices, {} triangles, {:.1} MiB)",

@@ -154,7 +154,7 @@ pub fn game_app(level: &Level, level_path: &Path, window: GameWindow) -> Result<
     let mut app = App::new();
     let primary = Window {
         title: format!("Sprawl: {}", level.name),
-        resolution: (1280, 800).into(),
+        resolution: crate::scene::camera::WINDOW.into(),
         ..default()
     };
     let (quit_after_secs, screenshot_on_quit) = match window {

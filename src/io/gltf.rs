@@ -45,8 +45,8 @@ use crate::io::atomic::{WriteError, write_atomic};
 use bevy::math::IVec2;
 
 use crate::scene::geometry::{
-    METRES_PER_PATCH, MeshData, VERTICAL_EXAGGERATION, building_height, rect_parts, terrain_piece,
-    world_height,
+    Detail, Look, METRES_PER_PATCH, MeshData, VERTICAL_EXAGGERATION, building_height, rect_parts,
+    terrain_piece, world_height,
 };
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, Plot};
 use crate::sim::streets::StreetGraph;
@@ -514,17 +514,9 @@ pub fn city_glb(
     grid: &PatchGrid,
     graph: &StreetGraph,
     relief: f32,
-    water_level: f32,
-    max_density: u16,
+    look: Look,
 ) -> (Vec<u8>, GlbSummary) {
-    rect_glb(
-        grid,
-        graph,
-        whole_map(grid),
-        relief,
-        water_level,
-        max_density,
-    )
+    rect_glb(grid, graph, whole_map(grid), relief, look)
 }
 
 /// The part `rect` of the city as `.glb` bytes: its terrain and water, the
@@ -538,9 +530,9 @@ pub fn rect_glb(
     graph: &StreetGraph,
     rect: Rect,
     relief: f32,
-    water_level: f32,
-    max_density: u16,
+    look: Look,
 ) -> (Vec<u8>, GlbSummary) {
+    let water_level = look.water_level;
     let (lo, hi) = rect;
     let mut b = Builder::default();
     b.add(
@@ -572,7 +564,7 @@ pub fn rect_glb(
             if c_lo.x >= c_hi.x || c_lo.y >= c_hi.y {
                 continue;
             }
-            let parts = rect_parts(grid, graph, c_lo, c_hi, max_density, water_level);
+            let parts = rect_parts(grid, graph, c_lo, c_hi, look.at(Detail::Near));
             b.add(
                 &format!("chunk_{cx}_{cy}_roads_tertiary"),
                 &parts.roads[0],
@@ -630,8 +622,7 @@ pub fn chunk_glbs(
     graph: &StreetGraph,
     rect: Rect,
     relief: f32,
-    water_level: f32,
-    max_density: u16,
+    look: Look,
     mut progress: impl FnMut(usize, usize),
 ) -> Vec<ChunkFile> {
     let (cw, ch) = grid.chunk_counts();
@@ -650,7 +641,7 @@ pub fn chunk_glbs(
         .enumerate()
         .map(|(k, (chunk, r))| {
             progress(k + 1, total);
-            let (bytes, summary) = rect_glb(grid, graph, r, relief, water_level, max_density);
+            let (bytes, summary) = rect_glb(grid, graph, r, relief, look);
             ChunkFile {
                 chunk,
                 rect: r,
@@ -667,18 +658,9 @@ pub fn write_glb(
     grid: &PatchGrid,
     graph: &StreetGraph,
     relief: f32,
-    water_level: f32,
-    max_density: u16,
+    look: Look,
 ) -> Result<GlbSummary, WriteError> {
-    write_rect_glb(
-        path,
-        grid,
-        graph,
-        whole_map(grid),
-        relief,
-        water_level,
-        max_density,
-    )
+    write_rect_glb(path, grid, graph, whole_map(grid), relief, look)
 }
 
 /// Writes the part `rect` of the city's `.glb` to `path` (see [`rect_glb`]).
@@ -688,10 +670,9 @@ pub fn write_rect_glb(
     graph: &StreetGraph,
     rect: Rect,
     relief: f32,
-    water_level: f32,
-    max_density: u16,
+    look: Look,
 ) -> Result<GlbSummary, WriteError> {
-    let (bytes, summary) = rect_glb(grid, graph, rect, relief, water_level, max_density);
+    let (bytes, summary) = rect_glb(grid, graph, rect, relief, look);
     write_atomic(path, &bytes)?;
     Ok(summary)
 }

@@ -7,7 +7,6 @@ use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
 use bevy_egui::input::EguiWantsInput;
 
-use crate::scene::geometry::corner_height;
 use crate::sim::grid::PatchGrid;
 use crate::sim::setup::{CityEpoch, CityLayout};
 
@@ -43,8 +42,8 @@ impl Default for OverseerCamera {
     fn default() -> Self {
         Self {
             mode: CameraMode::Orbit,
-            yaw: 0.6,
-            pitch: -0.75,
+            yaw: crate::scene::camera::DEFAULT_YAW,
+            pitch: crate::scene::camera::DEFAULT_PITCH,
             focus: Vec3::ZERO,
             distance: 150.0,
             fly_speed: 40.0,
@@ -67,17 +66,7 @@ pub struct CameraInputLock {
     pub left_button: bool,
 }
 
-/// Ground height under world point (x, z), or the water surface, whichever is higher.
-pub fn ground_under(grid: &PatchGrid, layout: &CityLayout, x: f32, z: f32) -> f32 {
-    let cx = x.round() as i32;
-    let cz = z.round() as i32;
-    corner_height(grid, cx, cz).max(crate::scene::geometry::water_height_at(
-        grid,
-        x,
-        z,
-        layout.water_level,
-    ))
-}
+pub use crate::scene::camera::ground_under;
 
 /// Keeps `pos` above the ground and within a margin of the map.
 pub fn clamp_to_world(grid: &PatchGrid, layout: &CityLayout, mut pos: Vec3) -> Vec3 {
@@ -105,12 +94,12 @@ fn frame_new_city(
             continue;
         }
         cam.epoch = epoch.0;
-        let seed = layout.spawn_points[0].as_vec2() + Vec2::splat(0.5);
+        let orbit = crate::scene::camera::default_orbit(&grid, &layout);
         cam.mode = CameraMode::Orbit;
-        cam.focus = Vec3::new(seed.x, ground_under(&grid, &layout, seed.x, seed.y), seed.y);
-        cam.distance = grid.width().max(grid.height()) as f32 * 0.45;
-        cam.yaw = 0.6;
-        cam.pitch = -0.75;
+        cam.focus = orbit.focus;
+        cam.distance = orbit.distance;
+        cam.yaw = orbit.yaw;
+        cam.pitch = orbit.pitch;
         *transform = orbit_transform(&cam);
     }
 }

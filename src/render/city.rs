@@ -17,7 +17,8 @@ use bevy::light::CascadeShadowConfigBuilder;
 use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 
-use crate::scene::geometry::{self, Detail, MeshData, Overlay, world_height};
+use crate::scene::cache::PieceCache;
+use crate::scene::geometry::{self, Look, MeshData, Overlay, world_height};
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
 use crate::sim::setup::{CityEpoch, CityLayout};
@@ -28,9 +29,7 @@ use crate::sim::value::ValueContext;
 /// the next frame (the first build of a city is done in one go).
 const CHUNK_BUDGET_PER_FRAME: std::time::Duration = std::time::Duration::from_millis(4);
 
-/// Distance (world units: patches) from the camera to a chunk's centre
-/// beyond which its buildings are drawn as plain blocks.
-pub const LOD_DISTANCE: f32 = 160.0;
+pub use crate::scene::camera::{LOD_DISTANCE, TREE_DISTANCE};
 
 /// Colour of the sky behind the city.
 pub const SKY: Color = Color::srgb(0.62, 0.74, 0.86);
@@ -93,9 +92,6 @@ pub enum RoadMask {
 const MASK_ROAD: [f32; 4] = [1.0, 1.0, 1.0, 1.0];
 /// Colour of everything else in a mask pass.
 const MASK_OTHER: [f32; 4] = [0.0, 0.0, 0.0, 1.0];
-
-/// Distance (world units) beyond which trees are not drawn.
-pub const TREE_DISTANCE: f32 = 1.5 * LOD_DISTANCE;
 
 /// Seconds between overlay refreshes while the city changes under it.
 const OVERLAY_REFRESH_SECS: f32 = 1.0;
@@ -175,6 +171,11 @@ pub struct CityScene {
     /// Triangles in all chunk meshes at near detail.
     pub triangles: usize,
     chunk_triangles: HashMap<(u32, u32), usize>,
+    /// Each chunk's kept pieces, near and far (see [`crate::scene::cache`]).
+    caches: HashMap<(u32, u32), [PieceCache; 2]>,
+    /// The step of the city's clock buildings last weathered at (see
+    /// [`crate::scene::buildings::weathering`]).
+    weather_step: u32,
     terrain: Option<Handle<Mesh>>,
     terrain_step: u32,
     shown_overlay: Option<Overlay>,
@@ -231,6 +232,7 @@ fn rebuild_scene_on_new_city(
     scene.trees.clear();
     scene.tree_count = 0;
     scene.chunk_triangles.clear();
+    scene.caches.clear();
     scene.triangles = 0;
     let _ = grid.take_dirty_chunks();
     let (cw, ch) = grid.chunk_counts();
@@ -328,6 +330,7 @@ fn rebuild_dirty_chunks(
     grid: Option<ResMut<PatchGrid>>,
     graph: Option<Res<StreetGraph>>,
     params: Option<Res<SimParams>>,
+    clock: Option<Res<crate::sim::SimClock>>,
     mut scene: ResMut<CityScene>,
     mut meshes: ResMut<Assets<Mesh>>,
 ) {
@@ -335,13 +338,27 @@ fn rebuild_dirty_chunks(
     else {
         return;
     };
-    let water_level = layout.water_level;
+    let now = clock.map_or(0, |c| c.tick);
+    let look = Look::near(params.max_density, layout.water_level, now);
     let Some(root) = scene.root else {
         return;
     };
     for c in grid.take_dirty_chunks() {
         if scene.queued.insert(c) {
             scene.pending.push_back(c);
+        }
+    }
+    // Buildings weather in steps of the clock: at each step every chunk
+    // with buildings is redrawn (its roads come from the cache).
+    let step = now / crate::scene::buildings::WEATHER_STEP_TICKS;
+    if step != scene.weather_step {
+        scene.weather_step = step;
+        let mut built: Vec<(u32, u32)> = scene.chunks.keys().copied().collect();
+        built.sort_unstable();
+        for c in built {
+            if scene.queued.insert(c) {
+                scene.pending.push_back(c);
+            }
         }
     }
     if scene.pending.is_empty() {
@@ -363,39 +380,37 @@ fn rebuild_dirty_chunks(
         // Two levels of detail: building forms near the camera, plain
         // blocks beyond LOD_DISTANCE (Bevy's visibility ranges switch them).
         let (lo, hi) = geometry::chunk_rect(&grid, c);
-        let build = |detail: Detail| {
-            let parts = geometry::rect_parts_at(
-                &grid,
-                &graph,
-                lo,
-                hi,
-                params.max_density,
-                water_level,
-                detail,
-            );
-            // A mask pass paints each part's vertices in its flat colour.
-            let mask = settings.mask != RoadMask::Off;
-            let mut mesh = MeshData::default();
-            let mut add = |part: &MeshData, colour: [f32; 4]| {
-                let start = mesh.colors.len();
-                mesh.append(part);
-                if mask {
-                    mesh.colors[start..].iter_mut().for_each(|c| *c = colour);
-                }
-            };
-            for part in &parts.roads {
-                add(part, MASK_ROAD);
-            }
+        let mut caches = scene.caches.remove(&c).unwrap_or_default();
+        let lods = geometry::rect_lods_cached(&grid, &graph, lo, hi, look, &mut caches);
+        let build = |parts: &geometry::ChunkParts| {
             // Bridges' sides and piers are structure, not road surface.
-            add(&parts.bridges, MASK_OTHER);
+            let mut shown: Vec<(&MeshData, [f32; 4])> = parts
+                .roads
+                .iter()
+                .map(|r| (r, MASK_ROAD))
+                .chain(std::iter::once((&parts.bridges, MASK_OTHER)))
+                .collect();
             if settings.mask != RoadMask::RoadsWithoutBuildings {
-                for part in &parts.buildings {
-                    add(part, MASK_OTHER);
+                shown.extend(parts.buildings.iter().map(|b| (b, MASK_OTHER)));
+            }
+            let mut mesh = MeshData::concat(shown.iter().map(|(m, _)| *m));
+            // A mask pass paints each part's vertices in its flat colour.
+            if settings.mask != RoadMask::Off {
+                let mut start = 0;
+                for (part, colour) in &shown {
+                    let end = start + part.colors.len();
+                    mesh.colors[start..end]
+                        .iter_mut()
+                        .for_each(|c| *c = *colour);
+                    start = end;
                 }
             }
             mesh
         };
-        let (near, far) = (build(Detail::Near), build(Detail::Far));
+        let (near, far) = (build(&lods[0]), build(&lods[1]));
+        if !caches[0].is_empty() || !caches[1].is_empty() {
+            scene.caches.insert(c, caches);
+        }
         respawn_trees(&mut commands, &mut scene, &grid, &graph, c, root, &settings);
         let tris = near.triangles();
         let old = scene.chunk_triangles.insert(c, tris).unwrap_or(0);

@@ -15,7 +15,8 @@
 
 use bevy::math::{IVec2, Vec2, Vec3};
 
-use crate::scene::geometry::{MeshData, building_height, corner_height, linear};
+use crate::scene::cache::Key;
+use crate::scene::geometry::{Look, MeshData, building_height, corner_height, linear};
 use crate::scene::palette::building_colour;
 use crate::scene::streets::RoadBuffer;
 use crate::sim::grid::{LandUse, PatchGrid, Plot};
@@ -194,23 +195,85 @@ pub fn footprint_figures(grid: &PatchGrid, graph: &StreetGraph) -> FootprintFigu
     out
 }
 
+/// Ticks of age a step of weathering takes.
+pub const WEATHER_STEP_TICKS: u32 = 2000;
+/// Steps of weathering a building can reach: older buildings look no older.
+pub const WEATHER_STEPS: u32 = 8;
+/// How far a wall's colour moves towards grime at the last step of
+/// weathering (roofs: two thirds of it).
+const WEATHER_MIX: f32 = 0.22;
+/// Grime: the dull, darker colour old walls tend to (linear RGB).
+const GRIME: [f32; 3] = [0.16, 0.15, 0.13];
+
+/// The step of weathering, 0 to [`WEATHER_STEPS`], of a building last
+/// replaced at tick `rebuilt` when the city stands at `now`: its age in
+/// whole steps of the city's clock ([`WEATHER_STEP_TICKS`]), so every
+/// building's step changes at the same ticks and a view redraws them then.
+pub fn weathering(rebuilt: u32, now: u32) -> u32 {
+    (now / WEATHER_STEP_TICKS)
+        .saturating_sub(rebuilt / WEATHER_STEP_TICKS)
+        .min(WEATHER_STEPS)
+}
+
+/// `c` weathered by `step` (see [`weathering`]), `share` of the full mix.
+fn weathered(c: [f32; 4], step: u32, share: f32) -> [f32; 4] {
+    let t = WEATHER_MIX * share * step as f32 / WEATHER_STEPS as f32;
+    [
+        c[0] + (GRIME[0] - c[0]) * t,
+        c[1] + (GRIME[1] - c[1]) * t,
+        c[2] + (GRIME[2] - c[2]) * t,
+        c[3],
+    ]
+}
+
+/// The key of the building on plot (`min`, `size`) whose patch `i` holds
+/// its use and density, on `footprint`, as [`draw`] draws it with `look`:
+/// a hash of everything its geometry and colours depend on (see
+/// [`crate::scene::cache`]; the terrain under it does not change).
+pub fn key(
+    grid: &PatchGrid,
+    i: usize,
+    min: IVec2,
+    size: IVec2,
+    (f_lo, f_hi): (Vec2, Vec2),
+    look: Look,
+) -> u64 {
+    let rebuilt = grid.plot_at(i).map_or(0, |p| p.rebuilt);
+    let hall =
+        grid.land_use[i] == LandUse::Civic && crate::sim::land_use_metrics::is_town_hall(grid, min);
+    Key::new()
+        .u32(grid.land_use[i] as u32)
+        .u32(grid.density[i] as u32)
+        .u32(look.max_density as u32)
+        .u32(look.detail as u32)
+        .u32(weathering(rebuilt, look.now))
+        .u32(u32::from(hall))
+        .u32(min.x as u32)
+        .u32(min.y as u32)
+        .u32(size.x as u32)
+        .u32(size.y as u32)
+        .f32(f_lo.x)
+        .f32(f_lo.y)
+        .f32(f_hi.x)
+        .f32(f_hi.y)
+        .finish()
+}
+
 /// Draws the building on plot (`min`, `size`) whose patch `i` holds its
-/// use and density into `mesh`, on its [`footprint`] clear of `buffer`.
-#[allow(clippy::too_many_arguments)]
+/// use and density into `mesh`, on its `footprint` (see [`footprint`]),
+/// weathered by its age at `look.now`.
 pub fn draw(
     mesh: &mut MeshData,
     grid: &PatchGrid,
     i: usize,
     min: IVec2,
     size: IVec2,
-    max_density: u16,
-    detail: Detail,
-    buffer: &RoadBuffer,
+    (f_lo, f_hi): (Vec2, Vec2),
+    look: Look,
 ) {
     let kind = grid.land_use[i];
-    let Some((f_lo, f_hi)) = footprint(kind, min, size, buffer) else {
-        return;
-    };
+    let (max_density, detail) = (look.max_density, look.detail);
+    let age = weathering(grid.plot_at(i).map_or(0, |p| p.rebuilt), look.now);
     let (mut low, mut high) = (f32::MAX, f32::MIN);
     for dy in 0..=size.y {
         for dx in 0..=size.x {
@@ -233,10 +296,16 @@ pub fn draw(
     let grey = (base[0] + base[1] + base[2]) / 3.0;
     let tone = 0.25 + 0.25 * unit(s, 4);
     let toned = [0, 1, 2].map(|k| base[k] + (grey - base[k]) * tone);
-    let wall = shade(
-        [toned[0], toned[1], toned[2], 1.0],
-        0.88 + 0.24 * unit(s, 0),
+    let wall = weathered(
+        shade(
+            [toned[0], toned[1], toned[2], 1.0],
+            0.88 + 0.24 * unit(s, 0),
+        ),
+        age,
+        1.0,
     );
+    // Roofs weather less than walls (they are re-laid more often).
+    let roofed = |c: [f32; 4]| weathered(c, age, 2.0 / 3.0);
     // Window bands: the glass, half seen through the wall's colour.
     let pane = linear(WINDOWS[usize::from(kind == LandUse::Commercial)]);
     let glass = [0, 1, 2].map(|k| 0.55 * pane[k] + 0.45 * wall[k] * 0.7);
@@ -244,24 +313,27 @@ pub fn draw(
     if detail == Detail::Far {
         // The same walls and roof colours, so nothing changes hue as a
         // chunk switches detail; the roof reads lighter from afar.
-        let roof = match shape {
+        let roof = roofed(match shape {
             Form::House => shade(
                 linear(PITCHED_ROOFS[(s % 3) as usize]),
                 0.9 + 0.2 * unit(s, 2),
             ),
             _ => flat_roof(base, s),
-        };
+        });
         mesh.block(lo, hi, wall, roof);
         return;
     }
-    let flat = flat_roof(base, s);
+    let flat = roofed(flat_roof(base, s));
     // The first storey's floor: storeys stack from here.
     let floor = high + PLINTH - STOREY;
     match shape {
         Form::Ground => {}
         Form::Shed => {
             banded_walls(mesh, lo, hi, wall, glass, floor, 1);
-            let roof = shade(linear(SHED_ROOFS[(s % 2) as usize]), 0.9 + 0.2 * unit(s, 2));
+            let roof = roofed(shade(
+                linear(SHED_ROOFS[(s % 2) as usize]),
+                0.9 + 0.2 * unit(s, 2),
+            ));
             if unit(s, 3) < 0.5 && (hi.x - lo.x).max(hi.z - lo.z) > 1.2 {
                 sawtooth_roof(mesh, lo, hi, roof, glass);
             } else {
@@ -290,7 +362,7 @@ pub fn draw(
                 mesh,
                 lo,
                 b_hi,
-                shade(linear(PITCHED_ROOFS[0]), 0.95),
+                roofed(shade(linear(PITCHED_ROOFS[0]), 0.95)),
                 true,
                 0.35,
             );
@@ -314,17 +386,17 @@ pub fn draw(
                 mesh,
                 t_lo,
                 t_hi,
-                shade(linear(PITCHED_ROOFS[1]), 0.9),
+                roofed(shade(linear(PITCHED_ROOFS[1]), 0.9)),
                 true,
                 1.6,
             );
         }
         Form::House => {
             banded_walls(mesh, lo, hi, wall, glass, floor, storeys);
-            let roof = shade(
+            let roof = roofed(shade(
                 linear(PITCHED_ROOFS[(s % 3) as usize]),
                 0.9 + 0.2 * unit(s, 2),
-            );
+            ));
             pitched_roof(mesh, lo, hi, roof, unit(s, 3) < 0.5);
         }
         Form::Shop => {

@@ -8,6 +8,7 @@
 
 use bevy::math::{IVec2, Vec3};
 
+use crate::scene::cache::{Drawer, Key, PieceCache, PieceKind};
 use crate::scene::palette::{LAND_HIGH, LAND_LOW, WATER_DEEP, WATER_SHALLOW};
 use crate::scene::streets::RoadBuffer;
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
@@ -251,6 +252,23 @@ pub fn terrain_piece(
 }
 
 impl MeshData {
+    /// The meshes `parts` one after another, in one allocation per buffer.
+    pub fn concat<'a>(parts: impl Iterator<Item = &'a MeshData> + Clone) -> MeshData {
+        let (v, i) = parts.clone().fold((0, 0), |(v, i), p| {
+            (v + p.positions.len(), i + p.indices.len())
+        });
+        let mut mesh = MeshData {
+            positions: Vec::with_capacity(v),
+            normals: Vec::with_capacity(v),
+            colors: Vec::with_capacity(v),
+            indices: Vec::with_capacity(i),
+        };
+        for part in parts {
+            mesh.append(part);
+        }
+        mesh
+    }
+
     /// Appends `other`'s vertices and triangles.
     pub fn append(&mut self, other: &MeshData) {
         let base = self.positions.len() as u32;
@@ -324,6 +342,37 @@ fn ground_colour(metres: f32, relief: f32, water_level: f32) -> [f32; 4] {
     }
 }
 
+/// How the scene is drawn, beyond the world itself.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Look {
+    /// The level's tallest density (building colours scale by it).
+    pub max_density: u16,
+    /// The sea's level, metres.
+    pub water_level: f32,
+    /// The tick the city stands at: buildings weather with age (see
+    /// [`crate::scene::buildings::weathering`]).
+    pub now: u32,
+    /// Building forms near the camera, plain blocks far.
+    pub detail: Detail,
+}
+
+impl Look {
+    /// Near detail: building forms.
+    pub fn near(max_density: u16, water_level: f32, now: u32) -> Self {
+        Self {
+            max_density,
+            water_level,
+            now,
+            detail: Detail::Near,
+        }
+    }
+
+    /// The same look at `detail`.
+    pub fn at(self, detail: Detail) -> Self {
+        Self { detail, ..self }
+    }
+}
+
 /// Roads and buildings of chunk `(cx, cy)`.
 ///
 /// A plot belongs to the chunk holding its lowest corner, so each block is
@@ -332,34 +381,9 @@ pub fn chunk_mesh(
     grid: &PatchGrid,
     graph: &StreetGraph,
     chunk: (u32, u32),
-    max_density: u16,
-    water_level: f32,
+    look: Look,
 ) -> MeshData {
-    chunk_mesh_at(grid, graph, chunk, max_density, water_level, Detail::Near)
-}
-
-/// [`chunk_mesh`] with the buildings drawn at `detail` (the far view
-/// draws [`Detail::Far`]: blocks without roofs or windows).
-pub fn chunk_mesh_at(
-    grid: &PatchGrid,
-    graph: &StreetGraph,
-    chunk: (u32, u32),
-    max_density: u16,
-    water_level: f32,
-    detail: Detail,
-) -> MeshData {
-    let (lo, hi) = chunk_rect(grid, chunk);
-    let parts = rect_parts_at(grid, graph, lo, hi, max_density, water_level, detail);
-    let mut mesh = MeshData::default();
-    for part in parts
-        .roads
-        .iter()
-        .chain(std::iter::once(&parts.bridges))
-        .chain(&parts.buildings)
-    {
-        mesh.append(part);
-    }
-    mesh
+    chunk_parts(grid, graph, chunk, look).merged()
 }
 
 /// A chunk's roads and buildings split by material, for exports that give
@@ -378,6 +402,36 @@ pub struct ChunkParts {
     pub building_plots: [Vec<u32>; BUILDING_USES],
 }
 
+impl ChunkParts {
+    /// Every part: roads by class, bridges, buildings by use.
+    fn meshes(&self) -> Vec<&MeshData> {
+        self.roads
+            .iter()
+            .chain(std::iter::once(&self.bridges))
+            .chain(&self.buildings)
+            .collect()
+    }
+
+    /// [`ChunkParts::meshes`], to fill.
+    fn meshes_mut(&mut self) -> Vec<&mut MeshData> {
+        self.roads
+            .iter_mut()
+            .chain(std::iter::once(&mut self.bridges))
+            .chain(&mut self.buildings)
+            .collect()
+    }
+
+    /// Every part in one mesh: roads, bridges, then buildings by use.
+    pub fn merged(&self) -> MeshData {
+        MeshData::concat(
+            self.roads
+                .iter()
+                .chain(std::iter::once(&self.bridges))
+                .chain(&self.buildings),
+        )
+    }
+}
+
 /// Uses that [`ChunkParts::buildings`] draws: every use but empty land.
 pub const BUILDING_USES: usize = crate::sim::grid::LAND_USES - 1;
 
@@ -386,11 +440,10 @@ pub fn chunk_parts(
     grid: &PatchGrid,
     graph: &StreetGraph,
     chunk: (u32, u32),
-    max_density: u16,
-    water_level: f32,
+    look: Look,
 ) -> ChunkParts {
     let (lo, hi) = chunk_rect(grid, chunk);
-    rect_parts(grid, graph, lo, hi, max_density, water_level)
+    rect_parts(grid, graph, lo, hi, look)
 }
 
 /// The patches of chunk `chunk`: lowest corner and the corner past it.
@@ -410,81 +463,219 @@ pub fn rect_parts(
     graph: &StreetGraph,
     lo: IVec2,
     hi: IVec2,
-    max_density: u16,
-    water_level: f32,
+    look: Look,
 ) -> ChunkParts {
-    rect_parts_at(grid, graph, lo, hi, max_density, water_level, Detail::Near)
+    draw_parts(
+        grid,
+        graph,
+        &Plan::new(grid, graph, lo, hi),
+        look,
+        Drawer::new(None),
+    )
 }
 
-/// [`rect_parts`] with the buildings drawn at `detail`.
-pub fn rect_parts_at(
+/// [`rect_parts`] through `cache`: only the pieces whose key changed
+/// since the cache's last rebuild are drawn again (see
+/// [`crate::scene::cache`]); the result is the same.
+pub fn rect_parts_cached(
     grid: &PatchGrid,
     graph: &StreetGraph,
     lo: IVec2,
     hi: IVec2,
-    max_density: u16,
-    water_level: f32,
-    detail: Detail,
+    look: Look,
+    cache: &mut PieceCache,
+) -> ChunkParts {
+    let plan = Plan::new(grid, graph, lo, hi);
+    draw_parts(grid, graph, &plan, look, Drawer::new(Some(cache)))
+}
+
+/// [`rect_parts_cached`] at both levels of detail, near then far (each
+/// through its own cache), as the view draws a chunk: the road buffer is
+/// and the chunk's footprints are found once for both.
+pub fn rect_lods_cached(
+    grid: &PatchGrid,
+    graph: &StreetGraph,
+    lo: IVec2,
+    hi: IVec2,
+    look: Look,
+    [near, far]: &mut [PieceCache; 2],
+) -> [ChunkParts; 2] {
+    let plan = Plan::new(grid, graph, lo, hi);
+    [(Detail::Near, near), (Detail::Far, far)].map(|(detail, cache)| {
+        draw_parts(
+            grid,
+            graph,
+            &plan,
+            look.at(detail),
+            Drawer::new(Some(cache)),
+        )
+    })
+}
+
+/// What the patches from `lo` to `hi` draw, found once for both levels
+/// of detail: the ribbons and junctions they own, and their buildings and
+/// open ground in scan order, each building with its footprint.
+struct Plan {
+    streets: (Vec<u32>, Vec<crate::sim::streets::VertexKey>),
+    sites: Vec<Site>,
+    buffer: RoadBuffer,
+}
+
+/// A patch that draws something.
+enum Site {
+    /// Open ground (a park's) on patch `i` at `p`.
+    Ground { i: usize, p: IVec2 },
+    /// A cemetery's patch `i` at `p`, its stones kept clear of `near`: the
+    /// road buffer's pieces that reach the patch.
+    Cemetery {
+        i: usize,
+        p: IVec2,
+        near: RoadBuffer,
+    },
+    /// The building whose plot's first patch is `i`, on the plot's
+    /// rectangle (`min`, `size`) and its footprint.
+    Building {
+        i: usize,
+        min: IVec2,
+        size: IVec2,
+        footprint: (bevy::math::Vec2, bevy::math::Vec2),
+    },
+    /// A plot's first patch with too little room left for a building.
+    Dropped,
+}
+
+impl Plan {
+    fn new(grid: &PatchGrid, graph: &StreetGraph, lo: IVec2, hi: IVec2) -> Self {
+        // Buildings keep clear of every ribbon near them (a plot reaches at
+        // most PLOT_REACH patches past its chunk).
+        let reach = IVec2::splat(crate::scene::streets::PLOT_REACH);
+        let buffer = RoadBuffer::near(graph, grid, lo - reach, hi + reach);
+        let mut sites = Vec::new();
+        for y in lo.y..hi.y {
+            for x in lo.x..hi.x {
+                let p = IVec2::new(x, y);
+                let i = grid.index(p);
+                if grid.is_road(i) || grid.land_use[i] == LandUse::Empty {
+                    continue;
+                }
+                if grid.land_use[i] == LandUse::Cemetery {
+                    let (l, h) = (p.as_vec2(), (p + IVec2::ONE).as_vec2());
+                    let near = buffer.around(l, h, 0.0);
+                    sites.push(Site::Cemetery { i, p, near });
+                } else if grid.land_use[i].is_open() {
+                    sites.push(Site::Ground { i, p });
+                } else if let Some(plot) = grid.plot_at(i)
+                    && plot.first_patch() == p
+                {
+                    let (min, size) = plot.rect_of_building();
+                    sites.push(
+                        match crate::scene::buildings::footprint(plot.land_use, min, size, &buffer)
+                        {
+                            Some(footprint) => Site::Building {
+                                i,
+                                min,
+                                size,
+                                footprint,
+                            },
+                            None => Site::Dropped,
+                        },
+                    );
+                }
+            }
+        }
+        Self {
+            streets: crate::scene::streets::street_plan(graph, grid, lo, hi),
+            sites,
+            buffer,
+        }
+    }
+}
+
+fn draw_parts(
+    grid: &PatchGrid,
+    graph: &StreetGraph,
+    plan: &Plan,
+    look: Look,
+    mut drawer: Drawer<'_>,
 ) -> ChunkParts {
     let mut parts = ChunkParts::default();
+    drawer.reserve(&mut parts.meshes_mut());
+    for (plots, mesh) in parts.building_plots.iter_mut().zip(&parts.buildings) {
+        plots.reserve(mesh.positions.capacity());
+    }
     crate::scene::streets::draw_streets(
         &mut parts.roads,
         &mut parts.bridges,
         grid,
         graph,
-        (lo, hi),
-        water_level,
-        detail,
+        &plan.streets,
+        look,
+        &mut drawer,
     );
-    // Buildings keep clear of every ribbon near them (a plot reaches at
-    // most PLOT_REACH patches past its chunk).
-    let reach = IVec2::splat(crate::scene::streets::PLOT_REACH);
-    let buffer = RoadBuffer::near(graph, grid, lo - reach, hi + reach);
-    let (x0, y0, x1, y1) = (lo.x, lo.y, hi.x, hi.y);
-    for y in y0..y1 {
-        for x in x0..x1 {
-            let p = IVec2::new(x, y);
-            let i = grid.index(p);
-            if grid.is_road(i) {
-                continue;
-            }
-            let k = match grid.land_use[i] {
-                LandUse::Empty => continue,
-                kind => kind as usize - 1,
-            };
-            if grid.land_use[i].is_open() {
-                // Open ground is laid patch by patch, over the terrain.
-                let before = parts.buildings[k].positions.len();
-                crate::scene::buildings::draw_open(
+    let mut none = MeshData::default();
+    for site in &plan.sites {
+        let i = match *site {
+            Site::Ground { i, .. } | Site::Cemetery { i, .. } | Site::Building { i, .. } => i,
+            Site::Dropped => continue,
+        };
+        let kind = grid.land_use[i];
+        let k = kind as usize - 1;
+        let before = parts.buildings[k].positions.len();
+        match *site {
+            // A cemetery's stones keep clear of the road buffer: its
+            // key holds the pieces of the buffer that reach the patch.
+            Site::Cemetery { p, ref near, .. } => {
+                let key = near
+                    .capsules
+                    .iter()
+                    .fold(
+                        Key::new().u32(kind as u32).u32(look.detail as u32),
+                        |key, (a, b, r)| key.f32(a.x).f32(a.y).f32(b.x).f32(b.y).f32(*r),
+                    )
+                    .finish();
+                drawer.piece(
+                    (PieceKind::Ground, i as u64),
+                    key,
                     &mut parts.buildings[k],
-                    grid,
-                    p,
-                    detail,
-                    &buffer,
+                    &mut none,
+                    |mesh, _| crate::scene::buildings::draw_open(mesh, grid, p, look.detail, near),
                 );
-                let added = parts.buildings[k].positions.len() - before;
-                parts.building_plots[k].extend(std::iter::repeat_n(grid.plot_id[i], added));
-                continue;
             }
-            if let Some(plot) = grid.plot_at(i)
-                && plot.first_patch() == p
-            {
-                let (min, size) = plot.rect_of_building();
-                crate::scene::buildings::draw(
+            Site::Ground { p, .. } => {
+                let key = Key::new().u32(kind as u32).u32(look.detail as u32).finish();
+                drawer.piece(
+                    (PieceKind::Ground, i as u64),
+                    key,
                     &mut parts.buildings[k],
-                    grid,
-                    i,
-                    min,
-                    size,
-                    max_density,
-                    detail,
-                    &buffer,
+                    &mut none,
+                    |mesh, _| {
+                        crate::scene::buildings::draw_open(mesh, grid, p, look.detail, &plan.buffer)
+                    },
                 );
-                let added = parts.buildings[k].positions.len() - parts.building_plots[k].len();
-                parts.building_plots[k].extend(std::iter::repeat_n(grid.plot_id[i], added));
             }
+            Site::Building {
+                min,
+                size,
+                footprint,
+                ..
+            } => {
+                let key = crate::scene::buildings::key(grid, i, min, size, footprint, look);
+                drawer.piece(
+                    (PieceKind::Building, i as u64),
+                    key,
+                    &mut parts.buildings[k],
+                    &mut none,
+                    |mesh, _| {
+                        crate::scene::buildings::draw(mesh, grid, i, min, size, footprint, look)
+                    },
+                );
+            }
+            Site::Dropped => {}
         }
+        let added = parts.buildings[k].positions.len() - before;
+        parts.building_plots[k].extend(std::iter::repeat_n(grid.plot_id[i], added));
     }
+    drawer.finish(&parts.meshes());
     parts
 }
 
@@ -539,13 +730,12 @@ pub fn lake_mesh(grid: &PatchGrid, lo: IVec2, hi: IVec2, water_level: f32) -> Me
 pub fn all_chunks(
     grid: &PatchGrid,
     graph: &StreetGraph,
-    max_density: u16,
-    water_level: f32,
+    look: Look,
 ) -> Vec<((u32, u32), MeshData)> {
     let (cw, ch) = grid.chunk_counts();
     (0..ch)
         .flat_map(|cy| (0..cw).map(move |cx| (cx, cy)))
-        .map(|c| (c, chunk_mesh(grid, graph, c, max_density, water_level)))
+        .map(|c| (c, chunk_mesh(grid, graph, c, look)))
         .collect()
 }
 

@@ -5,6 +5,8 @@
 //! later exports all build from the same code.
 
 pub mod buildings;
+pub mod cache;
+pub mod camera;
 pub mod geometry;
 pub mod palette;
 pub mod streets;

@@ -23,7 +23,8 @@
 use bevy::math::{IVec2, Vec2, Vec3};
 
 use crate::scene::buildings::unit;
-use crate::scene::geometry::{Detail, MeshData, corner_height, linear, world_height};
+use crate::scene::cache::{Drawer, Key, PieceKind};
+use crate::scene::geometry::{Detail, Look, MeshData, corner_height, linear, world_height};
 use crate::scene::palette::{BRIDGE, CENTRE_LINE, PAVEMENT, PRIMARY_ROAD, ROAD};
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, RoadClass};
 use crate::sim::primaries::BRIDGE_CLEARANCE;
@@ -559,23 +560,14 @@ pub fn owned_edges(graph: &StreetGraph, grid: &PatchGrid, lo: IVec2, hi: IVec2) 
     out
 }
 
-/// Draws the ribbons and junctions the patches from `lo` to `hi` own into
-/// `roads` (by class: tertiary, primary), their bridges' sides and piers
-/// into `bridges`.
-pub fn draw_streets(
-    roads: &mut [MeshData; 2],
-    bridges: &mut MeshData,
-    grid: &PatchGrid,
+/// The ribbons (edge ids) and junctions (node keys) the patches from `lo`
+/// to `hi` own, in the order they are drawn.
+pub(crate) fn street_plan(
     graph: &StreetGraph,
-    (lo, hi): (IVec2, IVec2),
-    sea: f32,
-    detail: Detail,
-) {
-    for e in owned_edges(graph, grid, lo, hi) {
-        let edge = graph.edge(e);
-        let k = usize::from(edge.class == RoadClass::Primary);
-        draw_ribbon(&mut roads[k], bridges, grid, edge, sea, detail);
-    }
+    grid: &PatchGrid,
+    lo: IVec2,
+    hi: IVec2,
+) -> (Vec<u32>, Vec<crate::sim::streets::VertexKey>) {
     // Junctions: the nodes on these patches (found through the edges that
     // touch their chunks).
     let mut nodes: Vec<crate::sim::streets::VertexKey> = Vec::new();
@@ -591,13 +583,69 @@ pub fn draw_streets(
     }
     nodes.sort_unstable();
     nodes.dedup();
-    for k in nodes {
+    (owned_edges(graph, grid, lo, hi), nodes)
+}
+
+/// Draws the ribbons and junctions of a [`street_plan`] into
+/// `roads` (by class: tertiary, primary), their bridges' sides and piers
+/// into `bridges`.
+pub(crate) fn draw_streets(
+    roads: &mut [MeshData; 2],
+    bridges: &mut MeshData,
+    grid: &PatchGrid,
+    graph: &StreetGraph,
+    (edges, nodes): &(Vec<u32>, Vec<crate::sim::streets::VertexKey>),
+    look: Look,
+    drawer: &mut Drawer<'_>,
+) {
+    let (sea, detail) = (look.water_level, look.detail);
+    for &e in edges {
+        let edge = graph.edge(e);
+        let k = usize::from(edge.class == RoadClass::Primary);
+        // A ribbon is its drawn line and class (the terrain and water
+        // under it do not change): named by them too, so parallel streets
+        // between the same two nodes never share a name.
+        let key = edge
+            .drawn
+            .iter()
+            .fold(
+                Key::new()
+                    .u32(edge.class as u32)
+                    .u32(detail as u32)
+                    .f32(sea),
+                |key, p| key.f32(p.x).f32(p.y),
+            )
+            .finish();
+        drawer.piece(
+            (PieceKind::Ribbon, key),
+            key,
+            &mut roads[k],
+            bridges,
+            |mesh, structure| draw_ribbon(mesh, structure, grid, edge, sea, detail),
+        );
+    }
+    let mut none = MeshData::default();
+    for &k in nodes {
         let node = graph.node(k).expect("a live node");
         let primary = node
             .edges
             .iter()
             .any(|e| graph.edge(*e).class == RoadClass::Primary);
-        draw_junction(&mut roads[usize::from(primary)], grid, graph, node, sea);
+        // A junction is its place, its radius and its colour.
+        let key = Key::new()
+            .f32(node.position.x)
+            .f32(node.position.y)
+            .f32(junction_radius(graph, node))
+            .u32(u32::from(primary || node.class == RoadClass::Primary))
+            .f32(sea)
+            .finish();
+        drawer.piece(
+            (PieceKind::Junction, k),
+            key,
+            &mut roads[usize::from(primary)],
+            &mut none,
+            |mesh, _| draw_junction(mesh, grid, graph, node, sea),
+        );
     }
 }
 
@@ -652,6 +700,20 @@ impl RoadBuffer {
         capsules.sort_unstable_by_key(key);
         capsules.dedup_by_key(|c| key(c));
         Self { capsules }
+    }
+
+    /// The pieces of the buffer that come within `margin` of the rectangle
+    /// `lo`..`hi`: the same answers as the whole buffer to every question
+    /// about points and rectangles inside it, from a much shorter list.
+    pub fn around(&self, lo: Vec2, hi: Vec2, margin: f32) -> Self {
+        Self {
+            capsules: self
+                .capsules
+                .iter()
+                .filter(|(a, b, r)| near_rect(*a, *b, r + margin, lo, hi))
+                .copied()
+                .collect(),
+        }
     }
 
     /// Distance from world point `p` (ground plane) to the buffer's edge:

@@ -140,16 +140,19 @@ fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
                 .get_resource::<crate::sim::grid::PatchGrid>()
                 .ok_or("no city to export")?;
             let layout = world.resource::<crate::sim::setup::CityLayout>();
-            let max_density = world
-                .resource::<crate::sim::params::SimParams>()
-                .max_density;
+            let look = crate::scene::geometry::Look::near(
+                world
+                    .resource::<crate::sim::params::SimParams>()
+                    .max_density,
+                layout.water_level,
+                world.resource::<crate::sim::SimClock>().tick,
+            );
             let summary = crate::io::gltf::write_glb(
                 &path,
                 grid,
                 world.resource::<crate::sim::streets::StreetGraph>(),
                 layout.colour_top(),
-                layout.water_level,
-                max_density,
+                look,
             )
             .map_err(|e| e.to_string())?;
             Ok(format!(

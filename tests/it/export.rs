@@ -508,13 +508,21 @@ fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
     };
     let (relief, water_level) = (t.relief, t.water_level * t.relief);
     let max_density = sprawl::sim::params::SimParams::default().max_density;
-    let (bytes, summary) =
-        sprawl::io::gltf::city_glb(&city.grid, &city.streets, relief, water_level, max_density);
+    let (bytes, summary) = sprawl::io::gltf::city_glb(
+        &city.grid,
+        &city.streets,
+        relief,
+        sprawl::scene::geometry::Look::near(max_density, water_level, 0),
+    );
     let doc = glb_json(&bytes);
     // Every vertex and triangle of the view's geometry, plus the water surface.
     let whole = sprawl::io::gltf::whole_map(&city.grid);
     let terrain = sprawl::io::gltf::decimated_terrain(&city.grid, whole, relief, water_level);
-    let chunks = all_chunks(&city.grid, &city.streets, max_density, water_level);
+    let chunks = all_chunks(
+        &city.grid,
+        &city.streets,
+        sprawl::scene::geometry::Look::near(max_density, water_level, 0),
+    );
     let trees: usize = chunks
         .iter()
         .map(|(c, _)| {
@@ -578,8 +586,7 @@ fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
         &bare,
         &sprawl::sim::streets::StreetGraph::build(&bare),
         10.0,
-        0.0,
-        24,
+        sprawl::scene::geometry::Look::near(24, 0.0, 0),
     );
     assert_eq!(summary.nodes, 1, "terrain only: no water, so no sea");
     bare.water[0] = true;
@@ -587,8 +594,7 @@ fn a_grown_city_exports_a_glb_the_khronos_validator_accepts() {
         &bare,
         &sprawl::sim::streets::StreetGraph::build(&bare),
         10.0,
-        0.0,
-        24,
+        sprawl::scene::geometry::Look::near(24, 0.0, 0),
     );
     assert_eq!(summary.nodes, 2, "terrain and the sea");
     let path = dir.join("bare.glb");
@@ -609,7 +615,12 @@ fn glb_bin(bytes: &[u8]) -> &[u8] {
 fn every_building_in_the_glb_is_a_feature_with_its_properties() {
     let city = crate::common::small_city();
     let grid = &city.grid;
-    let (bytes, _) = sprawl::io::gltf::city_glb(grid, &city.streets, 40.0, 10.0, 24);
+    let (bytes, _) = sprawl::io::gltf::city_glb(
+        grid,
+        &city.streets,
+        40.0,
+        sprawl::scene::geometry::Look::near(24, 10.0, 0),
+    );
     // An importer reads it (the gltf crate checks the core structure).
     let parsed = gltf::Gltf::from_slice(&bytes).expect("the gltf crate reads the file");
     assert!(parsed.document.meshes().count() > 2);

@@ -16,7 +16,11 @@ fn every_plot_is_one_block_at_far_detail_and_the_streets_are_ribbons() {
     sprawl::sim::streets::refresh(app.world_mut());
     let grid = app.world().resource::<PatchGrid>();
     let graph = app.world().resource::<StreetGraph>();
-    let chunks = all_chunks(grid, graph, 24, 10.0);
+    let chunks = all_chunks(
+        grid,
+        graph,
+        sprawl::scene::geometry::Look::near(24, 10.0, 0),
+    );
     // At far detail (what distant chunks draw) each building is one block:
     // 5 faces (no floor) of 2 triangles; a patch of open ground (park,
     // cemetery) one quad. A building the road buffer leaves too little
@@ -26,8 +30,13 @@ fn every_plot_is_one_block_at_far_detail_and_the_streets_are_ribbons() {
     for cy in 0..ch {
         for cx in 0..cw {
             let (lo, hi) = sprawl::scene::geometry::chunk_rect(grid, (cx, cy));
-            let parts =
-                sprawl::scene::geometry::rect_parts_at(grid, graph, lo, hi, 24, 10.0, Detail::Far);
+            let parts = sprawl::scene::geometry::rect_parts(
+                grid,
+                graph,
+                lo,
+                hi,
+                sprawl::scene::geometry::Look::near(24, 10.0, 0).at(Detail::Far),
+            );
             buildings += parts.buildings.iter().map(|m| m.triangles()).sum::<usize>();
             ribbons += parts.roads.iter().map(|m| m.triangles()).sum::<usize>();
             let buffer = RoadBuffer::near(
@@ -107,7 +116,12 @@ fn terrain_mesh_covers_the_map() {
     assert_eq!(mesh.triangles(), 128 * 128 * 2);
     let coarse = terrain_mesh(grid, 40.0, 10.0, 3);
     assert!(coarse.positions.len() < mesh.positions.len() / 8);
-    let chunk = chunk_mesh(grid, &StreetGraph::build(grid), (0, 0), 24, 10.0);
+    let chunk = chunk_mesh(
+        grid,
+        &StreetGraph::build(grid),
+        (0, 0),
+        sprawl::scene::geometry::Look::near(24, 10.0, 0),
+    );
     assert!(
         chunk.positions.len() == chunk.normals.len() && chunk.normals.len() == chunk.colors.len()
     );
@@ -135,16 +149,20 @@ fn drawn(grid: &PatchGrid, k: usize, detail: Detail) -> sprawl::scene::geometry:
     let plot = grid.plots[k];
     let mut mesh = sprawl::scene::geometry::MeshData::default();
     let i = grid.index(plot.min);
-    sprawl::scene::buildings::draw(
-        &mut mesh,
-        grid,
-        i,
-        plot.min,
-        plot.size,
-        24,
-        detail,
-        &RoadBuffer::default(),
-    );
+    let kind = grid.land_use[i];
+    if let Some(footprint) =
+        sprawl::scene::buildings::footprint(kind, plot.min, plot.size, &RoadBuffer::default())
+    {
+        sprawl::scene::buildings::draw(
+            &mut mesh,
+            grid,
+            i,
+            plot.min,
+            plot.size,
+            footprint,
+            sprawl::scene::geometry::Look::near(24, 10.0, 0).at(detail),
+        );
+    }
     mesh
 }
 
@@ -246,21 +264,17 @@ fn a_far_chunk_draws_fewer_triangles_than_its_near_mesh() {
     let (mut near_sum, mut far_sum) = (0, 0);
     for cy in 0..ch {
         for cx in 0..cw {
-            let near = sprawl::scene::geometry::chunk_mesh_at(
+            let near = sprawl::scene::geometry::chunk_mesh(
                 grid,
                 graph,
                 (cx, cy),
-                24,
-                10.0,
-                Detail::Near,
+                sprawl::scene::geometry::Look::near(24, 10.0, 0).at(Detail::Near),
             );
-            let far = sprawl::scene::geometry::chunk_mesh_at(
+            let far = sprawl::scene::geometry::chunk_mesh(
                 grid,
                 graph,
                 (cx, cy),
-                24,
-                10.0,
-                Detail::Far,
+                sprawl::scene::geometry::Look::near(24, 10.0, 0).at(Detail::Far),
             );
             assert!(far.triangles() <= near.triangles());
             near_sum += near.triangles();
@@ -269,4 +283,144 @@ fn a_far_chunk_draws_fewer_triangles_than_its_near_mesh() {
     }
     println!("near {near_sum} triangles, far {far_sum}");
     assert!(far_sum * 2 < near_sum, "near {near_sum}, far {far_sum}");
+}
+
+/// Every chunk's parts through a cache per chunk and level of detail
+/// (`caches`), checked equal to a cold build; returns (pieces kept,
+/// pieces drawn again).
+fn cached_rebuild(
+    app: &bevy::app::App,
+    caches: &mut std::collections::HashMap<(u32, u32, u8), sprawl::scene::cache::PieceCache>,
+    now: u32,
+) -> (usize, usize) {
+    use sprawl::scene::geometry::{Look, chunk_rect, rect_parts, rect_parts_cached};
+    let grid = app.world().resource::<PatchGrid>();
+    let graph = app.world().resource::<StreetGraph>();
+    let (cw, ch) = grid.chunk_counts();
+    let (mut kept, mut drawn) = (0, 0);
+    for cy in 0..ch {
+        for cx in 0..cw {
+            let (lo, hi) = chunk_rect(grid, (cx, cy));
+            for (d, detail) in [Detail::Near, Detail::Far].into_iter().enumerate() {
+                let look = Look::near(24, 10.0, now).at(detail);
+                let cache = caches.entry((cx, cy, d as u8)).or_default();
+                let warm = rect_parts_cached(grid, graph, lo, hi, look, cache);
+                let cold = rect_parts(grid, graph, lo, hi, look);
+                assert_eq!(
+                    warm.merged(),
+                    cold.merged(),
+                    "chunk ({cx}, {cy}) {detail:?}"
+                );
+                assert_eq!(warm.building_plots, cold.building_plots);
+                kept += cache.hits;
+                drawn += cache.misses;
+            }
+        }
+    }
+    (kept, drawn)
+}
+
+#[test]
+fn a_cached_rebuild_draws_only_what_changed_and_matches_a_cold_one() {
+    let level = small_level();
+    let mut app = grow(&level, 600);
+    sprawl::sim::streets::refresh(app.world_mut());
+    let mut caches = Default::default();
+    let (_, first) = cached_rebuild(&app, &mut caches, 600);
+    // Nothing changed: every piece comes from the cache.
+    let (kept, drawn) = cached_rebuild(&app, &mut caches, 600);
+    println!("{first} pieces drawn the first time; again: {kept} kept, {drawn} drawn");
+    assert_eq!((kept, drawn), (first, 0));
+    // Twenty ticks of growth: a few pieces are drawn again, the rest kept,
+    // and the result is still the cold build's, chunk for chunk.
+    sprawl::sim::step(&mut app, 20);
+    sprawl::sim::streets::refresh(app.world_mut());
+    let (kept, drawn) = cached_rebuild(&app, &mut caches, 620);
+    println!("after 20 ticks: {kept} kept, {drawn} drawn again");
+    assert!(
+        drawn > 0 && drawn * 10 < kept,
+        "{drawn} of {}",
+        kept + drawn
+    );
+    // A step of weathering draws the buildings again but keeps the roads.
+    let step = sprawl::scene::buildings::WEATHER_STEP_TICKS;
+    let (kept, drawn) = cached_rebuild(&app, &mut caches, 620 + step);
+    println!("a weathering step later: {kept} kept, {drawn} drawn again");
+    assert!(drawn > 0 && kept > 0);
+}
+
+#[test]
+fn older_buildings_weather_and_a_rebuild_makes_them_new() {
+    use sprawl::scene::buildings::{WEATHER_STEP_TICKS, WEATHER_STEPS, weathering};
+    use sprawl::scene::geometry::{Look, MeshData};
+    // Steps of the city's clock, capped.
+    assert_eq!(weathering(0, WEATHER_STEP_TICKS - 1), 0);
+    assert_eq!(weathering(0, WEATHER_STEP_TICKS), 1);
+    assert_eq!(weathering(100, 100 * WEATHER_STEP_TICKS), WEATHER_STEPS);
+    assert_eq!(
+        weathering(5 * WEATHER_STEP_TICKS, 5 * WEATHER_STEP_TICKS),
+        0
+    );
+    let mut grid =
+        street_of_buildings(&[(IVec2::new(4, 4), IVec2::new(3, 2), LandUse::Residential, 6)]);
+    let draw = |grid: &PatchGrid, now: u32| -> MeshData {
+        let plot = grid.plots[0];
+        let i = grid.index(plot.min);
+        let f = sprawl::scene::buildings::footprint(
+            plot.land_use,
+            plot.min,
+            plot.size,
+            &RoadBuffer::default(),
+        )
+        .unwrap();
+        let mut mesh = MeshData::default();
+        sprawl::scene::buildings::draw(
+            &mut mesh,
+            grid,
+            i,
+            plot.min,
+            plot.size,
+            f,
+            Look::near(24, 10.0, now),
+        );
+        mesh
+    };
+    let brightness = |m: &MeshData| -> f32 {
+        m.colors.iter().map(|c| c[0] + c[1] + c[2]).sum::<f32>() / m.colors.len() as f32
+    };
+    let old = 10 * WEATHER_STEP_TICKS;
+    let (new, aged) = (draw(&grid, 0), draw(&grid, old));
+    // The same form, only its colours older: darker, by a little.
+    assert_eq!(new.positions, aged.positions);
+    let (b_new, b_aged) = (brightness(&new), brightness(&aged));
+    println!("mean brightness new {b_new:.3}, weathered {b_aged:.3}");
+    assert!(
+        b_aged < b_new && b_aged > 0.75 * b_new,
+        "{b_aged} vs {b_new}"
+    );
+    // The same building drawn twice looks the same.
+    assert_eq!(draw(&grid, old), aged);
+    // Rebuilt (a step of form) at `old`, it is new again.
+    grid.plots[0].rebuilt = old;
+    assert_eq!(draw(&grid, old).colors, new.colors);
+}
+
+#[test]
+fn the_default_camera_sees_the_city_around_its_first_seed() {
+    use sprawl::scene::camera::{WINDOW, default_orbit};
+    let app = grow(&small_level(), 10);
+    let grid = app.world().resource::<PatchGrid>();
+    let layout = crate::common::layout(&app);
+    let orbit = default_orbit(grid, layout);
+    let frustum = orbit.frustum(WINDOW.0 as f32 / WINDOW.1 as f32);
+    let f = orbit.focus;
+    assert!(frustum.intersects(f, f), "the focus is in view");
+    let eye = orbit.eye();
+    assert!((eye.distance(f) - orbit.distance).abs() < 1e-3);
+    assert!(eye.y > f.y, "it looks down");
+    // Behind the camera, and far to one side, is out of view.
+    let behind = eye + (eye - f);
+    assert!(!frustum.intersects(behind, behind));
+    let aside = f + (eye - f).cross(bevy::math::Vec3::Y).normalize() * 10.0 * orbit.distance;
+    assert!(!frustum.intersects(aside, aside));
 }

@@ -161,7 +161,12 @@ fn bevy_loads_the_exported_glb_with_every_mesh_and_material() {
     let dir = std::env::temp_dir().join(format!("sprawl-bevy-glb-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let city = crate::common::small_city();
-    let (bytes, summary) = sprawl::io::gltf::city_glb(&city.grid, &city.streets, 40.0, 10.0, 24);
+    let (bytes, summary) = sprawl::io::gltf::city_glb(
+        &city.grid,
+        &city.streets,
+        40.0,
+        sprawl::scene::geometry::Look::near(24, 10.0, 0),
+    );
     std::fs::write(dir.join("city.glb"), &bytes).unwrap();
     let mut app = App::new();
     app.add_plugins(

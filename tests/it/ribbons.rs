@@ -253,9 +253,8 @@ fn no_building_stands_in_a_street() {
                             i,
                             r_min,
                             r_size,
-                            24,
-                            Detail::Near,
-                            &buffer,
+                            (f_lo, f_hi),
+                            sprawl::scene::geometry::Look::near(24, 10.0, 0),
                         );
                         for v in &mesh.positions {
                             assert!(
