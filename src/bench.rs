@@ -228,28 +228,39 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let layout = world.resource::<crate::sim::setup::CityLayout>();
     let now = world.resource::<crate::sim::SimClock>().tick;
     let look = geometry::Look::near(max_density, water_level, now);
+    // The first build of the view: every chunk's near and far meshes
+    // (through fresh caches, merged) and its trees.
     let t = Instant::now();
-    let chunks = geometry::all_chunks(grid, graph, look);
+    let (cw, ch) = grid.chunk_counts();
+    let mut chunks = Vec::new();
+    let mut far_meshes = Vec::new();
+    let mut trees = 0;
+    for c in (0..ch).flat_map(|cy| (0..cw).map(move |cx| (cx, cy))) {
+        let (lo, hi) = geometry::chunk_rect(grid, c);
+        let mut caches = Default::default();
+        let [near, far] = geometry::rect_lods_cached(grid, graph, lo, hi, look, &mut caches);
+        chunks.push((c, near.merged()));
+        far_meshes.push(far.merged());
+        trees += crate::scene::streets::trees(grid, graph, lo, hi).len();
+    }
     let full_ms = t.elapsed().as_secs_f64() * 1000.0;
     let triangles: usize = chunks.iter().map(|(_, m)| m.triangles()).sum();
-    // The far level of detail (plain blocks), which chunks beyond the
-    // view's LOD distance draw: the view builds both for every chunk.
-    let t = Instant::now();
-    let far_meshes: Vec<MeshData> = chunks
-        .iter()
-        .map(|(c, _)| geometry::chunk_mesh(grid, graph, *c, look.at(Detail::Far)))
-        .collect();
-    let far_ms = t.elapsed().as_secs_f64() * 1000.0;
     let far: usize = far_meshes.iter().map(|m| m.triangles()).sum();
     let drawn = chunks.iter().filter(|(_, m)| !m.is_empty()).count();
     println!(
-        "mesh full build    {full_ms:.1} ms for {} chunks near, {far_ms:.1} ms far",
+        "mesh full build    {full_ms:.1} ms for {} chunks, as the view's first build (near and far meshes through fresh caches, merged; trees placed)",
         chunks.len()
     );
     println!("city triangles     {triangles} near detail, {far} far");
+    // The view's entities (see render::city): the terrain, the sea where
+    // there is one, the lakes where there are any, a near and a far mesh
+    // per chunk with roads or buildings, and a tree per tree.
+    let size = IVec2::new(grid.width() as i32, grid.height() as i32);
+    let water = usize::from(grid.has_sea(water_level))
+        + usize::from(!geometry::lake_mesh(grid, IVec2::ZERO, size, water_level).is_empty());
     println!(
-        "mesh entities      {} (a near and a far mesh for each of {drawn} chunks with roads or buildings, terrain, water; trees are instances)",
-        2 * drawn + 2
+        "mesh entities      {} ({drawn} chunks with roads or buildings, a near and a far mesh each; terrain; {water} of water) and {trees} trees, each an instance of one of two meshes",
+        2 * drawn + 1 + water
     );
     in_view(grid, graph, layout, &chunks, &far_meshes);
     let busiest = chunks
@@ -313,10 +324,10 @@ fn in_view(
         }
     }
     // The view's terrain is one mesh over the whole map (see render::city).
-    let step = grid.width().max(grid.height()).div_ceil(768).max(1);
+    let step = geometry::view_terrain_step(grid);
     let terrain = 2 * (grid.width() / step) as usize * (grid.height() / step) as usize;
     println!(
-        "in view            default camera ({}x{}, {:.0} units from the first seed): {} triangles: {near_tris} in {near_n} near chunk meshes, {far_tris} in {far_n} far ones, {tree_total} in {trees} trees, {terrain} of terrain",
+        "in view            default camera ({}x{}, {:.0} units from the first seed): {} triangles: {near_tris} in {near_n} near chunk meshes, {far_tris} in {far_n} far ones, {tree_total} in {trees} trees (by their roots), {terrain} in the whole terrain mesh",
         WINDOW.0,
         WINDOW.1,
         orbit.distance,

@@ -66,6 +66,7 @@ pub struct CameraInputLock {
     pub left_button: bool,
 }
 
+/// Ground height under a world point (see [`crate::scene::camera::ground_under`]).
 pub use crate::scene::camera::ground_under;
 
 /// Keeps `pos` above the ground and within a margin of the map.
@@ -106,9 +107,13 @@ fn frame_new_city(
 
 /// The orbit camera's transform.
 pub fn orbit_transform(cam: &OverseerCamera) -> Transform {
-    let rotation = Quat::from_euler(EulerRot::YXZ, cam.yaw, cam.pitch, 0.0);
-    let position = cam.focus + rotation * Vec3::Z * cam.distance;
-    Transform::from_translation(position).looking_at(cam.focus, Vec3::Y)
+    let orbit = crate::scene::camera::Orbit {
+        yaw: cam.yaw,
+        pitch: cam.pitch,
+        focus: cam.focus,
+        distance: cam.distance,
+    };
+    Transform::from_translation(orbit.eye()).looking_at(cam.focus, Vec3::Y)
 }
 
 fn steer_camera(

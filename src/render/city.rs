@@ -29,6 +29,7 @@ use crate::sim::value::ValueContext;
 /// the next frame (the first build of a city is done in one go).
 const CHUNK_BUDGET_PER_FRAME: std::time::Duration = std::time::Duration::from_millis(4);
 
+/// The view's distances of detail (see [`crate::scene::camera`]).
 pub use crate::scene::camera::{LOD_DISTANCE, TREE_DISTANCE};
 
 /// Colour of the sky behind the city.
@@ -176,6 +177,8 @@ pub struct CityScene {
     /// The step of the city's clock buildings last weathered at (see
     /// [`crate::scene::buildings::weathering`]).
     weather_step: u32,
+    /// Chunks queued only for a step of weathering: their trees stay.
+    weather_only: HashSet<(u32, u32)>,
     terrain: Option<Handle<Mesh>>,
     terrain_step: u32,
     shown_overlay: Option<Overlay>,
@@ -233,6 +236,7 @@ fn rebuild_scene_on_new_city(
     scene.tree_count = 0;
     scene.chunk_triangles.clear();
     scene.caches.clear();
+    scene.weather_only.clear();
     scene.triangles = 0;
     let _ = grid.take_dirty_chunks();
     let (cw, ch) = grid.chunk_counts();
@@ -241,7 +245,7 @@ fn rebuild_scene_on_new_city(
     scene.first_build = true;
 
     let (w, h) = (grid.width() as f32, grid.height() as f32);
-    let step = grid.width().max(grid.height()).div_ceil(768).max(1);
+    let step = geometry::view_terrain_step(&grid);
     let terrain = geometry::terrain_mesh(&grid, layout.colour_top(), layout.colour_floor(), step);
     let mask = settings.mask != RoadMask::Off;
     let ground = materials.add(StandardMaterial {
@@ -344,6 +348,7 @@ fn rebuild_dirty_chunks(
         return;
     };
     for c in grid.take_dirty_chunks() {
+        scene.weather_only.remove(&c);
         if scene.queued.insert(c) {
             scene.pending.push_back(c);
         }
@@ -358,6 +363,7 @@ fn rebuild_dirty_chunks(
         for c in built {
             if scene.queued.insert(c) {
                 scene.pending.push_back(c);
+                scene.weather_only.insert(c);
             }
         }
     }
@@ -411,7 +417,9 @@ fn rebuild_dirty_chunks(
         if !caches[0].is_empty() || !caches[1].is_empty() {
             scene.caches.insert(c, caches);
         }
-        respawn_trees(&mut commands, &mut scene, &grid, &graph, c, root, &settings);
+        if !scene.weather_only.remove(&c) {
+            respawn_trees(&mut commands, &mut scene, &grid, &graph, c, root, &settings);
+        }
         let tris = near.triangles();
         let old = scene.chunk_triangles.insert(c, tris).unwrap_or(0);
         scene.triangles = scene.triangles + tris - old;

@@ -16,7 +16,9 @@
 use bevy::math::{IVec2, Vec2, Vec3};
 
 use crate::scene::cache::Key;
-use crate::scene::geometry::{Look, MeshData, building_height, corner_height, linear};
+use crate::scene::geometry::{
+    Look, MeshData, PLINTH, STOREY, building_height, corner_height, linear,
+};
 use crate::scene::palette::building_colour;
 use crate::scene::streets::RoadBuffer;
 use crate::sim::grid::{LandUse, PatchGrid, Plot};
@@ -37,14 +39,10 @@ pub fn setback(kind: LandUse) -> f32 {
 pub use crate::sim::lots::{HOUSE_MAX_STOREYS, SHOP_MAX_STOREYS, TOWER_MIN_STOREYS};
 /// Storeys of a tower's podium.
 pub const PODIUM_STOREYS: u16 = 2;
-/// World units a storey adds (see [`building_height`]).
-const STOREY: f32 = 0.42;
 /// Most bands of windows one wall carries (taller walls band every few storeys).
 pub const MAX_BANDS: usize = 4;
 /// World units of a storey's band of windows.
 const WINDOW_BAND: f32 = 0.15;
-/// World units of the ground floor's plinth below the first storey.
-const PLINTH: f32 = 0.5;
 
 /// How much of a building the view draws.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

@@ -39,12 +39,21 @@ pub fn water_height_at(grid: &PatchGrid, x: f32, z: f32, sea: f32) -> f32 {
     })
 }
 
-/// Height of a building block of `density` above its base, in world units.
-///
-/// About one storey per density step, plus a ground floor: a village of
-/// density 1-2 stays low, a downtown of density 20+ stands ten times taller.
+/// Metres a storey stands (floor to floor).
+pub const STOREY_M: f32 = 3.5;
+/// Metres of the plinth a building stands on, below its first storey.
+pub const PLINTH_M: f32 = 1.0;
+/// World units of a storey ([`STOREY_M`], exaggerated as heights are).
+pub const STOREY: f32 = STOREY_M * VERTICAL_EXAGGERATION / METRES_PER_PATCH;
+/// World units of the plinth ([`PLINTH_M`]).
+pub const PLINTH: f32 = PLINTH_M * VERTICAL_EXAGGERATION / METRES_PER_PATCH;
+
+/// Height of a building block of `density` above its base, in world units:
+/// its plinth and one storey ([`STOREY_M`]) per density step, so a village
+/// of density 1-2 stays low and a downtown of density 20+ stands ten times
+/// taller.
 pub fn building_height(density: u16) -> f32 {
-    0.5 + 0.42 * density as f32
+    PLINTH + STOREY * density as f32
 }
 
 /// Vertex and index buffers of one mesh, colours in linear RGBA.
@@ -279,6 +288,12 @@ impl MeshData {
     }
 }
 
+/// The step (patch corners between vertices) of the terrain mesh the 3D
+/// view draws over the whole map: at most 768 vertices a side.
+pub fn view_terrain_step(grid: &PatchGrid) -> u32 {
+    grid.width().max(grid.height()).div_ceil(768).max(1)
+}
+
 /// The terrain surface over the patches from `lo` to `hi` (exclusive), one
 /// vertex every `step` patch corners, with the heights of the whole map, so
 /// neighbouring pieces meet without a seam.
@@ -423,12 +438,7 @@ impl ChunkParts {
 
     /// Every part in one mesh: roads, bridges, then buildings by use.
     pub fn merged(&self) -> MeshData {
-        MeshData::concat(
-            self.roads
-                .iter()
-                .chain(std::iter::once(&self.bridges))
-                .chain(&self.buildings),
-        )
+        MeshData::concat(self.meshes().into_iter())
     }
 }
 
@@ -625,8 +635,13 @@ fn draw_parts(
             // A cemetery's stones keep clear of the road buffer: its
             // key holds the pieces of the buffer that reach the patch.
             Site::Cemetery { p, ref near, .. } => {
-                let key = near
-                    .capsules
+                // Far away no stones are drawn: the buffer does not matter.
+                let stones = if look.detail == Detail::Near {
+                    near.capsules.as_slice()
+                } else {
+                    &[]
+                };
+                let key = stones
                     .iter()
                     .fold(
                         Key::new().u32(kind as u32).u32(look.detail as u32),

@@ -738,7 +738,15 @@ impl RoadBuffer {
     /// it keeps [`BUFFER_MARGIN`] clear of the buffer, each time along the
     /// side that keeps the most area; `None` when a side would fall under
     /// [`MIN_FOOTPRINT_SIDE`].
-    pub fn clip(&self, mut lo: Vec2, mut hi: Vec2) -> Option<(Vec2, Vec2)> {
+    pub fn clip(&self, lo: Vec2, hi: Vec2) -> Option<(Vec2, Vec2)> {
+        // The rectangle only shrinks, so only the pieces that reach it as
+        // it is can touch it (kept in their order: the same clip, from a
+        // list of a few).
+        self.around(lo, hi, BUFFER_MARGIN).clip_among(lo, hi)
+    }
+
+    /// [`RoadBuffer::clip`] against every piece of the buffer.
+    fn clip_among(&self, mut lo: Vec2, mut hi: Vec2) -> Option<(Vec2, Vec2)> {
         for _ in 0..=self.capsules.len() {
             let hit = self.capsules.iter().find(|(a, b, r)| {
                 near_rect(*a, *b, r + BUFFER_MARGIN, lo, hi)

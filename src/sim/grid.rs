@@ -291,12 +291,7 @@ impl Plot {
 
     /// Every patch of the plot, row by row.
     pub fn patches(&self) -> impl Iterator<Item = IVec2> + 'static {
-        let shape = self.shape();
-        (0..shape.size.y).flat_map(move |dy| {
-            (0..shape.size.x)
-                .map(move |dx| shape.min + IVec2::new(dx, dy))
-                .filter(move |p| shape.contains(*p))
-        })
+        self.shape().patches()
     }
 
     /// The plot's first patch, row by row: the patch that owns its

@@ -221,11 +221,12 @@ impl Shape {
     }
 
     /// Every patch of the shape, row by row.
-    pub fn patches(&self) -> impl Iterator<Item = IVec2> + '_ {
-        (0..self.size.y).flat_map(move |dy| {
-            (0..self.size.x)
-                .map(move |dx| self.min + IVec2::new(dx, dy))
-                .filter(move |p| self.contains(*p))
+    pub fn patches(&self) -> impl Iterator<Item = IVec2> + use<> {
+        let shape = *self;
+        (0..shape.size.y).flat_map(move |dy| {
+            (0..shape.size.x)
+                .map(move |dx| shape.min + IVec2::new(dx, dy))
+                .filter(move |p| shape.contains(*p))
         })
     }
 

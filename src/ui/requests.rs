@@ -145,7 +145,9 @@ fn apply(world: &mut World, request: WorldRequest) -> Result<String, String> {
                     .resource::<crate::sim::params::SimParams>()
                     .max_density,
                 layout.water_level,
-                world.resource::<crate::sim::SimClock>().tick,
+                world
+                    .get_resource::<crate::sim::SimClock>()
+                    .map_or(0, |c| c.tick),
             );
             let summary = crate::io::gltf::write_glb(
                 &path,

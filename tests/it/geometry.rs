@@ -285,15 +285,15 @@ fn a_far_chunk_draws_fewer_triangles_than_its_near_mesh() {
     assert!(far_sum * 2 < near_sum, "near {near_sum}, far {far_sum}");
 }
 
-/// Every chunk's parts through a cache per chunk and level of detail
-/// (`caches`), checked equal to a cold build; returns (pieces kept,
-/// pieces drawn again).
+/// Every chunk's parts as the view draws them (both levels of detail, a
+/// cache each, `caches`), checked equal to a cold build; returns (pieces
+/// kept, pieces drawn again).
 fn cached_rebuild(
     app: &bevy::app::App,
-    caches: &mut std::collections::HashMap<(u32, u32, u8), sprawl::scene::cache::PieceCache>,
+    caches: &mut std::collections::HashMap<(u32, u32), [sprawl::scene::cache::PieceCache; 2]>,
     now: u32,
 ) -> (usize, usize) {
-    use sprawl::scene::geometry::{Look, chunk_rect, rect_parts, rect_parts_cached};
+    use sprawl::scene::geometry::{Look, chunk_rect, rect_lods_cached, rect_parts};
     let grid = app.world().resource::<PatchGrid>();
     let graph = app.world().resource::<StreetGraph>();
     let (cw, ch) = grid.chunk_counts();
@@ -301,19 +301,19 @@ fn cached_rebuild(
     for cy in 0..ch {
         for cx in 0..cw {
             let (lo, hi) = chunk_rect(grid, (cx, cy));
+            let look = Look::near(24, 10.0, now);
+            let pair = caches.entry((cx, cy)).or_default();
+            let warm = rect_lods_cached(grid, graph, lo, hi, look, pair);
             for (d, detail) in [Detail::Near, Detail::Far].into_iter().enumerate() {
-                let look = Look::near(24, 10.0, now).at(detail);
-                let cache = caches.entry((cx, cy, d as u8)).or_default();
-                let warm = rect_parts_cached(grid, graph, lo, hi, look, cache);
-                let cold = rect_parts(grid, graph, lo, hi, look);
+                let cold = rect_parts(grid, graph, lo, hi, look.at(detail));
                 assert_eq!(
-                    warm.merged(),
+                    warm[d].merged(),
                     cold.merged(),
                     "chunk ({cx}, {cy}) {detail:?}"
                 );
-                assert_eq!(warm.building_plots, cold.building_plots);
-                kept += cache.hits;
-                drawn += cache.misses;
+                assert_eq!(warm[d].building_plots, cold.building_plots);
+                kept += pair[d].hits;
+                drawn += pair[d].misses;
             }
         }
     }
