@@ -9,6 +9,7 @@ use crate::cli::{CliError, city_app_from_level};
 use crate::io::level::{GeneratedTerrain, Level, TerrainSource};
 use bevy::math::{IVec2, Vec3};
 
+use crate::scene::cache::ChunkCache;
 use crate::scene::geometry::{self, Detail, MeshData};
 use crate::sim::agents::AgentCounts;
 use crate::sim::grid::PatchGrid;
@@ -237,11 +238,11 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let mut trees = 0;
     for c in (0..ch).flat_map(|cy| (0..cw).map(move |cx| (cx, cy))) {
         let (lo, hi) = geometry::chunk_rect(grid, c);
-        let mut caches = Default::default();
-        let [near, far] = geometry::rect_lods_cached(grid, graph, lo, hi, look, &mut caches);
-        chunks.push((c, near.merged()));
-        far_meshes.push(far.merged());
-        trees += crate::scene::streets::trees(grid, graph, lo, hi).len();
+        let mut cache = Default::default();
+        let [near, far] = geometry::rect_lods_cached(grid, graph, lo, hi, look, &mut cache).lods;
+        chunks.push((c, near.mesh));
+        far_meshes.push(far.mesh);
+        trees += cache.trees().len();
     }
     let full_ms = t.elapsed().as_secs_f64() * 1000.0;
     let triangles: usize = chunks.iter().map(|(_, m)| m.triangles()).sum();
@@ -347,20 +348,18 @@ fn dirty_chunk(
     chunk: (u32, u32),
     look: geometry::Look,
 ) {
-    use crate::scene::cache::PieceCache;
     let (lo, hi) = geometry::chunk_rect(grid, chunk);
     let mut grid = grid.clone();
-    let mut caches = [PieceCache::default(), PieceCache::default()];
+    let mut cache = crate::scene::cache::ChunkCache::default();
     // As the view does it: both levels of detail, each merged into one
-    // mesh, and the trees placed; returns the pieces drawn again.
-    let rebuild = |grid: &PatchGrid, look: geometry::Look, caches: &mut [PieceCache; 2]| {
-        let lods = geometry::rect_lods_cached(grid, graph, lo, hi, look, caches);
-        std::hint::black_box(lods.map(|parts| parts.merged()));
-        std::hint::black_box(crate::scene::streets::trees(grid, graph, lo, hi));
-        caches[0].misses + caches[1].misses
+    // mesh, and the trees placed where what they stand on changed; returns
+    // the pieces drawn again.
+    let rebuild = |grid: &PatchGrid, look: geometry::Look, cache: &mut ChunkCache| {
+        std::hint::black_box(geometry::rect_lods_cached(grid, graph, lo, hi, look, cache));
+        cache.lods[0].misses + cache.lods[1].misses
     };
-    rebuild(&grid, look, &mut caches);
-    let pieces = caches[0].len() + caches[1].len();
+    rebuild(&grid, look, &mut cache);
+    let pieces = cache.lods[0].len() + cache.lods[1].len();
     // The median of `ROUNDS` timings of `f` (this machine's speed wanders
     // from run to run; the median keeps one slow round out).
     const ROUNDS: usize = 41;
@@ -392,11 +391,11 @@ fn dirty_chunk(
             for &i in &patches {
                 grid.density[i] = if k % 2 == 0 { up } else { d };
             }
-            drawn = rebuild(&grid, look, &mut caches);
+            drawn = rebuild(&grid, look, &mut cache);
         })
     });
     let unchanged = median(&mut |_| {
-        rebuild(&grid, look, &mut caches);
+        rebuild(&grid, look, &mut cache);
     });
     let cold = median(&mut |_| {
         std::hint::black_box(geometry::rect_parts(&grid, graph, lo, hi, look).merged());
@@ -409,10 +408,10 @@ fn dirty_chunk(
     let mut weathered = 0;
     let weathering = median(&mut |k| {
         let now = look.now + if k % 2 == 0 { step } else { 0 };
-        weathered = rebuild(&grid, geometry::Look { now, ..look }, &mut caches);
+        weathered = rebuild(&grid, geometry::Look { now, ..look }, &mut cache);
     });
     println!(
-        "mesh dirty chunk   busiest chunk {chunk:?} ({pieces} pieces, near and far), rebuilt as the view does (both meshes merged, trees placed), median of {ROUNDS}:"
+        "mesh dirty chunk   busiest chunk {chunk:?} ({pieces} pieces, near and far), rebuilt as the view does (both meshes merged; trees placed again only where their land changed), median of {ROUNDS}:"
     );
     match raised {
         Some(ms) => println!(

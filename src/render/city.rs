@@ -17,7 +17,7 @@ use bevy::light::CascadeShadowConfigBuilder;
 use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 
-use crate::scene::cache::PieceCache;
+use crate::scene::cache::ChunkCache;
 use crate::scene::geometry::{self, Look, MeshData, Overlay, world_height};
 use crate::sim::grid::PatchGrid;
 use crate::sim::params::SimParams;
@@ -173,12 +173,10 @@ pub struct CityScene {
     pub triangles: usize,
     chunk_triangles: HashMap<(u32, u32), usize>,
     /// Each chunk's kept pieces, near and far (see [`crate::scene::cache`]).
-    caches: HashMap<(u32, u32), [PieceCache; 2]>,
+    caches: HashMap<(u32, u32), ChunkCache>,
     /// The step of the city's clock buildings last weathered at (see
     /// [`crate::scene::buildings::weathering`]).
     weather_step: u32,
-    /// Chunks queued only for a step of weathering: their trees stay.
-    weather_only: HashSet<(u32, u32)>,
     terrain: Option<Handle<Mesh>>,
     terrain_step: u32,
     shown_overlay: Option<Overlay>,
@@ -236,7 +234,6 @@ fn rebuild_scene_on_new_city(
     scene.tree_count = 0;
     scene.chunk_triangles.clear();
     scene.caches.clear();
-    scene.weather_only.clear();
     scene.triangles = 0;
     let _ = grid.take_dirty_chunks();
     let (cw, ch) = grid.chunk_counts();
@@ -348,7 +345,6 @@ fn rebuild_dirty_chunks(
         return;
     };
     for c in grid.take_dirty_chunks() {
-        scene.weather_only.remove(&c);
         if scene.queued.insert(c) {
             scene.pending.push_back(c);
         }
@@ -363,7 +359,6 @@ fn rebuild_dirty_chunks(
         for c in built {
             if scene.queued.insert(c) {
                 scene.pending.push_back(c);
-                scene.weather_only.insert(c);
             }
         }
     }
@@ -386,39 +381,33 @@ fn rebuild_dirty_chunks(
         // Two levels of detail: building forms near the camera, plain
         // blocks beyond LOD_DISTANCE (Bevy's visibility ranges switch them).
         let (lo, hi) = geometry::chunk_rect(&grid, c);
-        let mut caches = scene.caches.remove(&c).unwrap_or_default();
-        let lods = geometry::rect_lods_cached(&grid, &graph, lo, hi, look, &mut caches);
-        let build = |parts: &geometry::ChunkParts| {
-            // Bridges' sides and piers are structure, not road surface.
-            let mut shown: Vec<(&MeshData, [f32; 4])> = parts
-                .roads
-                .iter()
-                .map(|r| (r, MASK_ROAD))
-                .chain(std::iter::once((&parts.bridges, MASK_OTHER)))
-                .collect();
-            if settings.mask != RoadMask::RoadsWithoutBuildings {
-                shown.extend(parts.buildings.iter().map(|b| (b, MASK_OTHER)));
-            }
-            let mut mesh = MeshData::concat(shown.iter().map(|(m, _)| *m));
-            // A mask pass paints each part's vertices in its flat colour.
+        let mut cache = scene.caches.remove(&c).unwrap_or_default();
+        let chunk = geometry::rect_lods_cached(&grid, &graph, lo, hi, look, &mut cache);
+        let build = |chunk: geometry::ChunkMesh| {
+            // Bridges' sides and piers are structure, not road surface:
+            // a mask pass paints the roads' parts (the first two) in its
+            // road colour and the rest in the other.
+            let road_end = chunk.vertex_starts[2];
+            let mut mesh = if settings.mask == RoadMask::RoadsWithoutBuildings {
+                chunk.without_buildings()
+            } else {
+                chunk.mesh
+            };
             if settings.mask != RoadMask::Off {
-                let mut start = 0;
-                for (part, colour) in &shown {
-                    let end = start + part.colors.len();
-                    mesh.colors[start..end]
-                        .iter_mut()
-                        .for_each(|c| *c = *colour);
-                    start = end;
+                for (k, c) in mesh.colors.iter_mut().enumerate() {
+                    *c = if k < road_end { MASK_ROAD } else { MASK_OTHER };
                 }
             }
             mesh
         };
-        let (near, far) = (build(&lods[0]), build(&lods[1]));
-        if !caches[0].is_empty() || !caches[1].is_empty() {
-            scene.caches.insert(c, caches);
+        let [near, far] = chunk.lods.map(build);
+        // Trees are spawned again only when they moved (never for a step
+        // of weathering, nor a building raised).
+        if chunk.trees_changed {
+            respawn_trees(&mut commands, &mut scene, cache.trees(), c, root, &settings);
         }
-        if !scene.weather_only.remove(&c) {
-            respawn_trees(&mut commands, &mut scene, &grid, &graph, c, root, &settings);
+        if !cache.is_empty() {
+            scene.caches.insert(c, cache);
         }
         let tris = near.triangles();
         let old = scene.chunk_triangles.insert(c, tris).unwrap_or(0);
@@ -480,8 +469,7 @@ fn rebuild_dirty_chunks(
 fn respawn_trees(
     commands: &mut Commands,
     scene: &mut CityScene,
-    grid: &PatchGrid,
-    graph: &StreetGraph,
+    trees: &[crate::scene::streets::Tree],
     c: (u32, u32),
     root: Entity,
     settings: &ViewSettings,
@@ -493,7 +481,6 @@ fn respawn_trees(
     let Some(meshes) = scene.tree_meshes.clone() else {
         return;
     };
-    let (lo, hi) = geometry::chunk_rect(grid, c);
     let visibility = if settings.show_buildings {
         Visibility::Inherited
     } else {
@@ -505,8 +492,8 @@ fn respawn_trees(
         use_aabb: false,
     };
     let mut spawned = Vec::new();
-    for tree in crate::scene::streets::trees(grid, graph, lo, hi) {
-        let (at, scale) = crate::scene::streets::tree_scale(&tree);
+    for tree in trees {
+        let (at, scale) = crate::scene::streets::tree_scale(tree);
         let e = commands
             .spawn((
                 CityTree,

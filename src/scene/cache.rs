@@ -15,7 +15,8 @@
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
-use crate::scene::geometry::MeshData;
+use crate::scene::geometry::{ChunkMesh, ChunkParts, MeshData, PARTS};
+use crate::scene::streets::Tree;
 use crate::sim::grid::Fnv64;
 
 /// What a piece is, for its name in the cache.
@@ -40,7 +41,7 @@ struct Piece {
 }
 
 /// A piece's name: what it is and which (see [`PieceKind`]).
-type Name = (PieceKind, u64);
+pub(crate) type Name = (PieceKind, u64);
 
 /// Hashes a piece's name by one multiply (its number is most often a hash
 /// already), much cheaper than the standard library's keyed hash; the
@@ -71,6 +72,30 @@ impl Hasher for NameHasher {
 /// Pieces by name: (key, vertex data).
 type Pieces = HashMap<Name, (u64, Piece), BuildHasherDefault<NameHasher>>;
 
+/// The mesh of a chunk's parts a piece draws into (its structure, the
+/// sides and piers of a bridge, always goes to the bridges' part).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Part {
+    /// A road class's surface: 0 tertiary, 1 primary.
+    Road(usize),
+    /// A use's buildings (`LandUse as usize - 1`), and the plot the piece
+    /// belongs to.
+    Building(usize, u32),
+}
+
+impl Part {
+    /// The part's place in [`ChunkParts`]'s order.
+    fn index(self) -> usize {
+        match self {
+            Part::Road(k) => k,
+            Part::Building(k, _) => BRIDGES + 1 + k,
+        }
+    }
+}
+
+/// The place of the bridges' part in [`ChunkParts`]'s order.
+const BRIDGES: usize = 2;
+
 /// The kept pieces of one chunk at one level of detail.
 #[derive(Clone, Debug, Default)]
 pub struct PieceCache {
@@ -78,9 +103,9 @@ pub struct PieceCache {
     kept: Pieces,
     /// Pieces of the rebuild under way.
     next: Pieces,
-    /// The sizes (vertices, indices) of the parts the last rebuild made, so
-    /// the next reserves them at once.
-    sizes: Vec<(usize, usize)>,
+    /// The pieces of the rebuild under way in the order they came: each
+    /// one's part (its index) and whether it has structure.
+    order: Vec<(u8, bool, Name)>,
     /// Pieces the last rebuild reused.
     pub hits: usize,
     /// Pieces the last rebuild drew.
@@ -99,38 +124,137 @@ impl PieceCache {
     }
 }
 
-/// Draws pieces into their meshes, through a cache or straight.
-pub(crate) struct Drawer<'c> {
-    cache: Option<&'c mut PieceCache>,
+/// What the view keeps of one chunk between rebuilds: its pieces at both
+/// levels of detail (near, far) and its trees.
+#[derive(Clone, Debug, Default)]
+pub struct ChunkCache {
+    /// The pieces of the near and the far mesh.
+    pub lods: [PieceCache; 2],
+    /// The chunk's trees, under a hash of what their placement read.
+    pub(crate) trees: Option<(u64, Vec<Tree>)>,
 }
 
-impl<'c> Drawer<'c> {
-    /// A drawer that keeps its pieces in `cache`, or draws straight into the
-    /// meshes without one.
-    pub(crate) fn new(mut cache: Option<&'c mut PieceCache>) -> Self {
-        if let Some(c) = cache.as_deref_mut() {
-            c.next.clear();
-            c.hits = 0;
-            c.misses = 0;
-        }
-        Self { cache }
+impl ChunkCache {
+    /// The chunk's trees as last placed.
+    pub fn trees(&self) -> &[Tree] {
+        self.trees.as_ref().map_or(&[], |(_, t)| t.as_slice())
     }
 
-    /// Adds the piece `name` whose geometry is a function of `key`: its
-    /// kept vertex data when the key is unchanged, else what `draw` draws
-    /// (into `main` and `structure`).
-    pub(crate) fn piece(
+    /// Whether nothing is kept (no pieces, no trees).
+    pub fn is_empty(&self) -> bool {
+        self.lods.iter().all(PieceCache::is_empty) && self.trees().is_empty()
+    }
+}
+
+/// Where the pieces of a chunk go as they are drawn: straight into its
+/// parts ([`ChunkParts`]), or through a [`PieceCache`] ([`Cached`]).
+pub(crate) trait Sink {
+    /// Adds the piece `name`, whose geometry is a function of `key`, to
+    /// part `main` (and its structure to the bridges): `draw` draws it
+    /// (into the main mesh and the structure) unless it is kept.
+    fn piece(
         &mut self,
         name: Name,
         key: u64,
-        main: &mut MeshData,
-        structure: &mut MeshData,
+        main: Part,
+        draw: impl FnOnce(&mut MeshData, &mut MeshData),
+    );
+}
+
+impl Sink for ChunkParts {
+    fn piece(
+        &mut self,
+        _name: Name,
+        _key: u64,
+        main: Part,
         draw: impl FnOnce(&mut MeshData, &mut MeshData),
     ) {
-        let Some(cache) = self.cache.as_deref_mut() else {
-            draw(main, structure);
-            return;
-        };
+        match main {
+            Part::Road(k) => draw(&mut self.roads[k], &mut self.bridges),
+            Part::Building(k, plot) => {
+                let before = self.buildings[k].positions.len();
+                draw(&mut self.buildings[k], &mut self.bridges);
+                let added = self.buildings[k].positions.len() - before;
+                self.building_plots[k].extend(std::iter::repeat_n(plot, added));
+            }
+        }
+    }
+}
+
+/// Draws pieces through a cache: a piece whose key is unchanged is
+/// taken from the last rebuild, and the chunk's mesh is assembled once,
+/// at the end, straight from the pieces.
+pub(crate) struct Cached<'c> {
+    cache: &'c mut PieceCache,
+}
+
+impl<'c> Cached<'c> {
+    /// Starts a rebuild through `cache`.
+    pub(crate) fn new(cache: &'c mut PieceCache) -> Self {
+        cache.next.clear();
+        cache.order.clear();
+        cache.hits = 0;
+        cache.misses = 0;
+        Self { cache }
+    }
+
+    /// Ends the rebuild: the chunk's parts merged in their order (each part
+    /// its pieces in the order they came), the vertex data copied once; the
+    /// pieces not drawn this time are dropped.
+    pub(crate) fn finish(self) -> ChunkMesh {
+        let cache = self.cache;
+        // The maps trade places, keeping their room for the next rebuild.
+        std::mem::swap(&mut cache.kept, &mut cache.next);
+        cache.next.clear();
+        let pieces = &cache.kept;
+        let piece = |name: &Name| &pieces[name].1;
+        let mut vertices = [0; PARTS];
+        let mut indices = [0; PARTS];
+        for (part, structure, name) in &cache.order {
+            let p = piece(name);
+            vertices[*part as usize] += p.main.positions.len();
+            indices[*part as usize] += p.main.indices.len();
+            if *structure {
+                vertices[BRIDGES] += p.structure.positions.len();
+                indices[BRIDGES] += p.structure.indices.len();
+            }
+        }
+        let mut out = ChunkMesh::default();
+        for k in 0..PARTS {
+            out.vertex_starts[k + 1] = out.vertex_starts[k] + vertices[k];
+            out.index_starts[k + 1] = out.index_starts[k] + indices[k];
+        }
+        let mesh = &mut out.mesh;
+        let (v, i) = (out.vertex_starts[PARTS], out.index_starts[PARTS]);
+        mesh.positions.reserve_exact(v);
+        mesh.normals.reserve_exact(v);
+        mesh.colors.reserve_exact(v);
+        mesh.indices.reserve_exact(i);
+        // As a straight draw fills them: a piece's main mesh, then (on the
+        // bridges' part) its structure.
+        for k in 0..PARTS {
+            for (part, structure, name) in &cache.order {
+                if *part as usize == k {
+                    mesh.append(&piece(name).main);
+                }
+                if k == BRIDGES && *structure {
+                    mesh.append(&piece(name).structure);
+                }
+            }
+        }
+        out
+    }
+}
+
+impl Sink for Cached<'_> {
+    fn piece(
+        &mut self,
+        name: Name,
+        key: u64,
+        main: Part,
+        draw: impl FnOnce(&mut MeshData, &mut MeshData),
+    ) {
+        let cache = &mut *self.cache;
         // Two pieces of one name in a rebuild (two ribbons along the same
         // line) take the next names in turn, the same each time.
         let mut name = name;
@@ -149,38 +273,9 @@ impl<'c> Drawer<'c> {
                 piece
             }
         };
-        main.append(&piece.main);
-        structure.append(&piece.structure);
+        let structure = !piece.structure.positions.is_empty();
+        cache.order.push((main.index() as u8, structure, name));
         cache.next.insert(name, (key, piece));
-    }
-
-    /// Reserves in `parts` what the last rebuild through the cache filled
-    /// (appending piece by piece into empty buffers would grow them many
-    /// times over).
-    pub(crate) fn reserve(&self, parts: &mut [&mut MeshData]) {
-        let Some(cache) = self.cache.as_deref() else {
-            return;
-        };
-        for (part, &(v, i)) in parts.iter_mut().zip(&cache.sizes) {
-            part.positions.reserve(v);
-            part.normals.reserve(v);
-            part.colors.reserve(v);
-            part.indices.reserve(i);
-        }
-    }
-
-    /// Ends the rebuild of `parts`: the pieces not drawn this time are
-    /// dropped.
-    pub(crate) fn finish(self, parts: &[&MeshData]) {
-        if let Some(cache) = self.cache {
-            // The maps trade places, keeping their room for the next rebuild.
-            std::mem::swap(&mut cache.kept, &mut cache.next);
-            cache.next.clear();
-            cache.sizes = parts
-                .iter()
-                .map(|p| (p.positions.len(), p.indices.len()))
-                .collect();
-        }
     }
 }
 

@@ -8,7 +8,7 @@
 
 use bevy::math::{IVec2, Vec3};
 
-use crate::scene::cache::{Drawer, Key, PieceCache, PieceKind};
+use crate::scene::cache::{Cached, ChunkCache, Key, Part, PieceKind, Sink};
 use crate::scene::palette::{LAND_HIGH, LAND_LOW, WATER_DEEP, WATER_SHALLOW};
 use crate::scene::streets::RoadBuffer;
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid};
@@ -419,26 +419,48 @@ pub struct ChunkParts {
 
 impl ChunkParts {
     /// Every part: roads by class, bridges, buildings by use.
-    fn meshes(&self) -> Vec<&MeshData> {
+    fn meshes(&self) -> impl Iterator<Item = &MeshData> + Clone {
         self.roads
             .iter()
             .chain(std::iter::once(&self.bridges))
             .chain(&self.buildings)
-            .collect()
-    }
-
-    /// [`ChunkParts::meshes`], to fill.
-    fn meshes_mut(&mut self) -> Vec<&mut MeshData> {
-        self.roads
-            .iter_mut()
-            .chain(std::iter::once(&mut self.bridges))
-            .chain(&mut self.buildings)
-            .collect()
     }
 
     /// Every part in one mesh: roads, bridges, then buildings by use.
     pub fn merged(&self) -> MeshData {
-        MeshData::concat(self.meshes().into_iter())
+        MeshData::concat(self.meshes())
+    }
+}
+
+/// The parts of a chunk: roads by class, bridges, buildings by use.
+pub const PARTS: usize = 3 + BUILDING_USES;
+
+/// A chunk's parts merged into one mesh (as [`ChunkParts::merged`]), as the
+/// view draws it, with where each part starts in it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ChunkMesh {
+    /// The parts one after another: roads by class, bridges, buildings by use.
+    pub mesh: MeshData,
+    /// The first vertex of each part, and the vertex count at the end.
+    pub vertex_starts: [usize; PARTS + 1],
+    /// The first index of each part, and the index count at the end.
+    pub index_starts: [usize; PARTS + 1],
+}
+
+impl ChunkMesh {
+    /// The vertices of part `k` (in [`ChunkMesh::mesh`]'s order).
+    pub fn part_vertices(&self, k: usize) -> std::ops::Range<usize> {
+        self.vertex_starts[k]..self.vertex_starts[k + 1]
+    }
+
+    /// The mesh with the buildings left out: its roads and bridges.
+    pub fn without_buildings(mut self) -> MeshData {
+        let (v, i) = (self.vertex_starts[3], self.index_starts[3]);
+        self.mesh.positions.truncate(v);
+        self.mesh.normals.truncate(v);
+        self.mesh.colors.truncate(v);
+        self.mesh.indices.truncate(i);
+        self.mesh
     }
 }
 
@@ -475,51 +497,59 @@ pub fn rect_parts(
     hi: IVec2,
     look: Look,
 ) -> ChunkParts {
+    let mut parts = ChunkParts::default();
     draw_parts(
         grid,
         graph,
         &Plan::new(grid, graph, lo, hi),
         look,
-        Drawer::new(None),
-    )
+        &mut parts,
+    );
+    parts
 }
 
-/// [`rect_parts`] through `cache`: only the pieces whose key changed
-/// since the cache's last rebuild are drawn again (see
-/// [`crate::scene::cache`]); the result is the same.
-pub fn rect_parts_cached(
-    grid: &PatchGrid,
-    graph: &StreetGraph,
-    lo: IVec2,
-    hi: IVec2,
-    look: Look,
-    cache: &mut PieceCache,
-) -> ChunkParts {
-    let plan = Plan::new(grid, graph, lo, hi);
-    draw_parts(grid, graph, &plan, look, Drawer::new(Some(cache)))
-}
-
-/// [`rect_parts_cached`] at both levels of detail, near then far (each
-/// through its own cache), as the view draws a chunk: the road buffer is
-/// and the chunk's footprints are found once for both.
+/// [`rect_parts`] at both levels of detail, near then far, each merged
+/// ([`ChunkParts::merged`]), and the trees ([`crate::scene::streets::trees`]),
+/// through `cache`, as the view draws a chunk: only the pieces whose key
+/// changed are drawn again, the rest come from the last rebuild; the trees
+/// are placed again only when what they stand on changed; the road buffer
+/// and the chunk's footprints are found once for all.
 pub fn rect_lods_cached(
     grid: &PatchGrid,
     graph: &StreetGraph,
     lo: IVec2,
     hi: IVec2,
     look: Look,
-    [near, far]: &mut [PieceCache; 2],
-) -> [ChunkParts; 2] {
+    cache: &mut ChunkCache,
+) -> ChunkBuild {
     let plan = Plan::new(grid, graph, lo, hi);
-    [(Detail::Near, near), (Detail::Far, far)].map(|(detail, cache)| {
-        draw_parts(
-            grid,
-            graph,
-            &plan,
-            look.at(detail),
-            Drawer::new(Some(cache)),
-        )
-    })
+    let [near, far] = &mut cache.lods;
+    let lods = [(Detail::Near, near), (Detail::Far, far)].map(|(detail, cache)| {
+        let mut sink = Cached::new(cache);
+        draw_parts(grid, graph, &plan, look.at(detail), &mut sink);
+        sink.finish()
+    });
+    // The plan's buffer holds every piece the trees' own would.
+    let key = crate::scene::streets::trees_key(grid, graph, lo, hi, &plan.buffer);
+    let trees_changed = cache.trees.as_ref().is_none_or(|(k, _)| *k != key);
+    if trees_changed {
+        let trees = crate::scene::streets::trees_clear_of(grid, graph, lo, hi, &plan.buffer);
+        cache.trees = Some((key, trees));
+    }
+    ChunkBuild {
+        lods,
+        trees_changed,
+    }
+}
+
+/// A chunk drawn by [`rect_lods_cached`].
+#[derive(Clone, Debug)]
+pub struct ChunkBuild {
+    /// The near and the far mesh.
+    pub lods: [ChunkMesh; 2],
+    /// Whether the trees were placed again (else they are as they were; the
+    /// cache holds them either way).
+    pub trees_changed: bool,
 }
 
 /// What the patches from `lo` to `hi` draw, found once for both levels
@@ -560,6 +590,7 @@ impl Plan {
         // most PLOT_REACH patches past its chunk).
         let reach = IVec2::splat(crate::scene::streets::PLOT_REACH);
         let buffer = RoadBuffer::near(graph, grid, lo - reach, hi + reach);
+        let index = buffer.index();
         let mut sites = Vec::new();
         for y in lo.y..hi.y {
             for x in lo.x..hi.x {
@@ -570,7 +601,7 @@ impl Plan {
                 }
                 if grid.land_use[i] == LandUse::Cemetery {
                     let (l, h) = (p.as_vec2(), (p + IVec2::ONE).as_vec2());
-                    let near = buffer.around(l, h, 0.0);
+                    let near = index.around(l, h, 0.0);
                     sites.push(Site::Cemetery { i, p, near });
                 } else if grid.land_use[i].is_open() {
                     sites.push(Site::Ground { i, p });
@@ -578,9 +609,12 @@ impl Plan {
                     && plot.first_patch() == p
                 {
                     let (min, size) = plot.rect_of_building();
+                    // The pieces that reach the plot: the footprint (inside
+                    // it) is clipped among them.
+                    let (l, h) = (min.as_vec2(), (min + size).as_vec2());
+                    let near = index.around(l, h, crate::scene::streets::BUFFER_MARGIN);
                     sites.push(
-                        match crate::scene::buildings::footprint(plot.land_use, min, size, &buffer)
-                        {
+                        match crate::scene::buildings::footprint(plot.land_use, min, size, &near) {
                             Some(footprint) => Site::Building {
                                 i,
                                 min,
@@ -606,31 +640,16 @@ fn draw_parts(
     graph: &StreetGraph,
     plan: &Plan,
     look: Look,
-    mut drawer: Drawer<'_>,
-) -> ChunkParts {
-    let mut parts = ChunkParts::default();
-    drawer.reserve(&mut parts.meshes_mut());
-    for (plots, mesh) in parts.building_plots.iter_mut().zip(&parts.buildings) {
-        plots.reserve(mesh.positions.capacity());
-    }
-    crate::scene::streets::draw_streets(
-        &mut parts.roads,
-        &mut parts.bridges,
-        grid,
-        graph,
-        &plan.streets,
-        look,
-        &mut drawer,
-    );
-    let mut none = MeshData::default();
+    sink: &mut impl Sink,
+) {
+    crate::scene::streets::draw_streets(grid, graph, &plan.streets, look, sink);
     for site in &plan.sites {
         let i = match *site {
             Site::Ground { i, .. } | Site::Cemetery { i, .. } | Site::Building { i, .. } => i,
             Site::Dropped => continue,
         };
         let kind = grid.land_use[i];
-        let k = kind as usize - 1;
-        let before = parts.buildings[k].positions.len();
+        let part = Part::Building(kind as usize - 1, grid.plot_id[i]);
         match *site {
             // A cemetery's stones keep clear of the road buffer: its
             // key holds the pieces of the buffer that reach the patch.
@@ -648,25 +667,15 @@ fn draw_parts(
                         |key, (a, b, r)| key.f32(a.x).f32(a.y).f32(b.x).f32(b.y).f32(*r),
                     )
                     .finish();
-                drawer.piece(
-                    (PieceKind::Ground, i as u64),
-                    key,
-                    &mut parts.buildings[k],
-                    &mut none,
-                    |mesh, _| crate::scene::buildings::draw_open(mesh, grid, p, look.detail, near),
-                );
+                sink.piece((PieceKind::Ground, i as u64), key, part, |mesh, _| {
+                    crate::scene::buildings::draw_open(mesh, grid, p, look.detail, near)
+                });
             }
             Site::Ground { p, .. } => {
                 let key = Key::new().u32(kind as u32).u32(look.detail as u32).finish();
-                drawer.piece(
-                    (PieceKind::Ground, i as u64),
-                    key,
-                    &mut parts.buildings[k],
-                    &mut none,
-                    |mesh, _| {
-                        crate::scene::buildings::draw_open(mesh, grid, p, look.detail, &plan.buffer)
-                    },
-                );
+                sink.piece((PieceKind::Ground, i as u64), key, part, |mesh, _| {
+                    crate::scene::buildings::draw_open(mesh, grid, p, look.detail, &plan.buffer)
+                });
             }
             Site::Building {
                 min,
@@ -675,23 +684,13 @@ fn draw_parts(
                 ..
             } => {
                 let key = crate::scene::buildings::key(grid, i, min, size, footprint, look);
-                drawer.piece(
-                    (PieceKind::Building, i as u64),
-                    key,
-                    &mut parts.buildings[k],
-                    &mut none,
-                    |mesh, _| {
-                        crate::scene::buildings::draw(mesh, grid, i, min, size, footprint, look)
-                    },
-                );
+                sink.piece((PieceKind::Building, i as u64), key, part, |mesh, _| {
+                    crate::scene::buildings::draw(mesh, grid, i, min, size, footprint, look)
+                });
             }
             Site::Dropped => {}
         }
-        let added = parts.buildings[k].positions.len() - before;
-        parts.building_plots[k].extend(std::iter::repeat_n(grid.plot_id[i], added));
     }
-    drawer.finish(&parts.meshes());
-    parts
 }
 
 /// Water standing above the sea (lakes and rivers at their own heights)

@@ -23,7 +23,7 @@
 use bevy::math::{IVec2, Vec2, Vec3};
 
 use crate::scene::buildings::unit;
-use crate::scene::cache::{Drawer, Key, PieceKind};
+use crate::scene::cache::{Key, Part, PieceKind, Sink};
 use crate::scene::geometry::{Detail, Look, MeshData, corner_height, linear, world_height};
 use crate::scene::palette::{BRIDGE, CENTRE_LINE, PAVEMENT, PRIMARY_ROAD, ROAD};
 use crate::sim::grid::{CHUNK_SIDE, LandUse, PatchGrid, RoadClass};
@@ -586,17 +586,15 @@ pub(crate) fn street_plan(
     (owned_edges(graph, grid, lo, hi), nodes)
 }
 
-/// Draws the ribbons and junctions of a [`street_plan`] into
-/// `roads` (by class: tertiary, primary), their bridges' sides and piers
-/// into `bridges`.
+/// Draws the ribbons and junctions of a [`street_plan`] into `sink`: on
+/// the roads' parts by class (tertiary, primary), their bridges' sides and
+/// piers as structure.
 pub(crate) fn draw_streets(
-    roads: &mut [MeshData; 2],
-    bridges: &mut MeshData,
     grid: &PatchGrid,
     graph: &StreetGraph,
     (edges, nodes): &(Vec<u32>, Vec<crate::sim::streets::VertexKey>),
     look: Look,
-    drawer: &mut Drawer<'_>,
+    sink: &mut impl Sink,
 ) {
     let (sea, detail) = (look.water_level, look.detail);
     for &e in edges {
@@ -616,15 +614,13 @@ pub(crate) fn draw_streets(
                 |key, p| key.f32(p.x).f32(p.y),
             )
             .finish();
-        drawer.piece(
+        sink.piece(
             (PieceKind::Ribbon, key),
             key,
-            &mut roads[k],
-            bridges,
+            Part::Road(k),
             |mesh, structure| draw_ribbon(mesh, structure, grid, edge, sea, detail),
         );
     }
-    let mut none = MeshData::default();
     for &k in nodes {
         let node = graph.node(k).expect("a live node");
         let primary = node
@@ -639,11 +635,10 @@ pub(crate) fn draw_streets(
             .u32(u32::from(primary || node.class == RoadClass::Primary))
             .f32(sea)
             .finish();
-        drawer.piece(
+        sink.piece(
             (PieceKind::Junction, k),
             key,
-            &mut roads[usize::from(primary)],
-            &mut none,
+            Part::Road(usize::from(primary)),
             |mesh, _| draw_junction(mesh, grid, graph, node, sea),
         );
     }
@@ -663,34 +658,47 @@ impl RoadBuffer {
     /// from `lo` to `hi` (found through the chunks they overlap).
     pub fn near(graph: &StreetGraph, grid: &PatchGrid, lo: IVec2, hi: IVec2) -> Self {
         let edges = edges_near(graph, grid, lo, hi);
-        let mut buffer = Self::of_edges(graph, edges);
         // Only the pieces that reach the patches themselves (a long edge
         // touching a chunk has most of its pieces elsewhere).
         let (l, h) = (lo.as_vec2(), hi.as_vec2());
-        buffer
-            .capsules
-            .retain(|(a, b, r)| near_rect(*a, *b, r + BUFFER_MARGIN + TREE_CLEARANCE, l, h));
-        buffer
+        Self::of_edges(graph, edges, |(a, b, r)| {
+            near_rect(*a, *b, r + BUFFER_MARGIN + TREE_CLEARANCE, l, h)
+        })
     }
 
     /// The buffer of every ribbon and junction of the city.
     pub fn whole(graph: &StreetGraph) -> Self {
-        Self::of_edges(graph, graph.edges().map(|(e, _)| e).collect())
+        Self::of_edges(graph, graph.edges().map(|(e, _)| e).collect(), |_| true)
     }
 
-    fn of_edges(graph: &StreetGraph, edges: Vec<u32>) -> Self {
+    /// The pieces of `edges` that `keep` keeps (a test that keeps a piece
+    /// whenever it keeps it narrower).
+    fn of_edges(
+        graph: &StreetGraph,
+        edges: Vec<u32>,
+        keep: impl Fn(&(Vec2, Vec2, f32)) -> bool,
+    ) -> Self {
+        let widest = half_width(RoadClass::Primary);
         let mut capsules = Vec::new();
+        let mut push = |c: (Vec2, Vec2, f32)| {
+            if keep(&c) {
+                capsules.push(c);
+            }
+        };
         for e in edges {
             let edge = graph.edge(e);
             let r = half_width(edge.class);
-            let pts = centreline(edge);
-            for w in pts.windows(2) {
-                capsules.push((w[0], w[1], r));
+            for w in edge.drawn.windows(2) {
+                push((w[0] / METRES_PER_PATCH, w[1] / METRES_PER_PATCH, r));
             }
             for k in [edge.a, edge.b] {
                 if let Some(node) = graph.node(k) {
                     let c = node.position / METRES_PER_PATCH;
-                    capsules.push((c, c, junction_radius(graph, node)));
+                    // A junction is no wider than the widest road: one out of
+                    // reach at that width needs no radius.
+                    if keep(&(c, c, widest)) {
+                        push((c, c, junction_radius(graph, node)));
+                    }
                 }
             }
         }
@@ -714,6 +722,12 @@ impl RoadBuffer {
                 .copied()
                 .collect(),
         }
+    }
+
+    /// The buffer's pieces bucketed by cells of the ground, for many
+    /// [`RoadBuffer::around`] questions about small rectangles.
+    pub(crate) fn index(&self) -> BufferIndex<'_> {
+        BufferIndex::new(self)
     }
 
     /// Distance from world point `p` (ground plane) to the buffer's edge:
@@ -801,6 +815,114 @@ impl RoadBuffer {
         }
         self.rect_clear(lo, hi, BUFFER_MARGIN - 1e-4)
             .then_some((lo, hi))
+    }
+}
+
+/// A [`RoadBuffer`]'s pieces bucketed by square cells of
+/// [`INDEX_CELL`] world units: the pieces near a small rectangle are found
+/// among those of the cells it overlaps, not the whole buffer.
+pub(crate) struct BufferIndex<'b> {
+    buffer: &'b RoadBuffer,
+    /// The lowest corner of the first cell.
+    origin: Vec2,
+    /// Cells along x and along y.
+    cols: i32,
+    rows: i32,
+    /// Where each cell's pieces start in `pieces` (one more at the end).
+    starts: Vec<u32>,
+    /// The pieces (their places in the buffer) of each cell, in order.
+    pieces: Vec<u32>,
+}
+
+/// Side of a [`BufferIndex`] cell, world units.
+const INDEX_CELL: f32 = 4.0;
+
+impl<'b> BufferIndex<'b> {
+    fn new(buffer: &'b RoadBuffer) -> Self {
+        let boxes: Vec<(Vec2, Vec2)> = buffer
+            .capsules
+            .iter()
+            .map(|(a, b, r)| (a.min(*b) - Vec2::splat(*r), a.max(*b) + Vec2::splat(*r)))
+            .collect();
+        let (lo, hi) = boxes.iter().fold(
+            (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)),
+            |(lo, hi), (l, h)| (lo.min(*l), hi.max(*h)),
+        );
+        let mut index = Self {
+            buffer,
+            origin: lo,
+            cols: 0,
+            rows: 0,
+            starts: vec![0],
+            pieces: Vec::new(),
+        };
+        if boxes.is_empty() {
+            return index;
+        }
+        index.cols = ((hi.x - lo.x) / INDEX_CELL).floor() as i32 + 1;
+        index.rows = ((hi.y - lo.y) / INDEX_CELL).floor() as i32 + 1;
+        let cells = (index.cols * index.rows) as usize;
+        let mut counts = vec![0u32; cells + 1];
+        for (l, h) in &boxes {
+            index.for_cells(*l, *h, |c| counts[c + 1] += 1);
+        }
+        for c in 0..cells {
+            counts[c + 1] += counts[c];
+        }
+        let mut fill = counts.clone();
+        index.pieces = vec![0; counts[cells] as usize];
+        for (k, (l, h)) in boxes.iter().enumerate() {
+            let (pieces, fill) = (&mut index.pieces, &mut fill);
+            let (origin, cols, rows) = (index.origin, index.cols, index.rows);
+            cells_over(origin, cols, rows, *l, *h, |c| {
+                pieces[fill[c] as usize] = k as u32;
+                fill[c] += 1;
+            });
+        }
+        index.starts = counts;
+        index
+    }
+
+    /// Calls `f` with each cell the box `lo`..`hi` overlaps.
+    fn for_cells(&self, lo: Vec2, hi: Vec2, f: impl FnMut(usize)) {
+        cells_over(self.origin, self.cols, self.rows, lo, hi, f);
+    }
+
+    /// [`RoadBuffer::around`]: the same pieces, in the same order.
+    pub(crate) fn around(&self, lo: Vec2, hi: Vec2, margin: f32) -> RoadBuffer {
+        // A little wider than asked, so rounding never leaves out a piece
+        // the exact test below keeps.
+        let m = Vec2::splat(margin + 1e-3);
+        let mut found: Vec<u32> = Vec::new();
+        self.for_cells(lo - m, hi + m, |c| {
+            let (a, b) = (self.starts[c] as usize, self.starts[c + 1] as usize);
+            found.extend_from_slice(&self.pieces[a..b]);
+        });
+        found.sort_unstable();
+        found.dedup();
+        RoadBuffer {
+            capsules: found
+                .into_iter()
+                .map(|k| self.buffer.capsules[k as usize])
+                .filter(|(a, b, r)| near_rect(*a, *b, r + margin, lo, hi))
+                .collect(),
+        }
+    }
+}
+
+/// Calls `f` with each cell of a [`BufferIndex`] grid (at `origin`, `cols`
+/// by `rows`) that the box `lo`..`hi` overlaps, its edges included.
+fn cells_over(origin: Vec2, cols: i32, rows: i32, lo: Vec2, hi: Vec2, mut f: impl FnMut(usize)) {
+    let cell = |v: f32| (v / INDEX_CELL).floor() as i32;
+    let (x0, y0) = (cell(lo.x - origin.x).max(0), cell(lo.y - origin.y).max(0));
+    let (x1, y1) = (
+        cell(hi.x - origin.x).min(cols - 1),
+        cell(hi.y - origin.y).min(rows - 1),
+    );
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            f((y * cols + x) as usize);
+        }
     }
 }
 
@@ -906,7 +1028,67 @@ fn tree_seed(p: IVec2, salt: u32) -> u64 {
 /// land holds the same trees whenever it is drawn, whatever the rect.
 pub fn trees(grid: &PatchGrid, graph: &StreetGraph, lo: IVec2, hi: IVec2) -> Vec<Tree> {
     // Verge trees may stand just past the rect.
-    let buffer = RoadBuffer::near(graph, grid, lo - IVec2::splat(2), hi + IVec2::splat(2));
+    let reach = IVec2::splat(TREE_REACH);
+    let buffer = RoadBuffer::near(graph, grid, lo - reach, hi + reach);
+    trees_clear_of(grid, graph, lo, hi, &buffer)
+}
+
+/// How far past its rect a tree may stand or look (patches): the rect's
+/// trees depend on the land and the road buffer this far out.
+const TREE_REACH: i32 = 2;
+// A chunk's plan finds the road buffer PLOT_REACH out: its trees use it.
+const _: () = assert!(PLOT_REACH >= TREE_REACH);
+
+/// A hash of what [`trees`] reads for the patches from `lo` to `hi`
+/// beyond `buffer` (the road buffer near them): the land use and road of
+/// every patch up to [`TREE_REACH`] past them, and each primary whose
+/// verge they line (its drawn line and band patches). The terrain and
+/// water do not change within a city's life.
+pub(crate) fn trees_key(
+    grid: &PatchGrid,
+    graph: &StreetGraph,
+    lo: IVec2,
+    hi: IVec2,
+    buffer: &RoadBuffer,
+) -> u64 {
+    let reach = IVec2::splat(TREE_REACH);
+    let (l, h) = (
+        (lo - reach).max(IVec2::ZERO),
+        (hi + reach).min(IVec2::new(grid.width() as i32, grid.height() as i32)),
+    );
+    let mut key = Key::new();
+    for y in l.y..h.y {
+        for x in l.x..h.x {
+            let i = grid.index(IVec2::new(x, y));
+            key = key.u32(grid.land_use[i] as u32 | (grid.road[i] as u32) << 8);
+        }
+    }
+    for (a, b, r) in &buffer.capsules {
+        key = key.f32(a.x).f32(a.y).f32(b.x).f32(b.y).f32(*r);
+    }
+    for e in owned_or_touching_primaries(graph, grid, lo, hi) {
+        let edge = graph.edge(e);
+        key = key.u32(e);
+        for p in &edge.drawn {
+            key = key.f32(p.x).f32(p.y);
+        }
+        for &i in edge.patches() {
+            key = key.u32(i);
+        }
+    }
+    key.finish()
+}
+
+/// [`trees`] clear of `buffer`: the same trees from any buffer that holds
+/// every piece of the road buffer within [`TREE_REACH`] of the rect (a
+/// piece farther out is never within [`TREE_CLEARANCE`] of a tree).
+pub(crate) fn trees_clear_of(
+    grid: &PatchGrid,
+    graph: &StreetGraph,
+    lo: IVec2,
+    hi: IVec2,
+    buffer: &RoadBuffer,
+) -> Vec<Tree> {
     let mut out = Vec::new();
     let lo = lo.max(IVec2::ZERO);
     let hi = hi.min(IVec2::new(grid.width() as i32, grid.height() as i32));

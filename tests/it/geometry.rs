@@ -286,38 +286,57 @@ fn a_far_chunk_draws_fewer_triangles_than_its_near_mesh() {
 }
 
 /// Every chunk's parts as the view draws them (both levels of detail, a
-/// cache each, `caches`), checked equal to a cold build; returns (pieces
-/// kept, pieces drawn again).
+/// cache each, `caches`), checked equal to a cold build, trees too;
+/// returns (pieces kept, pieces drawn again, chunks whose trees were
+/// placed again).
 fn cached_rebuild(
     app: &bevy::app::App,
-    caches: &mut std::collections::HashMap<(u32, u32), [sprawl::scene::cache::PieceCache; 2]>,
+    caches: &mut std::collections::HashMap<(u32, u32), sprawl::scene::cache::ChunkCache>,
     now: u32,
-) -> (usize, usize) {
+) -> (usize, usize, usize) {
     use sprawl::scene::geometry::{Look, chunk_rect, rect_lods_cached, rect_parts};
     let grid = app.world().resource::<PatchGrid>();
     let graph = app.world().resource::<StreetGraph>();
     let (cw, ch) = grid.chunk_counts();
-    let (mut kept, mut drawn) = (0, 0);
+    let (mut kept, mut drawn, mut replanted) = (0, 0, 0);
     for cy in 0..ch {
         for cx in 0..cw {
             let (lo, hi) = chunk_rect(grid, (cx, cy));
             let look = Look::near(24, 10.0, now);
-            let pair = caches.entry((cx, cy)).or_default();
-            let warm = rect_lods_cached(grid, graph, lo, hi, look, pair);
+            let cache = caches.entry((cx, cy)).or_default();
+            let built = rect_lods_cached(grid, graph, lo, hi, look, cache);
+            replanted += usize::from(built.trees_changed);
+            let warm = built.lods;
+            // The trees kept or placed again are those placed from nothing.
+            assert_eq!(
+                cache.trees(),
+                sprawl::scene::streets::trees(grid, graph, lo, hi).as_slice(),
+                "chunk ({cx}, {cy}) trees"
+            );
             for (d, detail) in [Detail::Near, Detail::Far].into_iter().enumerate() {
                 let cold = rect_parts(grid, graph, lo, hi, look.at(detail));
-                assert_eq!(
-                    warm[d].merged(),
-                    cold.merged(),
-                    "chunk ({cx}, {cy}) {detail:?}"
-                );
-                assert_eq!(warm[d].building_plots, cold.building_plots);
-                kept += pair[d].hits;
-                drawn += pair[d].misses;
+                assert_eq!(warm[d].mesh, cold.merged(), "chunk ({cx}, {cy}) {detail:?}");
+                // Each part where the cold build has it.
+                let mut start = 0;
+                for (k, part) in cold
+                    .roads
+                    .iter()
+                    .chain([&cold.bridges])
+                    .chain(&cold.buildings)
+                    .enumerate()
+                {
+                    assert_eq!(
+                        warm[d].part_vertices(k),
+                        start..start + part.positions.len()
+                    );
+                    start += part.positions.len();
+                }
+                kept += cache.lods[d].hits;
+                drawn += cache.lods[d].misses;
             }
         }
     }
-    (kept, drawn)
+    (kept, drawn, replanted)
 }
 
 #[test]
@@ -326,17 +345,21 @@ fn a_cached_rebuild_draws_only_what_changed_and_matches_a_cold_one() {
     let mut app = grow(&level, 600);
     sprawl::sim::streets::refresh(app.world_mut());
     let mut caches = Default::default();
-    let (_, first) = cached_rebuild(&app, &mut caches, 600);
-    // Nothing changed: every piece comes from the cache.
-    let (kept, drawn) = cached_rebuild(&app, &mut caches, 600);
-    println!("{first} pieces drawn the first time; again: {kept} kept, {drawn} drawn");
-    assert_eq!((kept, drawn), (first, 0));
+    let (_, first, planted) = cached_rebuild(&app, &mut caches, 600);
+    // Nothing changed: every piece comes from the cache, no tree moves.
+    let (kept, drawn, replanted) = cached_rebuild(&app, &mut caches, 600);
+    println!(
+        "{first} pieces drawn the first time (trees of {planted} chunks placed); again: {kept} kept, {drawn} drawn, trees of {replanted} chunks placed"
+    );
+    assert_eq!((kept, drawn, replanted), (first, 0, 0));
     // Twenty ticks of growth: a few pieces are drawn again, the rest kept,
     // and the result is still the cold build's, chunk for chunk.
     sprawl::sim::step(&mut app, 20);
     sprawl::sim::streets::refresh(app.world_mut());
-    let (kept, drawn) = cached_rebuild(&app, &mut caches, 620);
-    println!("after 20 ticks: {kept} kept, {drawn} drawn again");
+    let (kept, drawn, replanted) = cached_rebuild(&app, &mut caches, 620);
+    println!(
+        "after 20 ticks: {kept} kept, {drawn} drawn again, trees of {replanted} chunks placed again"
+    );
     assert!(
         drawn > 0 && drawn * 10 < kept,
         "{drawn} of {}",
@@ -344,9 +367,10 @@ fn a_cached_rebuild_draws_only_what_changed_and_matches_a_cold_one() {
     );
     // A step of weathering draws the buildings again but keeps the roads.
     let step = sprawl::scene::buildings::WEATHER_STEP_TICKS;
-    let (kept, drawn) = cached_rebuild(&app, &mut caches, 620 + step);
+    let (kept, drawn, replanted) = cached_rebuild(&app, &mut caches, 620 + step);
     println!("a weathering step later: {kept} kept, {drawn} drawn again");
     assert!(drawn > 0 && kept > 0);
+    assert_eq!(replanted, 0, "weathering moves no tree");
 }
 
 #[test]
