@@ -68,7 +68,9 @@ fn level(variant: Variant, seed: u64) -> Level {
     level
 }
 
-/// Metrics of every variant on every seed, grown two at a time.
+/// Metrics of every variant on every seed, grown on two workers that each
+/// take the next city as they finish one (cities differ in size, so fixed
+/// pairs would leave a core idle).
 fn fixture() -> &'static Vec<(Variant, Vec<CityMetrics>)> {
     static FIXTURE: OnceLock<Vec<(Variant, Vec<CityMetrics>)>> = OnceLock::new();
     FIXTURE.get_or_init(|| {
@@ -76,23 +78,24 @@ fn fixture() -> &'static Vec<(Variant, Vec<CityMetrics>)> {
             .iter()
             .flat_map(|&v| SEEDS.iter().map(move |&s| (v, s)))
             .collect();
-        let mut results: Vec<Option<CityMetrics>> = vec![None; jobs.len()];
-        for (chunk, out) in jobs.chunks(2).zip(results.chunks_mut(2)) {
-            std::thread::scope(|scope| {
-                let handles: Vec<_> = chunk
-                    .iter()
-                    .map(|&(v, s)| {
-                        scope.spawn(move || {
-                            let mut app = grow_with_threads(&level(v, s), TICKS, 1);
-                            sprawl::io::metrics::city_metrics(app.world_mut()).unwrap()
-                        })
-                    })
-                    .collect();
-                for (slot, h) in out.iter_mut().zip(handles) {
-                    *slot = Some(h.join().unwrap());
-                }
-            });
-        }
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let results = std::sync::Mutex::new(vec![None; jobs.len()]);
+        std::thread::scope(|scope| {
+            for _ in 0..2 {
+                scope.spawn(|| {
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&(v, s)) = jobs.get(k) else {
+                            break;
+                        };
+                        let mut app = grow_with_threads(&level(v, s), TICKS, 1);
+                        let m = sprawl::io::metrics::city_metrics(app.world_mut()).unwrap();
+                        results.lock().unwrap()[k] = Some(m);
+                    }
+                });
+            }
+        });
+        let results: Vec<Option<CityMetrics>> = results.into_inner().unwrap();
         let mut results = results.into_iter().map(Option::unwrap);
         VARIANTS
             .iter()
