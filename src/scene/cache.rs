@@ -273,7 +273,8 @@ impl Sink for Cached<'_> {
                 piece
             }
         };
-        let structure = !piece.structure.positions.is_empty();
+        let structure =
+            !piece.structure.positions.is_empty() || !piece.structure.indices.is_empty();
         cache.order.push((main.index() as u8, structure, name));
         cache.next.insert(name, (key, piece));
     }

@@ -529,11 +529,13 @@ pub fn rect_lods_cached(
         draw_parts(grid, graph, &plan, look.at(detail), &mut sink);
         sink.finish()
     });
-    // The plan's buffer holds every piece the trees' own would.
-    let key = crate::scene::streets::trees_key(grid, graph, lo, hi, &plan.buffer);
+    // The plan's buffer holds every piece the trees' own would: cut to
+    // those, so a street changed farther out leaves the trees be.
+    let buffer = crate::scene::streets::trees_buffer(&plan.buffer, lo, hi);
+    let key = crate::scene::streets::trees_key(grid, graph, lo, hi, &buffer);
     let trees_changed = cache.trees.as_ref().is_none_or(|(k, _)| *k != key);
     if trees_changed {
-        let trees = crate::scene::streets::trees_clear_of(grid, graph, lo, hi, &plan.buffer);
+        let trees = crate::scene::streets::trees_clear_of(grid, graph, lo, hi, &buffer);
         cache.trees = Some((key, trees));
     }
     ChunkBuild {

@@ -839,12 +839,15 @@ const INDEX_CELL: f32 = 4.0;
 
 impl<'b> BufferIndex<'b> {
     fn new(buffer: &'b RoadBuffer) -> Self {
-        let boxes: Vec<(Vec2, Vec2)> = buffer
+        // A piece whose box is not finite (never drawn: no ribbon has such
+        // a point) is left out, as the exact test leaves out a NaN.
+        let boxes: Vec<Option<(Vec2, Vec2)>> = buffer
             .capsules
             .iter()
             .map(|(a, b, r)| (a.min(*b) - Vec2::splat(*r), a.max(*b) + Vec2::splat(*r)))
+            .map(|(l, h)| (l.is_finite() && h.is_finite()).then_some((l, h)))
             .collect();
-        let (lo, hi) = boxes.iter().fold(
+        let (lo, hi) = boxes.iter().flatten().fold(
             (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)),
             |(lo, hi), (l, h)| (lo.min(*l), hi.max(*h)),
         );
@@ -856,14 +859,14 @@ impl<'b> BufferIndex<'b> {
             starts: vec![0],
             pieces: Vec::new(),
         };
-        if boxes.is_empty() {
+        if boxes.iter().flatten().next().is_none() {
             return index;
         }
         index.cols = ((hi.x - lo.x) / INDEX_CELL).floor() as i32 + 1;
         index.rows = ((hi.y - lo.y) / INDEX_CELL).floor() as i32 + 1;
         let cells = (index.cols * index.rows) as usize;
         let mut counts = vec![0u32; cells + 1];
-        for (l, h) in &boxes {
+        for (l, h) in boxes.iter().flatten() {
             index.for_cells(*l, *h, |c| counts[c + 1] += 1);
         }
         for c in 0..cells {
@@ -871,10 +874,14 @@ impl<'b> BufferIndex<'b> {
         }
         let mut fill = counts.clone();
         index.pieces = vec![0; counts[cells] as usize];
-        for (k, (l, h)) in boxes.iter().enumerate() {
+        for (k, (l, h)) in boxes
+            .iter()
+            .enumerate()
+            .filter_map(|(k, b)| b.map(|b| (k, b)))
+        {
             let (pieces, fill) = (&mut index.pieces, &mut fill);
             let (origin, cols, rows) = (index.origin, index.cols, index.rows);
-            cells_over(origin, cols, rows, *l, *h, |c| {
+            cells_over(origin, cols, rows, l, h, |c| {
                 pieces[fill[c] as usize] = k as u32;
                 fill[c] += 1;
             });
@@ -890,9 +897,11 @@ impl<'b> BufferIndex<'b> {
 
     /// [`RoadBuffer::around`]: the same pieces, in the same order.
     pub(crate) fn around(&self, lo: Vec2, hi: Vec2, margin: f32) -> RoadBuffer {
-        // A little wider than asked, so rounding never leaves out a piece
-        // the exact test below keeps.
-        let m = Vec2::splat(margin + 1e-3);
+        // A little wider than asked (by far more than the rounding of
+        // coordinates this large), so rounding never leaves out a piece the
+        // exact test below keeps.
+        let slack = 1e-3f32.max(lo.abs().max(hi.abs()).max_element() * 1e-5);
+        let m = Vec2::splat(margin + slack);
         let mut found: Vec<u32> = Vec::new();
         self.for_cells(lo - m, hi + m, |c| {
             let (a, b) = (self.starts[c] as usize, self.starts[c + 1] as usize);
@@ -1077,6 +1086,18 @@ pub(crate) fn trees_key(
         }
     }
     key.finish()
+}
+
+/// The road buffer [`trees`] places the trees of `lo` to `hi` clear of,
+/// cut from `buffer`, a road buffer that holds every piece within
+/// [`TREE_REACH`] of them (a chunk's plan's).
+pub(crate) fn trees_buffer(buffer: &RoadBuffer, lo: IVec2, hi: IVec2) -> RoadBuffer {
+    let reach = IVec2::splat(TREE_REACH);
+    buffer.around(
+        (lo - reach).as_vec2(),
+        (hi + reach).as_vec2(),
+        BUFFER_MARGIN + TREE_CLEARANCE,
+    )
 }
 
 /// [`trees`] clear of `buffer`: the same trees from any buffer that holds

@@ -330,6 +330,8 @@ fn cached_rebuild(
                         start..start + part.positions.len()
                     );
                     start += part.positions.len();
+                    let i = warm[d].index_starts[k];
+                    assert_eq!(warm[d].index_starts[k + 1], i + part.indices.len());
                 }
                 kept += cache.lods[d].hits;
                 drawn += cache.lods[d].misses;
