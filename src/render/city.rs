@@ -385,9 +385,9 @@ fn rebuild_dirty_chunks(
         let chunk = geometry::rect_lods_cached(&grid, &graph, lo, hi, look, &mut cache);
         let build = |chunk: geometry::ChunkMesh| {
             // Bridges' sides and piers are structure, not road surface:
-            // a mask pass paints the roads' parts (the first two) in its
+            // a mask pass paints the roads' parts (those before the bridges') in its
             // road colour and the rest in the other.
-            let road_end = chunk.vertex_starts[2];
+            let road_end = chunk.part_vertices(geometry::BRIDGES_PART).start;
             let mut mesh = if settings.mask == RoadMask::RoadsWithoutBuildings {
                 chunk.without_buildings()
             } else {

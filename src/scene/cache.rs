@@ -15,7 +15,9 @@
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
-use crate::scene::geometry::{ChunkMesh, ChunkParts, MeshData, PARTS};
+use bevy::math::Vec2;
+
+use crate::scene::geometry::{BRIDGES_PART, ChunkMesh, ChunkParts, MeshData, PARTS};
 use crate::scene::streets::Tree;
 use crate::sim::grid::Fnv64;
 
@@ -88,13 +90,10 @@ impl Part {
     fn index(self) -> usize {
         match self {
             Part::Road(k) => k,
-            Part::Building(k, _) => BRIDGES + 1 + k,
+            Part::Building(k, _) => BRIDGES_PART + 1 + k,
         }
     }
 }
-
-/// The place of the bridges' part in [`ChunkParts`]'s order.
-const BRIDGES: usize = 2;
 
 /// The kept pieces of one chunk at one level of detail.
 #[derive(Clone, Debug, Default)]
@@ -215,8 +214,8 @@ impl<'c> Cached<'c> {
             vertices[*part as usize] += p.main.positions.len();
             indices[*part as usize] += p.main.indices.len();
             if *structure {
-                vertices[BRIDGES] += p.structure.positions.len();
-                indices[BRIDGES] += p.structure.indices.len();
+                vertices[BRIDGES_PART] += p.structure.positions.len();
+                indices[BRIDGES_PART] += p.structure.indices.len();
             }
         }
         let mut out = ChunkMesh::default();
@@ -237,7 +236,7 @@ impl<'c> Cached<'c> {
                 if *part as usize == k {
                     mesh.append(&piece(name).main);
                 }
-                if k == BRIDGES && *structure {
+                if k == BRIDGES_PART && *structure {
                     mesh.append(&piece(name).structure);
                 }
             }
@@ -298,6 +297,11 @@ impl Key {
     /// Adds a float by its bits.
     pub(crate) fn f32(self, v: f32) -> Self {
         self.u32(v.to_bits())
+    }
+
+    /// Adds a piece of a road buffer: its ends and radius.
+    pub(crate) fn capsule(self, &(a, b, r): &(Vec2, Vec2, f32)) -> Self {
+        self.f32(a.x).f32(a.y).f32(b.x).f32(b.y).f32(r)
     }
 
     /// The key.

@@ -418,8 +418,8 @@ pub struct ChunkParts {
 }
 
 impl ChunkParts {
-    /// Every part: roads by class, bridges, buildings by use.
-    fn meshes(&self) -> impl Iterator<Item = &MeshData> + Clone {
+    /// Every part in order: roads by class, bridges, buildings by use.
+    pub fn meshes(&self) -> impl Iterator<Item = &MeshData> + Clone {
         self.roads
             .iter()
             .chain(std::iter::once(&self.bridges))
@@ -432,8 +432,11 @@ impl ChunkParts {
     }
 }
 
+/// The place of the bridges' part among a chunk's parts (after the two
+/// road classes', before the buildings' by use; see [`ChunkParts::meshes`]).
+pub const BRIDGES_PART: usize = 2;
 /// The parts of a chunk: roads by class, bridges, buildings by use.
-pub const PARTS: usize = 3 + BUILDING_USES;
+pub const PARTS: usize = BRIDGES_PART + 1 + BUILDING_USES;
 
 /// A chunk's parts merged into one mesh (as [`ChunkParts::merged`]), as the
 /// view draws it, with where each part starts in it.
@@ -455,7 +458,8 @@ impl ChunkMesh {
 
     /// The mesh with the buildings left out: its roads and bridges.
     pub fn without_buildings(mut self) -> MeshData {
-        let (v, i) = (self.vertex_starts[3], self.index_starts[3]);
+        let first = BRIDGES_PART + 1;
+        let (v, i) = (self.vertex_starts[first], self.index_starts[first]);
         self.mesh.positions.truncate(v);
         self.mesh.normals.truncate(v);
         self.mesh.colors.truncate(v);
@@ -666,7 +670,7 @@ fn draw_parts(
                     .iter()
                     .fold(
                         Key::new().u32(kind as u32).u32(look.detail as u32),
-                        |key, (a, b, r)| key.f32(a.x).f32(a.y).f32(b.x).f32(b.y).f32(*r),
+                        Key::capsule,
                     )
                     .finish();
                 sink.piece((PieceKind::Ground, i as u64), key, part, |mesh, _| {

@@ -859,7 +859,8 @@ impl<'b> BufferIndex<'b> {
             starts: vec![0],
             pieces: Vec::new(),
         };
-        if boxes.iter().flatten().next().is_none() {
+        if lo.x > hi.x {
+            // No piece.
             return index;
         }
         index.cols = ((hi.x - lo.x) / INDEX_CELL).floor() as i32 + 1;
@@ -1072,9 +1073,7 @@ pub(crate) fn trees_key(
             key = key.u32(grid.land_use[i] as u32 | (grid.road[i] as u32) << 8);
         }
     }
-    for (a, b, r) in &buffer.capsules {
-        key = key.f32(a.x).f32(a.y).f32(b.x).f32(b.y).f32(*r);
-    }
+    key = buffer.capsules.iter().fold(key, Key::capsule);
     for e in owned_or_touching_primaries(graph, grid, lo, hi) {
         let edge = graph.edge(e);
         key = key.u32(e);

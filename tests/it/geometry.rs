@@ -318,13 +318,7 @@ fn cached_rebuild(
                 assert_eq!(warm[d].mesh, cold.merged(), "chunk ({cx}, {cy}) {detail:?}");
                 // Each part where the cold build has it.
                 let mut start = 0;
-                for (k, part) in cold
-                    .roads
-                    .iter()
-                    .chain([&cold.bridges])
-                    .chain(&cold.buildings)
-                    .enumerate()
-                {
+                for (k, part) in cold.meshes().enumerate() {
                     assert_eq!(
                         warm[d].part_vertices(k),
                         start..start + part.positions.len()
