@@ -91,7 +91,13 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///     of form (house, terrace, block, tower; shop) is replaced and its age
 ///     restarts; a building whose every patch lies beyond the roam
 ///     distance (not any one patch) is no longer raised.
-pub const MODEL_VERSION: u32 = 11;
+/// 12. Streets bridge water along their own heading: a street's search
+///     crosses a river on a straight bridge from the bank at any of the
+///     sixteen headings primaries use (`grid::BRIDGE_HEADINGS`), laid as a
+///     4-connected staircase, up to `max_bridge_length`, where before it
+///     crossed only along x or y (so a diagonal river wider than
+///     `max_bridge_length` over root 2 was never bridged by streets).
+pub const MODEL_VERSION: u32 = 12;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every

@@ -10,7 +10,7 @@ use std::collections::{BinaryHeap, VecDeque};
 
 use bevy::math::IVec2;
 
-use crate::sim::grid::{ORTHOGONAL, PatchGrid, UNSTAMPED};
+use crate::sim::grid::{BRIDGE_HEADINGS, ORTHOGONAL, PatchGrid, UNSTAMPED};
 use crate::sim::stats::Rejection;
 use crate::sim::units::{GRADE_RUN, grade_percent, keeps_grade, max_step_rise};
 
@@ -24,6 +24,9 @@ pub struct SearchScratch {
     cost: Vec<u32>,
     steps: Vec<u32>,
     parent: Vec<u32>,
+    /// Generation mark of the last water patch of a bridge that lands on a
+    /// road: popped only to join that road, never expanded.
+    deck_end: Vec<u32>,
     heap: BinaryHeap<Reverse<(u32, u32, u32)>>,
     queue: VecDeque<(u32, u32)>,
 }
@@ -41,10 +44,12 @@ impl SearchScratch {
             self.cost.resize(n, 0);
             self.steps.resize(n, 0);
             self.parent.resize(n, NO_PARENT);
+            self.deck_end.resize(n, 0);
         }
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
             self.seen.iter_mut().for_each(|s| *s = 0);
+            self.deck_end.iter_mut().for_each(|s| *s = 0);
             self.generation = 1;
         }
         self.heap.clear();
@@ -74,6 +79,10 @@ impl SearchScratch {
 
     fn is_seen(&self, l: u32) -> bool {
         self.seen[l as usize] == self.generation
+    }
+
+    fn is_deck_end(&self, l: u32) -> bool {
+        self.deck_end[l as usize] == self.generation
     }
 
     fn trace(&self, mut l: u32) -> Vec<IVec2> {
@@ -112,7 +121,9 @@ pub struct RoadSearch<'a, F: Fn(IVec2) -> Option<u32>> {
     /// The sea's surface, metres: bridges run at the water's surface (this,
     /// or a lake's own), not on the bed.
     pub surface_floor: f32,
-    /// Longest bridge, in patches; steps over water must run straight across it.
+    /// Longest bridge, in patches (see [`PatchGrid::straight_crossing`]):
+    /// water is crossed only on a straight bridge from a bank, at any of the
+    /// [`BRIDGE_HEADINGS`].
     pub max_bridge: u32,
     /// Extra cost (in patch steps) of laying a road at a patch, `None` where it may not go.
     pub pave_cost: F,
@@ -221,7 +232,10 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 }
                 // Otherwise the search goes on from here, as from any patch.
             }
-            let g = scratch.cost[l as usize];
+            if scratch.is_deck_end(l) {
+                // A bridge's last span, kept only to join the road it lands on.
+                continue;
+            }
             if scratch.steps[l as usize] >= self.max_len {
                 cut_off = true;
                 continue;
@@ -232,19 +246,18 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 let (Some(lq), Some(iq)) = (scratch.local(q), self.grid.try_index(q)) else {
                     continue;
                 };
+                // Water is crossed only on the straight bridges below: a
+                // road never runs along a river, nor turns on a bridge.
+                if self.grid.water[iq] {
+                    continue;
+                }
                 let Some(extra) = (self.pave_cost)(q) else {
                     continue;
                 };
-                // Bridges cross water straight; a road never runs along a river.
-                if self.grid.water[iq] && !self.grid.crossing_along(q, d.abs(), self.max_bridge) {
-                    continue;
-                }
                 if !self.grade_allows(scratch, l, q, before) {
                     continue;
                 }
-                let surface = |i: usize| self.grid.surface(i, self.surface_floor);
-                let dz = (surface(iq) - surface(here)).abs();
-                let cost = g + STEP * (1 + extra) + (dz * self.slope_cost * STEP as f32) as u32;
+                let cost = scratch.cost[l as usize] + self.step_cost(here, iq, extra);
                 if scratch.is_seen(lq) && scratch.cost[lq as usize] <= cost {
                     continue;
                 }
@@ -254,12 +267,109 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                     .push(Reverse((cost + self.heuristic(q, goal), order, lq)));
                 order += 1;
             }
+            if self.max_bridge > 0 && !self.grid.water[here] {
+                for heading in BRIDGE_HEADINGS {
+                    self.bridge(scratch, l, heading, before, goal, &mut order);
+                }
+            }
         }
         Err(if cut_off {
             Rejection::TooLong
         } else {
             Rejection::NoPath
         })
+    }
+
+    /// Cost of the step from patch `here` onto `to`, paved at `extra`.
+    fn step_cost(&self, here: usize, to: usize, extra: u32) -> u32 {
+        let surface = |i: usize| self.grid.surface(i, self.surface_floor);
+        let dz = (surface(to) - surface(here)).abs();
+        STEP * (1 + extra) + (dz * self.slope_cost * STEP as f32) as u32
+    }
+
+    /// Tries the straight bridge from the path ending at land patch `l`
+    /// along `heading` ([`PatchGrid::straight_crossing`]): every water patch
+    /// it crosses is visited in a chain, none of them expanded; the far
+    /// bank is queued like any step, or, where the bridge lands on a road,
+    /// its last span is queued to join it. A bridge over water that another
+    /// bridge of this search has crossed already is left out, so every
+    /// bridge stays straight.
+    fn bridge(
+        &self,
+        scratch: &mut SearchScratch,
+        l: u32,
+        heading: IVec2,
+        before: Option<IVec2>,
+        goal: RoadGoal,
+        order: &mut u32,
+    ) {
+        let p = scratch.global(l);
+        let Some((wet, bank)) = self.grid.straight_crossing(p, heading, self.max_bridge) else {
+            return;
+        };
+        if scratch.steps[l as usize] as usize + wet.len() + 1 > self.max_len as usize {
+            return;
+        }
+        let mut costs = Vec::with_capacity(wet.len());
+        for &w in &wet {
+            let Some(lw) = scratch.local(w).filter(|lw| !scratch.is_seen(*lw)) else {
+                return;
+            };
+            let Some(extra) = (self.pave_cost)(w) else {
+                return;
+            };
+            costs.push((lw, extra));
+        }
+        let ib = self.grid.index(bank);
+        let lands_on_road = self.grid.is_road(ib);
+        let bank_extra = if lands_on_road {
+            None
+        } else {
+            match (self.pave_cost)(bank) {
+                Some(extra) => Some(extra),
+                None => return,
+            }
+        };
+        let Some(lb) = scratch.local(bank) else {
+            return;
+        };
+        // The ramp down to the water keeps the grade (the deck is level).
+        if !self.grade_allows(scratch, l, wet[0], before) {
+            return;
+        }
+        let (mut prev, mut at) = (l, self.grid.index(p));
+        for (&(lw, extra), &w) in costs.iter().zip(&wet) {
+            let iw = self.grid.index(w);
+            let cost = scratch.cost[prev as usize] + self.step_cost(at, iw, extra);
+            scratch.visit(lw, cost, prev);
+            (prev, at) = (lw, iw);
+        }
+        match bank_extra {
+            None => {
+                // Landing on a road: the last span waits to join it.
+                scratch.deck_end[prev as usize] = scratch.generation;
+                let cost = scratch.cost[prev as usize];
+                let last = scratch.global(prev);
+                scratch
+                    .heap
+                    .push(Reverse((cost + self.heuristic(last, goal), *order, prev)));
+                *order += 1;
+            }
+            Some(extra) => {
+                if !self.grade_allows(scratch, prev, bank, before) {
+                    return;
+                }
+                let cost = scratch.cost[prev as usize] + self.step_cost(at, ib, extra);
+                if scratch.is_seen(lb) && scratch.cost[lb as usize] <= cost {
+                    return;
+                }
+                scratch.visit(lb, cost, prev);
+                scratch
+                    .heap
+                    .push(Reverse((cost + self.heuristic(bank, goal), *order, lb)));
+                *order += 1;
+            }
+        }
     }
 
     fn heuristic(&self, p: IVec2, goal: RoadGoal) -> u32 {

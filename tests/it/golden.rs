@@ -11,21 +11,21 @@ use sprawl::sim::{MODEL_VERSION, headless_app, step, world_digest};
 /// Ticks each level runs before its digest is taken.
 const TICKS: u32 = 400;
 
-/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 11.
+/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 12.
 const GOLDEN: [(&str, u64); 7] = [
-    ("levels/default.ron", 0x8f588c9e193951a3),
-    ("levels/diagonal.ron", 0x1288445f73c4a8b5),
+    ("levels/default.ron", 0xaa1511988ff5e398),
+    ("levels/diagonal.ron", 0x718772f07b86ea15),
     ("levels/grid.ron", 0xd3438852ff3bf70e),
-    ("levels/heightmap.ron", 0x9dc374c503f529c3),
-    ("levels/jacksboro.ron", 0x40862ede39141516),
-    ("levels/lax.ron", 0x17d635a02d8a398b),
-    ("levels/mixed.ron", 0xc86edb7c69c68fc3),
+    ("levels/heightmap.ron", 0x471134b6c8f3fa8d),
+    ("levels/jacksboro.ron", 0xcb58c2ff736e3c13),
+    ("levels/lax.ron", 0x5240e604e40afc12),
+    ("levels/mixed.ron", 0x5186704e70aed0ff),
 ];
 
 #[test]
 fn shipped_levels_grow_exactly_the_pinned_worlds() {
     assert_eq!(
-        MODEL_VERSION, 11,
+        MODEL_VERSION, 12,
         "the model version changed: re-pin the digests below for the new version"
     );
     let mut wrong = Vec::new();

@@ -237,8 +237,7 @@ fn bridges_cross_narrow_rivers_straight() {
         let p = g.position(i);
         if g.is_road(i) && g.water[i] {
             bridge += 1;
-            let straight = g.crossing_along(p, bevy::math::IVec2::X, max)
-                || g.crossing_along(p, bevy::math::IVec2::Y, max);
+            let straight = sprawl::sim::roads::bridgeable(g, p, max);
             assert!(
                 straight,
                 "road on water at {p} is not a short straight crossing"
@@ -256,6 +255,114 @@ fn bridges_cross_narrow_rivers_straight() {
     assert!(bridge > 0, "the river was bridged");
     assert!(east_built > 100, "the city crossed the river: {east_built}");
     assert_eq!(network_shape(g).components, 1);
+}
+
+#[test]
+fn streets_bridge_a_diagonal_river_along_their_own_heading() {
+    use sprawl::sim::grid::{LandUse, ORTHOGONAL, RoadClass};
+    // A river 5 patches wide at 45 degrees: along x or y it is 7 patches
+    // across, past `max_bridge_length` (6), so only a bridge along the
+    // street's own heading crosses it. No primaries carry the city over.
+    for seed in [1, 2, 3, 4] {
+        let mut level = small_level();
+        level.seed = seed;
+        level.params.primary_builders = 0;
+        level.terrain =
+            sprawl::io::level::TerrainSource::Generated(sprawl::io::level::GeneratedTerrain {
+                seed: 9,
+                octaves: 3,
+                frequency: 1.5,
+                water_level: 0.12,
+                relief: 30.0,
+                river: Some(sprawl::io::level::River {
+                    width: 5.0,
+                    diagonal: true,
+                    meander: 0.0,
+                    north_south: false,
+                }),
+                ..Default::default()
+            });
+        level.city_seeds = vec![(54, 74)];
+        let max = level.params.max_bridge_length;
+        let app = grow(&level, 3000);
+        let g = grid(&app);
+        // The bridges: 4-connected runs of street patches on water.
+        let mut seen = vec![false; g.len()];
+        let (mut bridges, mut angled, mut far_built) = (0, 0, 0);
+        let mut longest = 0.0f32;
+        for i in 0..g.len() {
+            let p = g.position(i);
+            if p.y < p.x && g.land_use[i] != LandUse::Empty && !g.water[i] {
+                far_built += 1;
+            }
+            if seen[i] || !(g.water[i] && g.road[i] == RoadClass::Tertiary) {
+                continue;
+            }
+            let mut run = vec![p];
+            seen[i] = true;
+            let mut k = 0;
+            while k < run.len() {
+                for d in ORTHOGONAL {
+                    let q = run[k] + d;
+                    if let Some(j) = g.try_index(q)
+                        && !seen[j]
+                        && g.water[j]
+                        && g.road[j] == RoadClass::Tertiary
+                    {
+                        seen[j] = true;
+                        run.push(q);
+                    }
+                }
+                k += 1;
+            }
+            // Its ends: the two wet patches farthest apart.
+            let (mut a, mut b, mut far) = (p, p, -1);
+            for x in &run {
+                for y in &run {
+                    let d = (*x - *y).length_squared();
+                    if d > far {
+                        (a, b, far) = (*x, *y, d);
+                    }
+                }
+            }
+            let d = (b - a).as_vec2();
+            let angle = d.y.abs().atan2(d.x.abs()).to_degrees();
+            // Its banks lie a step beyond its ends, so the ends lie at most
+            // `max_bridge_length` apart.
+            let span = d.length();
+            bridges += 1;
+            longest = longest.max(span);
+            if (20.0..=70.0).contains(&angle) {
+                angled += 1;
+            }
+            assert!(
+                span <= max as f32 + 0.01,
+                "seed {seed}: bridge {a} to {b} spans {span:.1} patches (max {max})"
+            );
+            // A bridge is one straight staircase: every wet patch within a
+            // patch of the line between its banks.
+            let (ca, cd) = (a.as_vec2(), d.normalize_or_zero());
+            for q in &run {
+                let r = q.as_vec2() - ca;
+                let off = (r.x * cd.y - r.y * cd.x).abs();
+                assert!(
+                    off <= 1.0,
+                    "seed {seed}: {q} strays {off:.2} off the bridge {a} to {b}"
+                );
+            }
+        }
+        println!(
+            "seed {seed}: {bridges} street bridges, {angled} at 20 to 70 degrees, longest {longest:.1} patches; {far_built} built patches beyond the river"
+        );
+        assert!(
+            angled > 0,
+            "seed {seed}: no bridge along the river's diagonal"
+        );
+        assert!(
+            far_built > 50,
+            "seed {seed}: the city crossed the river: {far_built}"
+        );
+    }
 }
 
 /// Dead ends that end at most `spacing` patches past a street junction

@@ -1,0 +1,301 @@
+#!/usr/bin/env python3
+"""Re-measures the README's tables with `sprawl batch`.
+
+Writes a copy of each shipped level (and of the variants the tables use:
+the connectors' k, the default level without water, the ablations) into
+OUT/levels, grows every one on seeds 1 to 4 for 6000 ticks with
+`sprawl batch` (a batch whose summary is already there is kept), and prints
+the tables' rows as the README writes them: mean ± standard deviation over
+the seeds, then the range.
+
+    python3 tools/readme_tables.py --sprawl target/release/sprawl --out /tmp/tables [--only default,grid]
+
+Tables: overview, streets, k, prim (primary roads), people, grad (density
+gradient), abl (ablations), down (downtown), lu (land-use targets, per
+seed), lulevels (land uses on every level), lots, dem (Jacksboro).
+"""
+
+import argparse
+import csv
+import math
+import os
+import re
+import subprocess
+import sys
+
+LEVELS = ["default", "grid", "lax", "mixed", "heightmap", "diagonal"]
+
+# Variant name -> (base level, params fields to set, other edits).
+VARIANTS = {name: (name, {}, None) for name in LEVELS}
+for base in ["default", "mixed", "heightmap", "nowater"]:
+    for k in [1, 2, 4]:
+        VARIANTS[f"{base}_k{k}"] = ("default" if base == "nowater" else base,
+                                    {"connector_k": f"{k}.0"},
+                                    "dry" if base == "nowater" else None)
+ABLATIONS = {
+    "no_water": {"value": "(water: 0.0)"},
+    "no_elevation": {"value": "(elevation: 0.0)"},
+    "no_cluster": {"value": "(cluster: 0.0, mixing: 0.0)"},
+    "no_disparity": {"value": "(disparity: 0.0)"},
+    "no_roads": {"value": "(commercial_road_density: 0.0, commercial_road_proximity: 0.0, "
+                          "residential_road_density: 0.0, residential_road_proximity: 0.0)"},
+    "no_demand": {"value": "(density_demand: 0.0)"},
+    "no_primaries": {"primary_builders": "0"},
+    "junctions_anywhere": {"primary_junction_spacing": "0.0"},
+}
+for name, fields in ABLATIONS.items():
+    VARIANTS[name] = ("default", fields, None)
+VARIANTS["jacksboro"] = ("jacksboro", {}, None)
+VARIANTS["jacksboro_flat"] = ("jacksboro", {}, "noslope")
+
+
+def level_text(root, base, fields, edit):
+    """The RON of a variant: the base level with `fields` set in its params."""
+    text = open(os.path.join(root, "levels", base + ".ron")).read()
+    # Paths in a level are relative to its file: keep them pointing at the repository.
+    text = text.replace('"../assets/', '"' + os.path.join(root, "assets") + "/")
+    if edit == "dry":
+        text = re.sub(r"water_level: [0-9.]+", "water_level: 0.0", text)
+        text = re.sub(r"coast: Some\([A-Za-z]+\)", "coast: None", text)
+        text = re.sub(r"river: Some\(\([^)]*\)\)", "river: None", text)
+    if edit == "noslope":
+        text = text.replace("slope: 1.0", "slope: 0.0")
+    if not fields:
+        return text
+    body = ", ".join(f"{k}: {v}" for k, v in fields.items())
+    if "params: (" in text:
+        for k in fields:
+            if re.search(rf"\b{k}:", text.split("params: (", 1)[1]):
+                text = re.sub(rf"(params: \((?:.|\n)*?)\b{k}: [^,\n]+,?", r"\1", text, count=1)
+        return text.replace("params: (", f"params: ({body}, ", 1)
+    i = text.rstrip().rfind(")")
+    return text[:i].rstrip().rstrip(",") + f",\n    params: ({body}),\n)\n"
+
+
+def grow(sprawl, root, out, name, seeds, ticks, jobs):
+    base, fields, edit = VARIANTS[name]
+    os.makedirs(os.path.join(out, "levels"), exist_ok=True)
+    path = os.path.join(out, "levels", name + ".ron")
+    with open(path, "w") as f:
+        f.write(level_text(root, base, fields, edit))
+    dest = os.path.join(out, name)
+    if os.path.exists(os.path.join(dest, "summary.csv")):
+        return dest
+    subprocess.run([sprawl, "batch", "--level", path, "--seeds", seeds, "--ticks", str(ticks),
+                    "--out", dest, "--jobs", str(jobs)], check=True,
+                   stdout=subprocess.DEVNULL)
+    return dest
+
+
+def rows(dest):
+    with open(os.path.join(dest, "summary.csv")) as f:
+        return [r for r in csv.DictReader(f) if r["seed"].isdigit()]
+
+
+def values(dest, column):
+    return [float(r[column]) for r in rows(dest) if r[column] not in ("", "NaN")]
+
+
+def sd(v):
+    m = sum(v) / len(v)
+    return math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else 0.0
+
+
+def num(x, digits):
+    """`x` with `digits` decimals; thousands split by a space."""
+    s = f"{x:,.{digits}f}"
+    return s.replace(",", " ")
+
+
+def stat(v, digits, sd_digits=None):
+    sd_digits = digits if sd_digits is None else sd_digits
+    m = sum(v) / len(v)
+    return f"{num(m, digits)} ± {num(sd(v), sd_digits)} ({num(min(v), digits)} to {num(max(v), digits)})"
+
+
+STREETS = [
+    ("streets.dead_end_share", 3), ("streets.streets_per_node_mean", 2),
+    ("streets.junction_3way_share", 2), ("streets.junction_4way_share", 2),
+    ("streets.edge_circuity", 3), ("streets.trip_circuity", 2),
+    ("streets.junctions_per_km2", 0), ("streets.mean_edge_length_m", 0),
+    ("blocks.median_area_m2", 0), ("blocks.face_median_area_m2", 0),
+    ("density.centre_to_edge", 2),
+]
+PRIMARIES = [
+    ("streets.largest_network_share", 3), ("streets.trip_circuity", 2),
+    ("primaries.patch_share", 3), ("primaries.length_share", 3),
+    ("primaries.built_within_spacing_share", 3), ("primaries.farthest_built_m", 0),
+    ("primaries.routes", 1), ("primaries.steep_stations", 1),
+    ("primaries.failed_routes", 2), ("primaries.seed_networks", 2),
+]
+ABLATION_ROWS = [
+    ("water", "no_water", "value.water_share_50m", 3, -1),
+    ("elevation", "no_elevation", "value.height_above_reference_m", 2, -1),
+    ("cluster (and mixing)", "no_cluster", "value.same_use_join_share", 3, -1),
+    ("disparity", "no_disparity", "value.disparity_mean", 3, 1),
+    ("road density and proximity (4 weights)", "no_roads", "value.road_distance_ratio", 3, 1),
+    ("road density and proximity (4 weights)", "no_roads", "value.road_density_ratio", 3, -1),
+    ("density demand", "no_demand", "density.centre_to_edge", 2, -1),
+    ("primaries off: trip circuity", "no_primaries", "streets.trip_circuity", 3, 1),
+    ("junctions anywhere: trip circuity", "junctions_anywhere", "streets.trip_circuity", 3, -1),
+]
+
+
+def mean_sd(v, digits):
+    return f"{num(sum(v)/len(v), digits)} ± {num(sd(v), digits)}"
+
+
+def per_seed(v, digits):
+    return ", ".join(num(x, digits) for x in v)
+
+
+OVERVIEW = [("road_patches", 0), ("residential_buildings", 0), ("commercial_buildings", 0),
+            ("industrial_buildings", 0), ("residential_population", 0),
+            ("commercial_population", 0), ("mean_value", 2)]
+PEOPLE = [("people.residents", 0), ("people.jobs", 0), ("people.residents_per_ha", 0),
+          ("people.jobs_per_ha", 0), ("people.people_per_ha", 0)]
+GRADIENT = [("density.r_m", 0), ("density.centre_to_edge", 2),
+            ("density.commercial_centre_to_edge", 2), ("density.clark.gradient_per_km", 3),
+            ("density.clark.r2", 3)]
+LAND_USES = [("land_uses.industry_share", 3), ("land_uses.industry_slope_percent", 1),
+             ("land_uses.housing_slope_percent", 1), ("land_uses.residential_near_industry", 3),
+             ("land_uses.residential_near_housing", 3), ("land_uses.park_share", 3),
+             ("land_uses.park_median_ha", 2), ("land_uses.residents_near_park", 3),
+             ("land_uses.schools", 1), ("land_uses.residents_near_school", 3),
+             ("land_uses.cemeteries", 1), ("land_uses.cemetery_distance_m", 0),
+             ("land_uses.home_median_distance_m", 0)]
+LU_TARGETS = [
+    ("industry's mean grade (%)", "land_uses.industry_slope_percent", 1),
+    ("housing's mean grade (%)", "land_uses.housing_slope_percent", 1),
+    ("residential share of the land within 100 m of industry", "land_uses.residential_near_industry", 3),
+    ("residential share of the land within 100 m of homes", "land_uses.residential_near_housing", 3),
+    ("industry's share of the urban footprint", "land_uses.industry_share", 3),
+    ("parks' share of the urban footprint", "land_uses.park_share", 3),
+    ("median park (ha)", "land_uses.park_median_ha", 1),
+    ("residents within 400 m of a park", "land_uses.residents_near_park", 3),
+    ("schools", "land_uses.schools", 0),
+    ("residents within 800 m of a school", "land_uses.residents_near_school", 3),
+    ("cemeteries", "land_uses.cemeteries", 0),
+    ("cemetery land's mean distance from the centre (m)", "land_uses.cemetery_distance_m", 0),
+    ("the median home's distance from the centre (m)", "land_uses.home_median_distance_m", 0),
+    ("density within 0.2 R / beyond 0.8 R", "density.centre_to_edge", 2),
+    ("commercial share within 0.2 R / beyond 0.8 R", "density.commercial_centre_to_edge", 2),
+]
+LOTS = [("lots.count", 0), ("lots.vacant", 0), ("lots.frontage_share", 3),
+        ("lots.residential.median_area_m2", 0), ("lots.commercial.median_area_m2", 0),
+        ("lots.industrial.median_area_m2", 0), ("lots.residential.median_frontage_m", 0),
+        ("lots.commercial.median_frontage_m", 0), ("lots.industrial.median_frontage_m", 0),
+        ("lots.residential.median_aspect", 1), ("lots.commercial.median_aspect", 1),
+        ("lots.industrial.median_aspect", 1), ("blocks.face_median_area_m2", 0),
+        ("blocks.faces_without_land", 0), ("blocks.median_area_m2", 0),
+        ("lots.footprints.residential_median_m2", 0), ("lots.footprints.commercial_median_m2", 0),
+        ("lots.footprints.industrial_median_m2", 0), ("lots.footprints.dropped", 0),
+        ("lots.age.median_ticks", 0), ("lots.age.rebuilt", 0), ("lots.age.demolished", 0)]
+DEM = [("terrain.built_slope_percent", 1), ("terrain.reach_slope_percent", 1),
+       ("terrain.slope_ratio", 2), ("terrain.built_valley_share", 2),
+       ("terrain.reach_valley_share", 2), ("terrain.built_near_water_share", 2),
+       ("terrain.reach_near_water_share", 2), ("people.residents", 0),
+       ("streets.built_footprint_km2", 2)]
+
+
+def table_row(label, dest, columns):
+    return "| " + label + " | " + " | ".join(stat(values(dest, c), d) for c, d in columns) + " |"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sprawl", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--seeds", default="1..4")
+    ap.add_argument("--ticks", type=int, default=6000)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--tables", default="streets,k,prim,abl,down")
+    ap.add_argument("--try", dest="trials", action="append", default=[],
+                    metavar="NAME=LEVEL:FIELD=VALUE;...",
+                    help="also grow LEVEL with params FIELD set (a trial), and print its rows")
+    args = ap.parse_args()
+    for t in args.trials:
+        name, spec = t.split("=", 1)
+        base, _, fields = spec.partition(":")
+        VARIANTS[name] = (base, dict(f.split("=", 1) for f in fields.split(";") if f), None)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    tables = args.tables.split(",")
+    g = lambda n: grow(args.sprawl, root, args.out, n, args.seeds, args.ticks, args.jobs)
+    if "overview" in tables:
+        print("## overview (mean ± sd)")
+        for n in LEVELS:
+            print("| " + n + " | " + " | ".join(mean_sd(values(g(n), c), d) for c, d in OVERVIEW) + " |")
+    if "streets" in tables:
+        print("## streets")
+        for n in LEVELS:
+            print(table_row(n, g(n), STREETS))
+    if "k" in tables:
+        print("## k")
+        for base, label in [("default", "default"), ("mixed", "mixed"), ("heightmap", "heightmap"),
+                            ("nowater", "default without water")]:
+            for k in [1, 2, 4]:
+                print(table_row(f"{label}, k = {k}", g(f"{base}_k{k}"), STREETS))
+    if "prim" in tables:
+        print("## primaries")
+        for n in LEVELS:
+            print(table_row(n, g(n), PRIMARIES))
+    if "abl" in tables:
+        print("## ablations (moved = zeroed - default, per seed)")
+        on = g("default")
+        for label, variant, col, d, sign in ABLATION_ROWS:
+            off = g(variant)
+            a, b = values(on, col), values(off, col)
+            moved = [y - x for x, y in zip(a, b)]
+            limit = 2 * max(sd(a), sd(b))
+            beyond = sum(1 for m in moved if m * sign > limit)
+            right = sum(1 for m in moved if m * sign > 0)
+            print(f"| {label} | {col} | {num(sum(a)/len(a), d)} ± {num(sd(a), d)} | "
+                  f"{num(sum(b)/len(b), d)} ± {num(sd(b), d)} | "
+                  + ", ".join(f"{m:+.{d}f}" for m in moved)
+                  + f" | {num(limit, d)} | direction {right}/4, beyond 2 sd {beyond}/4 |")
+    if "people" in tables:
+        print("## people (mean ± sd)")
+        for n in LEVELS:
+            print("| " + n + " | " + " | ".join(mean_sd(values(g(n), c), d) for c, d in PEOPLE) + " |")
+    if "grad" in tables:
+        print("## gradient (mean ± sd)")
+        for n in LEVELS:
+            print("| " + n + " | " + " | ".join(mean_sd(values(g(n), c), d) for c, d in GRADIENT) + " |")
+    if "lu" in tables:
+        print("## land-use targets, default (per seed | mean ± sd)")
+        on = g("default")
+        for label, c, d in LU_TARGETS:
+            v = values(on, c)
+            print(f"| {label} | {per_seed(v, d)} | {mean_sd(v, d)} |")
+    if "lulevels" in tables:
+        print("## land uses, every level")
+        for n in LEVELS:
+            print(table_row(n, g(n), LAND_USES))
+    if "lots" in tables:
+        print("## lots, default (per seed; range)")
+        on = g("default")
+        for c, d in LOTS:
+            v = values(on, c)
+            print(f"| {c} | {per_seed(v, d)} | {num(min(v), d)} to {num(max(v), d)} |")
+    if "dem" in tables:
+        print("## jacksboro: the level, then value.slope 0")
+        for n in ["jacksboro", "jacksboro_flat"]:
+            print(table_row(n, g(n), DEM))
+    for t in args.trials:
+        name = t.split("=", 1)[0]
+        print(f"## trial {name}")
+        print(table_row(name, g(name), STREETS))
+        print(table_row(name, g(name), PRIMARIES))
+    if "down" in tables:
+        print("## downtown (default)")
+        on = g("default")
+        for col, d in [("density.centre_to_edge", 2), ("density.commercial_centre_to_edge", 2),
+                       ("density.commercial_share_centre", 2), ("density.commercial_share_edge", 2),
+                       ("density.clark.gradient_per_km", 2), ("density.clark.r2", 2)]:
+            v = values(on, col)
+            print(f"| {col} | " + ", ".join(num(x, d) for x in v)
+                  + f" | {num(sum(v)/len(v), d)} ± {num(sd(v), d)} |")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
