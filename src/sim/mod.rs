@@ -97,7 +97,15 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///     4-connected staircase, up to `max_bridge_length`, where before it
 ///     crossed only along x or y (so a diagonal river wider than
 ///     `max_bridge_length` over root 2 was never bridged by streets).
-pub const MODEL_VERSION: u32 = 12;
+/// 13. The bridges' search mended: a bridge is one move of the street
+///     search, tested whole before it is taken and not blocking another,
+///     so the cheapest way wins whatever heading its bridge takes (under 12
+///     the first heading in the list to reach the water claimed it); no
+///     search starts on water, and no street joins a bridge's deck but at
+///     its banks (under 12 a street along the shore could join a deck from
+///     the side, and a bridge then bent where its bank was taken up); a
+///     connector on a bank road may bridge straight out from its own patch.
+pub const MODEL_VERSION: u32 = 13;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every

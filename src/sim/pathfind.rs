@@ -10,7 +10,7 @@ use std::collections::{BinaryHeap, VecDeque};
 
 use bevy::math::IVec2;
 
-use crate::sim::grid::{BRIDGE_HEADINGS, ORTHOGONAL, PatchGrid, UNSTAMPED};
+use crate::sim::grid::{BRIDGE_HEADINGS, ORTHOGONAL, PatchGrid, UNSTAMPED, line_walk};
 use crate::sim::stats::Rejection;
 use crate::sim::units::{GRADE_RUN, grade_percent, keeps_grade, max_step_rise};
 
@@ -24,9 +24,15 @@ pub struct SearchScratch {
     cost: Vec<u32>,
     steps: Vec<u32>,
     parent: Vec<u32>,
-    /// Generation mark of the last water patch of a bridge that lands on a
-    /// road: popped only to join that road, never expanded.
-    deck_end: Vec<u32>,
+    /// How the search reached each patch from its parent: 0 by one step,
+    /// `1 + k` over the straight bridge along `BRIDGE_HEADINGS[k]` (the
+    /// water patches between are not states of the search; [`Self::trace`]
+    /// walks them again). Bit [`DECK_END`] marks the last water patch of a
+    /// bridge that lands on a road: popped only to join that road.
+    via: Vec<u8>,
+    /// Where the search's bridges from no patch of its own start (the road
+    /// patch a connector leaves from), if anywhere.
+    bridge_origin: Option<IVec2>,
     heap: BinaryHeap<Reverse<(u32, u32, u32)>>,
     queue: VecDeque<(u32, u32)>,
 }
@@ -44,16 +50,16 @@ impl SearchScratch {
             self.cost.resize(n, 0);
             self.steps.resize(n, 0);
             self.parent.resize(n, NO_PARENT);
-            self.deck_end.resize(n, 0);
+            self.via.resize(n, 0);
         }
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
             self.seen.iter_mut().for_each(|s| *s = 0);
-            self.deck_end.iter_mut().for_each(|s| *s = 0);
             self.generation = 1;
         }
         self.heap.clear();
         self.queue.clear();
+        self.bridge_origin = None;
     }
 
     fn local(&self, p: IVec2) -> Option<u32> {
@@ -67,14 +73,21 @@ impl SearchScratch {
     }
 
     fn visit(&mut self, l: u32, cost: u32, parent: u32) {
+        self.visit_via(l, cost, parent, 0, 1);
+    }
+
+    /// Visits `l` from `parent` over `patches` new patches (one by a step,
+    /// more over a bridge), reached as `via` says.
+    fn visit_via(&mut self, l: u32, cost: u32, parent: u32, via: u8, patches: u32) {
         self.seen[l as usize] = self.generation;
         self.cost[l as usize] = cost;
         self.steps[l as usize] = if parent == NO_PARENT {
-            1
+            patches
         } else {
-            self.steps[parent as usize] + 1
+            self.steps[parent as usize] + patches
         };
         self.parent[l as usize] = parent;
+        self.via[l as usize] = via;
     }
 
     fn is_seen(&self, l: u32) -> bool {
@@ -82,19 +95,56 @@ impl SearchScratch {
     }
 
     fn is_deck_end(&self, l: u32) -> bool {
-        self.deck_end[l as usize] == self.generation
+        self.via[l as usize] & DECK_END != 0
     }
 
+    /// The bridge that reached `l`: the patch it starts from (its parent,
+    /// or the search's origin) and its heading.
+    fn bridge_into(&self, l: u32) -> Option<(IVec2, IVec2)> {
+        let v = self.via[l as usize] & !DECK_END;
+        if v == 0 {
+            return None;
+        }
+        let from = match self.parent[l as usize] {
+            NO_PARENT => self.bridge_origin?,
+            p => self.global(p),
+        };
+        Some((from, BRIDGE_HEADINGS[v as usize - 1]))
+    }
+
+    /// The path to `l` from its search's start: every patch in order, the
+    /// water patches of its bridges included.
     fn trace(&self, mut l: u32) -> Vec<IVec2> {
-        let mut path = vec![self.global(l)];
-        while self.parent[l as usize] != NO_PARENT {
-            l = self.parent[l as usize];
-            path.push(self.global(l));
+        let mut path = Vec::new();
+        loop {
+            let at = self.global(l);
+            match self.bridge_into(l) {
+                Some((from, heading)) => {
+                    // The bridge's water patches, back from `l`.
+                    let mut span: Vec<IVec2> =
+                        line_walk(from, heading).take_while(|q| *q != at).collect();
+                    if self.is_deck_end(l) {
+                        span.push(at);
+                    } else {
+                        path.push(at);
+                    }
+                    path.extend(span.into_iter().rev());
+                }
+                None => path.push(at),
+            }
+            match self.parent[l as usize] {
+                NO_PARENT => break,
+                p => l = p,
+            }
         }
         path.reverse();
         path
     }
 }
+
+/// [`SearchScratch::via`]'s mark of a bridge's last water patch that lands
+/// on a road.
+const DECK_END: u8 = 0x80;
 
 /// Where a road search should end.
 #[derive(Clone, Copy)]
@@ -202,8 +252,10 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
         let mut cut_off = false;
         scratch.reset(centre, self.max_len as i32 + 1);
         let mut order = 0u32;
+        // Water is crossed only on bridges from a bank: no search starts on it.
         for &s in starts {
             if let Some(l) = scratch.local(s)
+                && self.grid.try_index(s).is_some_and(|i| !self.grid.water[i])
                 && (self.pave_cost)(s).is_some()
                 && !scratch.is_seen(l)
             {
@@ -214,10 +266,39 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 order += 1;
             }
         }
+        // A connector leaving a bank road may bridge straight out from it.
+        if let Some(b) =
+            before.filter(|b| self.grid.try_index(*b).is_some_and(|i| !self.grid.water[i]))
+        {
+            scratch.bridge_origin = Some(b);
+            for (k, heading) in BRIDGE_HEADINGS.iter().enumerate() {
+                self.bridge(
+                    scratch,
+                    None,
+                    b,
+                    k,
+                    *heading,
+                    before,
+                    goal,
+                    &mut order,
+                    &mut cut_off,
+                );
+            }
+        }
         while let Some(Reverse((_, _, l))) = scratch.heap.pop() {
             let p = scratch.global(l);
             if let Some(join) = self.joins(scratch, l, before, goal) {
                 let path = scratch.trace(l);
+                // A path that crossed its own bridge twice, or ran past the
+                // length, is no way (a patch reached again more cheaply can
+                // change the chain behind it).
+                let unique = {
+                    let mut seen = std::collections::HashSet::new();
+                    path.iter().all(|q| seen.insert(*q)) && !path.contains(&join)
+                };
+                if !unique || path.len() > self.max_len as usize {
+                    continue;
+                }
                 // A patch reached again more cheaply changes the chain behind
                 // its later steps, so the grade is checked once more on the
                 // path as laid.
@@ -268,8 +349,18 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 order += 1;
             }
             if self.max_bridge > 0 && !self.grid.water[here] {
-                for heading in BRIDGE_HEADINGS {
-                    self.bridge(scratch, l, heading, before, goal, &mut order);
+                for (k, heading) in BRIDGE_HEADINGS.iter().enumerate() {
+                    self.bridge(
+                        scratch,
+                        Some(l),
+                        p,
+                        k,
+                        *heading,
+                        before,
+                        goal,
+                        &mut order,
+                        &mut cut_off,
+                    );
                 }
             }
         }
@@ -287,89 +378,96 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
         STEP * (1 + extra) + (dz * self.slope_cost * STEP as f32) as u32
     }
 
-    /// Tries the straight bridge from the path ending at land patch `l`
-    /// along `heading` ([`PatchGrid::straight_crossing`]): every water patch
-    /// it crosses is visited in a chain, none of them expanded; the far
-    /// bank is queued like any step, or, where the bridge lands on a road,
-    /// its last span is queued to join it. A bridge over water that another
-    /// bridge of this search has crossed already is left out, so every
-    /// bridge stays straight.
+    /// Tries the straight bridge from land patch `p` along
+    /// `BRIDGE_HEADINGS[k]` ([`PatchGrid::straight_crossing`]), `p` being
+    /// the end of the path at local patch `l` or, with `l` `None`, the road
+    /// the search leaves from. The bridge is one move of the search: the
+    /// far bank is queued as any step's patch is, reached over the water
+    /// patches between (which are no states of the search, so bridges never
+    /// block one another); where the bridge lands on a road, its last water
+    /// patch is queued instead, to join that road alone. Every test comes
+    /// first, on the path as it would be laid: each water patch open to a
+    /// road, the length within `max_len`, and the grade from `before` over
+    /// the bridge onto the bank.
+    #[allow(clippy::too_many_arguments)]
     fn bridge(
         &self,
         scratch: &mut SearchScratch,
-        l: u32,
+        l: Option<u32>,
+        p: IVec2,
+        k: usize,
         heading: IVec2,
         before: Option<IVec2>,
         goal: RoadGoal,
         order: &mut u32,
+        cut_off: &mut bool,
     ) {
-        let p = scratch.global(l);
         let Some((wet, bank)) = self.grid.straight_crossing(p, heading, self.max_bridge) else {
             return;
         };
-        if scratch.steps[l as usize] as usize + wet.len() + 1 > self.max_len as usize {
-            return;
-        }
-        let mut costs = Vec::with_capacity(wet.len());
-        for &w in &wet {
-            let Some(lw) = scratch.local(w).filter(|lw| !scratch.is_seen(*lw)) else {
-                return;
-            };
-            let Some(extra) = (self.pave_cost)(w) else {
-                return;
-            };
-            costs.push((lw, extra));
-        }
         let ib = self.grid.index(bank);
         let lands_on_road = self.grid.is_road(ib);
+        let done = l.map_or(0, |l| scratch.steps[l as usize]) as usize;
+        let new = wet.len() + usize::from(!lands_on_road);
+        if done + new > self.max_len as usize {
+            *cut_off = true;
+            return;
+        }
+        let mut extra = 0;
+        for &w in &wet {
+            match (self.pave_cost)(w) {
+                Some(e) => extra += e,
+                None => return,
+            }
+        }
         let bank_extra = if lands_on_road {
-            None
+            0
         } else {
             match (self.pave_cost)(bank) {
-                Some(extra) => Some(extra),
+                Some(e) => e,
                 None => return,
             }
         };
-        let Some(lb) = scratch.local(bank) else {
+        // The end state: the bank, or the last water patch before a road.
+        let end = if lands_on_road {
+            *wet.last().expect("a bridge crosses water")
+        } else {
+            bank
+        };
+        let Some(le) = scratch.local(end) else {
             return;
         };
-        // The ramp down to the water keeps the grade (the deck is level).
-        if !self.grade_allows(scratch, l, wet[0], before) {
+        // The grade over the ramp down, the level deck and the ramp up.
+        let mut way: Vec<IVec2> = before.into_iter().collect();
+        if let Some(l) = l {
+            way.extend(scratch.trace(l));
+        }
+        way.extend(&wet);
+        way.push(bank);
+        let heights: Vec<f32> = way.iter().map(|q| self.surface(*q)).collect();
+        if !keeps_grade(&heights, self.max_grade) {
             return;
         }
-        let (mut prev, mut at) = (l, self.grid.index(p));
-        for (&(lw, extra), &w) in costs.iter().zip(&wet) {
+        let mut cost = l.map_or(0, |l| scratch.cost[l as usize]);
+        let mut at = self.grid.index(p);
+        for &w in &wet {
             let iw = self.grid.index(w);
-            let cost = scratch.cost[prev as usize] + self.step_cost(at, iw, extra);
-            scratch.visit(lw, cost, prev);
-            (prev, at) = (lw, iw);
+            cost += self.step_cost(at, iw, 0);
+            at = iw;
         }
-        match bank_extra {
-            None => {
-                // Landing on a road: the last span waits to join it.
-                scratch.deck_end[prev as usize] = scratch.generation;
-                let cost = scratch.cost[prev as usize];
-                let last = scratch.global(prev);
-                scratch
-                    .heap
-                    .push(Reverse((cost + self.heuristic(last, goal), *order, prev)));
-                *order += 1;
-            }
-            Some(extra) => {
-                if !self.grade_allows(scratch, prev, bank, before) {
-                    return;
-                }
-                let cost = scratch.cost[prev as usize] + self.step_cost(at, ib, extra);
-                if scratch.is_seen(lb) && scratch.cost[lb as usize] <= cost {
-                    return;
-                }
-                scratch.visit(lb, cost, prev);
-                scratch
-                    .heap
-                    .push(Reverse((cost + self.heuristic(bank, goal), *order, lb)));
-                *order += 1;
-            }
+        cost += extra * STEP;
+        if !lands_on_road {
+            cost += self.step_cost(at, ib, bank_extra);
         }
+        if scratch.is_seen(le) && scratch.cost[le as usize] <= cost {
+            return;
+        }
+        let via = (k as u8 + 1) | if lands_on_road { DECK_END } else { 0 };
+        scratch.visit_via(le, cost, l.unwrap_or(NO_PARENT), via, new as u32);
+        scratch
+            .heap
+            .push(Reverse((cost + self.heuristic(end, goal), *order, le)));
+        *order += 1;
     }
 
     fn heuristic(&self, p: IVec2, goal: RoadGoal) -> u32 {
@@ -412,8 +510,19 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
             RoadGoal::AnyRoad { accept } | RoadGoal::Toward { accept, .. } => accept,
         };
         let p = scratch.global(l);
+        // A bridge's last water patch joins only the road it lands on.
+        let landing = scratch
+            .is_deck_end(l)
+            .then(|| scratch.bridge_into(l))
+            .flatten()
+            .and_then(|(from, heading)| line_walk(from, heading).skip_while(|q| *q != p).nth(1));
+        // No junction on a bridge: a deck is joined at its banks only.
         ORTHOGONAL.iter().map(|d| p + *d).find(|q| {
-            self.grid.is_road_at(*q) && self.grade_allows(scratch, l, *q, before) && accept(*q)
+            landing.is_none_or(|b| b == *q)
+                && self.grid.try_index(*q).is_some_and(|i| !self.grid.water[i])
+                && self.grid.is_road_at(*q)
+                && self.grade_allows(scratch, l, *q, before)
+                && accept(*q)
         })
     }
 }

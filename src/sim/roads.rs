@@ -64,7 +64,10 @@ pub fn pave_cost(
         return None;
     }
     if grid.water[i] {
-        return bridgeable(grid, p, params.max_bridge_length).then_some(params.bridge_cost);
+        // Water is paved only on a straight bridge from a bank, within
+        // `max_bridge_length`: the path search lays those whole (see
+        // `PatchGrid::straight_crossing`), never a water patch on its own.
+        return (params.max_bridge_length > 0).then_some(params.bridge_cost);
     }
     match grid.land_use[i] {
         LandUse::Empty => Some(0),
