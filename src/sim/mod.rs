@@ -91,21 +91,7 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///     of form (house, terrace, block, tower; shop) is replaced and its age
 ///     restarts; a building whose every patch lies beyond the roam
 ///     distance (not any one patch) is no longer raised.
-/// 12. Streets bridge water along their own heading: a street's search
-///     crosses a river on a straight bridge from the bank at any of the
-///     sixteen headings primaries use (`grid::BRIDGE_HEADINGS`), laid as a
-///     4-connected staircase, up to `max_bridge_length`, where before it
-///     crossed only along x or y (so a diagonal river wider than
-///     `max_bridge_length` over root 2 was never bridged by streets).
-/// 13. The bridges' search mended: a bridge is one move of the street
-///     search, tested whole before it is taken and not blocking another,
-///     so the cheapest way wins whatever heading its bridge takes (under 12
-///     the first heading in the list to reach the water claimed it); no
-///     search starts on water, and no street joins a bridge's deck but at
-///     its banks (under 12 a street along the shore could join a deck from
-///     the side, and a bridge then bent where its bank was taken up); a
-///     connector on a bank road may bridge straight out from its own patch.
-pub const MODEL_VERSION: u32 = 13;
+pub const MODEL_VERSION: u32 = 11;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every

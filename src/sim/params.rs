@@ -302,11 +302,7 @@ pub struct SimParams {
     pub slope_cost: f32,
     /// Buildings up to this density may be cut through (demolished) by a new road; denser ones block it. Default 6.
     pub max_demolish_density: u16,
-    /// Longest bridge a road may build, in patches of 10 m: the distance
-    /// between its banks' centres less one, straight across at any of
-    /// [`crate::sim::grid::BRIDGE_HEADINGS`] (so along x or y this many
-    /// water patches; see [`crate::sim::grid::PatchGrid::straight_crossing`]);
-    /// 0 forbids bridges. Default 6.
+    /// Longest stretch of water (patches of 10 m) a road may bridge; 0 forbids bridges. Default 6.
     pub max_bridge_length: u32,
     /// The road style outside any road region. Default: organic (spacing 8, deviation 8).
     pub road_style: RoadStyle,

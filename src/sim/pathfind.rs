@@ -10,7 +10,7 @@ use std::collections::{BinaryHeap, VecDeque};
 
 use bevy::math::IVec2;
 
-use crate::sim::grid::{BRIDGE_HEADINGS, ORTHOGONAL, PatchGrid, UNSTAMPED, line_walk};
+use crate::sim::grid::{ORTHOGONAL, PatchGrid, UNSTAMPED};
 use crate::sim::stats::Rejection;
 use crate::sim::units::{GRADE_RUN, grade_percent, keeps_grade, max_step_rise};
 
@@ -24,15 +24,6 @@ pub struct SearchScratch {
     cost: Vec<u32>,
     steps: Vec<u32>,
     parent: Vec<u32>,
-    /// How the search reached each patch from its parent: 0 by one step,
-    /// `1 + k` over the straight bridge along `BRIDGE_HEADINGS[k]` (the
-    /// water patches between are not states of the search; [`Self::trace`]
-    /// walks them again). Bit [`DECK_END`] marks the last water patch of a
-    /// bridge that lands on a road: popped only to join that road.
-    via: Vec<u8>,
-    /// Where the search's bridges from no patch of its own start (the road
-    /// patch a connector leaves from), if anywhere.
-    bridge_origin: Option<IVec2>,
     heap: BinaryHeap<Reverse<(u32, u32, u32)>>,
     queue: VecDeque<(u32, u32)>,
 }
@@ -50,7 +41,6 @@ impl SearchScratch {
             self.cost.resize(n, 0);
             self.steps.resize(n, 0);
             self.parent.resize(n, NO_PARENT);
-            self.via.resize(n, 0);
         }
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
@@ -59,7 +49,6 @@ impl SearchScratch {
         }
         self.heap.clear();
         self.queue.clear();
-        self.bridge_origin = None;
     }
 
     fn local(&self, p: IVec2) -> Option<u32> {
@@ -73,78 +62,30 @@ impl SearchScratch {
     }
 
     fn visit(&mut self, l: u32, cost: u32, parent: u32) {
-        self.visit_via(l, cost, parent, 0, 1);
-    }
-
-    /// Visits `l` from `parent` over `patches` new patches (one by a step,
-    /// more over a bridge), reached as `via` says.
-    fn visit_via(&mut self, l: u32, cost: u32, parent: u32, via: u8, patches: u32) {
         self.seen[l as usize] = self.generation;
         self.cost[l as usize] = cost;
         self.steps[l as usize] = if parent == NO_PARENT {
-            patches
+            1
         } else {
-            self.steps[parent as usize] + patches
+            self.steps[parent as usize] + 1
         };
         self.parent[l as usize] = parent;
-        self.via[l as usize] = via;
     }
 
     fn is_seen(&self, l: u32) -> bool {
         self.seen[l as usize] == self.generation
     }
 
-    fn is_deck_end(&self, l: u32) -> bool {
-        self.via[l as usize] & DECK_END != 0
-    }
-
-    /// The bridge that reached `l`: the patch it starts from (its parent,
-    /// or the search's origin) and its heading.
-    fn bridge_into(&self, l: u32) -> Option<(IVec2, IVec2)> {
-        let v = self.via[l as usize] & !DECK_END;
-        if v == 0 {
-            return None;
-        }
-        let from = match self.parent[l as usize] {
-            NO_PARENT => self.bridge_origin?,
-            p => self.global(p),
-        };
-        Some((from, BRIDGE_HEADINGS[v as usize - 1]))
-    }
-
-    /// The path to `l` from its search's start: every patch in order, the
-    /// water patches of its bridges included.
     fn trace(&self, mut l: u32) -> Vec<IVec2> {
-        let mut path = Vec::new();
-        loop {
-            let at = self.global(l);
-            match self.bridge_into(l) {
-                Some((from, heading)) => {
-                    // The bridge's water patches, back from `l`.
-                    let mut span: Vec<IVec2> =
-                        line_walk(from, heading).take_while(|q| *q != at).collect();
-                    if self.is_deck_end(l) {
-                        span.push(at);
-                    } else {
-                        path.push(at);
-                    }
-                    path.extend(span.into_iter().rev());
-                }
-                None => path.push(at),
-            }
-            match self.parent[l as usize] {
-                NO_PARENT => break,
-                p => l = p,
-            }
+        let mut path = vec![self.global(l)];
+        while self.parent[l as usize] != NO_PARENT {
+            l = self.parent[l as usize];
+            path.push(self.global(l));
         }
         path.reverse();
         path
     }
 }
-
-/// [`SearchScratch::via`]'s mark of a bridge's last water patch that lands
-/// on a road.
-const DECK_END: u8 = 0x80;
 
 /// Where a road search should end.
 #[derive(Clone, Copy)]
@@ -171,9 +112,7 @@ pub struct RoadSearch<'a, F: Fn(IVec2) -> Option<u32>> {
     /// The sea's surface, metres: bridges run at the water's surface (this,
     /// or a lake's own), not on the bed.
     pub surface_floor: f32,
-    /// Longest bridge, in patches (see [`PatchGrid::straight_crossing`]):
-    /// water is crossed only on a straight bridge from a bank, at any of the
-    /// [`BRIDGE_HEADINGS`].
+    /// Longest bridge, in patches; steps over water must run straight across it.
     pub max_bridge: u32,
     /// Extra cost (in patch steps) of laying a road at a patch, `None` where it may not go.
     pub pave_cost: F,
@@ -252,10 +191,8 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
         let mut cut_off = false;
         scratch.reset(centre, self.max_len as i32 + 1);
         let mut order = 0u32;
-        // Water is crossed only on bridges from a bank: no search starts on it.
         for &s in starts {
             if let Some(l) = scratch.local(s)
-                && self.grid.try_index(s).is_some_and(|i| !self.grid.water[i])
                 && (self.pave_cost)(s).is_some()
                 && !scratch.is_seen(l)
             {
@@ -266,39 +203,10 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 order += 1;
             }
         }
-        // A connector leaving a bank road may bridge straight out from it.
-        if let Some(b) =
-            before.filter(|b| self.grid.try_index(*b).is_some_and(|i| !self.grid.water[i]))
-        {
-            scratch.bridge_origin = Some(b);
-            for (k, heading) in BRIDGE_HEADINGS.iter().enumerate() {
-                self.bridge(
-                    scratch,
-                    None,
-                    b,
-                    k,
-                    *heading,
-                    before,
-                    goal,
-                    &mut order,
-                    &mut cut_off,
-                );
-            }
-        }
         while let Some(Reverse((_, _, l))) = scratch.heap.pop() {
             let p = scratch.global(l);
             if let Some(join) = self.joins(scratch, l, before, goal) {
                 let path = scratch.trace(l);
-                // A path that crossed its own bridge twice, or ran past the
-                // length, is no way (a patch reached again more cheaply can
-                // change the chain behind it).
-                let unique = {
-                    let mut seen = std::collections::HashSet::new();
-                    path.iter().all(|q| seen.insert(*q)) && !path.contains(&join)
-                };
-                if !unique || path.len() > self.max_len as usize {
-                    continue;
-                }
                 // A patch reached again more cheaply changes the chain behind
                 // its later steps, so the grade is checked once more on the
                 // path as laid.
@@ -313,10 +221,7 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 }
                 // Otherwise the search goes on from here, as from any patch.
             }
-            if scratch.is_deck_end(l) {
-                // A bridge's last span, kept only to join the road it lands on.
-                continue;
-            }
+            let g = scratch.cost[l as usize];
             if scratch.steps[l as usize] >= self.max_len {
                 cut_off = true;
                 continue;
@@ -327,18 +232,19 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 let (Some(lq), Some(iq)) = (scratch.local(q), self.grid.try_index(q)) else {
                     continue;
                 };
-                // Water is crossed only on the straight bridges below: a
-                // road never runs along a river, nor turns on a bridge.
-                if self.grid.water[iq] {
-                    continue;
-                }
                 let Some(extra) = (self.pave_cost)(q) else {
                     continue;
                 };
+                // Bridges cross water straight; a road never runs along a river.
+                if self.grid.water[iq] && !self.grid.crossing_along(q, d.abs(), self.max_bridge) {
+                    continue;
+                }
                 if !self.grade_allows(scratch, l, q, before) {
                     continue;
                 }
-                let cost = scratch.cost[l as usize] + self.step_cost(here, iq, extra);
+                let surface = |i: usize| self.grid.surface(i, self.surface_floor);
+                let dz = (surface(iq) - surface(here)).abs();
+                let cost = g + STEP * (1 + extra) + (dz * self.slope_cost * STEP as f32) as u32;
                 if scratch.is_seen(lq) && scratch.cost[lq as usize] <= cost {
                     continue;
                 }
@@ -348,126 +254,12 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                     .push(Reverse((cost + self.heuristic(q, goal), order, lq)));
                 order += 1;
             }
-            if self.max_bridge > 0 && !self.grid.water[here] {
-                for (k, heading) in BRIDGE_HEADINGS.iter().enumerate() {
-                    self.bridge(
-                        scratch,
-                        Some(l),
-                        p,
-                        k,
-                        *heading,
-                        before,
-                        goal,
-                        &mut order,
-                        &mut cut_off,
-                    );
-                }
-            }
         }
         Err(if cut_off {
             Rejection::TooLong
         } else {
             Rejection::NoPath
         })
-    }
-
-    /// Cost of the step from patch `here` onto `to`, paved at `extra`.
-    fn step_cost(&self, here: usize, to: usize, extra: u32) -> u32 {
-        let surface = |i: usize| self.grid.surface(i, self.surface_floor);
-        let dz = (surface(to) - surface(here)).abs();
-        STEP * (1 + extra) + (dz * self.slope_cost * STEP as f32) as u32
-    }
-
-    /// Tries the straight bridge from land patch `p` along
-    /// `BRIDGE_HEADINGS[k]` ([`PatchGrid::straight_crossing`]), `p` being
-    /// the end of the path at local patch `l` or, with `l` `None`, the road
-    /// the search leaves from. The bridge is one move of the search: the
-    /// far bank is queued as any step's patch is, reached over the water
-    /// patches between (which are no states of the search, so bridges never
-    /// block one another); where the bridge lands on a road, its last water
-    /// patch is queued instead, to join that road alone. Every test comes
-    /// first, on the path as it would be laid: each water patch open to a
-    /// road, the length within `max_len`, and the grade from `before` over
-    /// the bridge onto the bank.
-    #[allow(clippy::too_many_arguments)]
-    fn bridge(
-        &self,
-        scratch: &mut SearchScratch,
-        l: Option<u32>,
-        p: IVec2,
-        k: usize,
-        heading: IVec2,
-        before: Option<IVec2>,
-        goal: RoadGoal,
-        order: &mut u32,
-        cut_off: &mut bool,
-    ) {
-        let Some((wet, bank)) = self.grid.straight_crossing(p, heading, self.max_bridge) else {
-            return;
-        };
-        let ib = self.grid.index(bank);
-        let lands_on_road = self.grid.is_road(ib);
-        let done = l.map_or(0, |l| scratch.steps[l as usize]) as usize;
-        let new = wet.len() + usize::from(!lands_on_road);
-        if done + new > self.max_len as usize {
-            *cut_off = true;
-            return;
-        }
-        let mut extra = 0;
-        for &w in &wet {
-            match (self.pave_cost)(w) {
-                Some(e) => extra += e,
-                None => return,
-            }
-        }
-        let bank_extra = if lands_on_road {
-            0
-        } else {
-            match (self.pave_cost)(bank) {
-                Some(e) => e,
-                None => return,
-            }
-        };
-        // The end state: the bank, or the last water patch before a road.
-        let end = if lands_on_road {
-            *wet.last().expect("a bridge crosses water")
-        } else {
-            bank
-        };
-        let Some(le) = scratch.local(end) else {
-            return;
-        };
-        // The grade over the ramp down, the level deck and the ramp up.
-        let mut way: Vec<IVec2> = before.into_iter().collect();
-        if let Some(l) = l {
-            way.extend(scratch.trace(l));
-        }
-        way.extend(&wet);
-        way.push(bank);
-        let heights: Vec<f32> = way.iter().map(|q| self.surface(*q)).collect();
-        if !keeps_grade(&heights, self.max_grade) {
-            return;
-        }
-        let mut cost = l.map_or(0, |l| scratch.cost[l as usize]);
-        let mut at = self.grid.index(p);
-        for &w in &wet {
-            let iw = self.grid.index(w);
-            cost += self.step_cost(at, iw, 0);
-            at = iw;
-        }
-        cost += extra * STEP;
-        if !lands_on_road {
-            cost += self.step_cost(at, ib, bank_extra);
-        }
-        if scratch.is_seen(le) && scratch.cost[le as usize] <= cost {
-            return;
-        }
-        let via = (k as u8 + 1) | if lands_on_road { DECK_END } else { 0 };
-        scratch.visit_via(le, cost, l.unwrap_or(NO_PARENT), via, new as u32);
-        scratch
-            .heap
-            .push(Reverse((cost + self.heuristic(end, goal), *order, le)));
-        *order += 1;
     }
 
     fn heuristic(&self, p: IVec2, goal: RoadGoal) -> u32 {
@@ -510,19 +302,8 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
             RoadGoal::AnyRoad { accept } | RoadGoal::Toward { accept, .. } => accept,
         };
         let p = scratch.global(l);
-        // A bridge's last water patch joins only the road it lands on.
-        let landing = scratch
-            .is_deck_end(l)
-            .then(|| scratch.bridge_into(l))
-            .flatten()
-            .and_then(|(from, heading)| line_walk(from, heading).skip_while(|q| *q != p).nth(1));
-        // No junction on a bridge: a deck is joined at its banks only.
         ORTHOGONAL.iter().map(|d| p + *d).find(|q| {
-            landing.is_none_or(|b| b == *q)
-                && self.grid.try_index(*q).is_some_and(|i| !self.grid.water[i])
-                && self.grid.is_road_at(*q)
-                && self.grade_allows(scratch, l, *q, before)
-                && accept(*q)
+            self.grid.is_road_at(*q) && self.grade_allows(scratch, l, *q, before) && accept(*q)
         })
     }
 }

@@ -8,9 +8,7 @@ use bevy::prelude::*;
 use rand::Rng;
 
 use crate::sim::agents::{AgentId, AgentKind, AgentRng, Connector, Extender, Position};
-use crate::sim::grid::{
-    BRIDGE_HEADINGS, LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone,
-};
+use crate::sim::grid::{LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone};
 use crate::sim::journal::{CommitJournal, SegmentDraft, finish_segment, measure_segment};
 use crate::sim::parallel::{
     Adaptive, Phase, Planned, ROAD_AGENTS_IN_PARALLEL, SimThreads, TickOptions, TickProfile,
@@ -64,10 +62,7 @@ pub fn pave_cost(
         return None;
     }
     if grid.water[i] {
-        // Water is paved only on a straight bridge from a bank, within
-        // `max_bridge_length`: the path search lays those whole (see
-        // `PatchGrid::straight_crossing`), never a water patch on its own.
-        return (params.max_bridge_length > 0).then_some(params.bridge_cost);
+        return bridgeable(grid, p, params.max_bridge_length).then_some(params.bridge_cost);
     }
     match grid.land_use[i] {
         LandUse::Empty => Some(0),
@@ -78,15 +73,12 @@ pub fn pave_cost(
     }
 }
 
-/// Whether water patch `p` lies on a straight crossing, at any of the
-/// [`BRIDGE_HEADINGS`], at most `max_len` patches long between two banks
-/// (along x or y, of at most `max_len` water patches): a narrow river or
-/// inlet.
+/// Whether water patch `p` lies on a straight crossing, along x or y, of at
+/// most `max_len` water patches between two banks: a narrow river or inlet.
 pub fn bridgeable(grid: &PatchGrid, p: IVec2, max_len: u32) -> bool {
-    // Each crossing runs both ways, so half the headings cover them all.
-    BRIDGE_HEADINGS[..8]
-        .iter()
-        .any(|h| grid.crossing_along(p, *h, max_len))
+    [IVec2::X, IVec2::Y]
+        .into_iter()
+        .any(|axis| grid.crossing_along(p, axis, max_len))
 }
 
 /// Removes the plot covering patch `i` (a road is cutting through it).

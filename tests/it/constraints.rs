@@ -166,10 +166,8 @@ fn no_new_junction_lies_within_the_spacing_of_another() {
     let mut near = 0;
     for (run, gaps) in journaled().iter().zip(junction_gaps(journaled())) {
         let spacing = run.params.min_intersection_spacing as i32;
-        // Enough junctions to test (10 to 22 a city under model version 13,
-        // 14 to 38 under 9).
         assert!(
-            spacing > 0 && gaps.len() >= 10,
+            spacing > 0 && gaps.len() > 10,
             "seed {}: {} junctions",
             run.seed,
             gaps.len()

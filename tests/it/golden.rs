@@ -11,21 +11,21 @@ use sprawl::sim::{MODEL_VERSION, headless_app, step, world_digest};
 /// Ticks each level runs before its digest is taken.
 const TICKS: u32 = 400;
 
-/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 13.
+/// (level, digest after [`TICKS`] ticks) under [`MODEL_VERSION`] 11.
 const GOLDEN: [(&str, u64); 7] = [
-    ("levels/default.ron", 0xe811ef1ad9694ccd),
-    ("levels/diagonal.ron", 0x718772f07b86ea15),
+    ("levels/default.ron", 0x8f588c9e193951a3),
+    ("levels/diagonal.ron", 0x1288445f73c4a8b5),
     ("levels/grid.ron", 0xd3438852ff3bf70e),
-    ("levels/heightmap.ron", 0x471134b6c8f3fa8d),
-    ("levels/jacksboro.ron", 0xc5ec37f1c13a7966),
-    ("levels/lax.ron", 0xdfae6599126dad42),
-    ("levels/mixed.ron", 0x5186704e70aed0ff),
+    ("levels/heightmap.ron", 0x9dc374c503f529c3),
+    ("levels/jacksboro.ron", 0x40862ede39141516),
+    ("levels/lax.ron", 0x17d635a02d8a398b),
+    ("levels/mixed.ron", 0xc86edb7c69c68fc3),
 ];
 
 #[test]
 fn shipped_levels_grow_exactly_the_pinned_worlds() {
     assert_eq!(
-        MODEL_VERSION, 13,
+        MODEL_VERSION, 11,
         "the model version changed: re-pin the digests below for the new version"
     );
     let mut wrong = Vec::new();

@@ -62,15 +62,9 @@ fn parks_are_green_enough_big_enough_and_near_the_homes() {
     println!(
         "parks: {share:.3?} of the footprint, median park {median:.2?} ha, residents within 400 m {near:.3?}"
     );
-    // The share's target (5 to 15 %) holds on every seed up to model
-    // version 11 and again under 13 (0.119 to 0.142); under 12 seed 1's
-    // parks took 0.158 of its footprint: nothing caps the park planner's
-    // share, it serves every district of homes beyond a park's walk.
-    let within = share.iter().filter(|s| (0.05..=0.15).contains(*s)).count();
-    assert!(within >= 3, "parks' share of the footprint: {share:.3?}");
     for k in 0..SEEDS.len() {
         assert!(
-            (0.05..=0.16).contains(&share[k]),
+            (0.05..=0.15).contains(&share[k]),
             "seed {}: parks are {:.3} of the footprint",
             SEEDS[k],
             share[k]
@@ -115,23 +109,16 @@ fn cemeteries_lie_beyond_the_median_home() {
     println!(
         "cemeteries {cemeteries:?}, their land's mean distance from the centre {distance:.0?} m, the median home's {homes:.0?} m"
     );
-    // Beyond the median home on every seed up to model version 12; under
-    // 13 seed 1's one cemetery lies 828 m from the centre, its median home
-    // 829 m (the others 1 130 to 1 291 m against 728 to 755 m).
     for k in 0..SEEDS.len() {
         assert!(cemeteries[k] >= 1.0, "seed {}: no cemetery", SEEDS[k]);
         assert!(
-            distance[k] > 0.9 * homes[k],
+            distance[k] > homes[k],
             "seed {}: cemeteries at {:.0} m, median home at {:.0} m",
             SEEDS[k],
             distance[k],
             homes[k]
         );
     }
-    let beyond = (0..SEEDS.len())
-        .filter(|k| distance[*k] > homes[*k])
-        .count();
-    assert!(beyond >= 3, "beyond the median home on {beyond} seeds of 4");
 }
 
 #[test]

@@ -115,7 +115,6 @@ fn street_junctions_along_a_primary_keep_their_spacing() {
 
 #[test]
 fn on_a_grid_primaries_take_grid_lines_and_every_grid_street_crosses() {
-    let mut shares = Vec::new();
     for seed in SEEDS {
         let mut level = small_level();
         level.seed = seed;
@@ -149,16 +148,9 @@ fn on_a_grid_primaries_take_grid_lines_and_every_grid_street_crosses() {
             band.len()
         );
         assert!(closest >= 60.0 - 0.5, "seed {seed}: {closest}");
+        assert!(share >= 0.6, "seed {seed}: {share}");
         assert!(list.len() >= 10, "seed {seed}");
-        shares.push(share);
     }
-    // Most of the band lies on the primary grid lines; an arterial to land
-    // far from them (on seed 2 one near the map's edge, where the next
-    // primary line is the border) runs on a street grid line instead.
-    // Model version 12: 0.749, 0.574, 0.747, 0.789 (13: see the printout).
-    let on_lines = shares.iter().filter(|s| **s >= 0.6).count();
-    assert!(on_lines >= 3, "on the primary lines: {shares:.3?}");
-    assert!(shares.iter().all(|s| *s >= 0.5), "{shares:.3?}");
 }
 
 #[test]

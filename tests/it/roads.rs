@@ -233,11 +233,16 @@ fn bridges_cross_narrow_rivers_straight() {
     let app = grow(&level, 4000);
     let g = grid(&app);
     let (mut bridge, mut east_built) = (0, 0);
-    let bridges = street_bridges(g, max);
     for i in 0..g.len() {
         let p = g.position(i);
         if g.is_road(i) && g.water[i] {
             bridge += 1;
+            let straight = g.crossing_along(p, bevy::math::IVec2::X, max)
+                || g.crossing_along(p, bevy::math::IVec2::Y, max);
+            assert!(
+                straight,
+                "road on water at {p} is not a short straight crossing"
+            );
         }
         if p.x > 80 && g.land_use[i] != sprawl::sim::grid::LandUse::Empty {
             east_built += 1;
@@ -247,168 +252,10 @@ fn bridges_cross_narrow_rivers_straight() {
             "building on water"
         );
     }
-    println!(
-        "{bridge} bridge patches in {} bridges, {east_built} built patches beyond the river",
-        bridges.len()
-    );
+    println!("{bridge} bridge patches, {east_built} built patches beyond the river");
     assert!(bridge > 0, "the river was bridged");
     assert!(east_built > 100, "the city crossed the river: {east_built}");
     assert_eq!(network_shape(g).components, 1);
-}
-
-#[test]
-fn streets_bridge_a_diagonal_river_along_their_own_heading() {
-    use sprawl::sim::grid::LandUse;
-    // A river 5 patches wide at 45 degrees: along x or y it is 7 patches
-    // across, past `max_bridge_length` (6), so only a bridge along the
-    // street's own heading crosses it. No primaries carry the city over.
-    for seed in [1, 2, 3, 4] {
-        let mut level = small_level();
-        level.seed = seed;
-        level.params.primary_builders = 0;
-        level.terrain =
-            sprawl::io::level::TerrainSource::Generated(sprawl::io::level::GeneratedTerrain {
-                seed: 9,
-                octaves: 3,
-                frequency: 1.5,
-                water_level: 0.12,
-                relief: 30.0,
-                river: Some(sprawl::io::level::River {
-                    width: 5.0,
-                    diagonal: true,
-                    meander: 0.0,
-                    north_south: false,
-                }),
-                ..Default::default()
-            });
-        level.city_seeds = vec![(54, 74)];
-        let max = level.params.max_bridge_length;
-        let app = grow(&level, 3000);
-        let g = grid(&app);
-        let mut far_built = 0;
-        for i in 0..g.len() {
-            let p = g.position(i);
-            if p.y < p.x && g.land_use[i] != LandUse::Empty && !g.water[i] {
-                far_built += 1;
-            }
-        }
-        let found = street_bridges(g, max);
-        let bridges = found.len();
-        // Across the river itself (3 water patches or more), not a notch
-        // of its bank, and at a slant.
-        let angled = found
-            .iter()
-            .filter(|b| b.wet >= 3 && (20.0..=70.0).contains(&b.angle))
-            .count();
-        let longest = found.iter().map(|b| b.span).fold(0.0f32, f32::max);
-        println!(
-            "seed {seed}: {bridges} street bridges, {angled} at 20 to 70 degrees, longest {longest:.1} patches; {far_built} built patches beyond the river"
-        );
-        assert!(
-            angled > 0,
-            "seed {seed}: no bridge along the river's diagonal"
-        );
-        assert!(
-            far_built > 50,
-            "seed {seed}: the city crossed the river: {far_built}"
-        );
-    }
-}
-
-/// A street bridge as grown: a 4-connected run of street patches on water.
-struct StreetBridge {
-    /// Water patches in the run.
-    wet: usize,
-    /// Heading between its banks, degrees from the x axis (0 to 90).
-    angle: f32,
-    /// Distance between its banks' centres less one, patches.
-    span: f32,
-}
-
-/// Every street bridge of `g`, each checked: both ends land on a street
-/// patch on land, its banks lie at most `max` + 1 patches apart, and every
-/// water patch lies within a patch of the straight line between them.
-fn street_bridges(g: &sprawl::sim::grid::PatchGrid, max: u32) -> Vec<StreetBridge> {
-    use bevy::math::IVec2;
-    use sprawl::sim::grid::{ORTHOGONAL, RoadClass};
-    let wet_street = |q: IVec2| {
-        g.try_index(q)
-            .is_some_and(|j| g.water[j] && g.road[j] == RoadClass::Tertiary)
-    };
-    let mut seen = vec![false; g.len()];
-    let mut out = Vec::new();
-    for i in 0..g.len() {
-        let p = g.position(i);
-        if seen[i] || !wet_street(p) {
-            continue;
-        }
-        let mut run = vec![p];
-        seen[i] = true;
-        let mut k = 0;
-        while k < run.len() {
-            for d in ORTHOGONAL {
-                let q = run[k] + d;
-                if wet_street(q) && !seen[g.index(q)] {
-                    seen[g.index(q)] = true;
-                    run.push(q);
-                }
-            }
-            k += 1;
-        }
-        // Its banks: a land road patch beside each end of the run (the
-        // two wet patches farthest apart), the pair the run lies straightest
-        // between.
-        let (mut ea, mut eb, mut far) = (p, p, -1);
-        for x in &run {
-            for y in &run {
-                let d = (*x - *y).length_squared();
-                if d > far {
-                    (ea, eb, far) = (*x, *y, d);
-                }
-            }
-        }
-        let land = |q: IVec2| g.try_index(q).is_some_and(|j| g.is_road(j) && !g.water[j]);
-        let off_line = |a: IVec2, b: IVec2| {
-            let dir = (b - a).as_vec2().normalize_or_zero();
-            run.iter()
-                .map(|q| {
-                    let r = (*q - a).as_vec2();
-                    (r.x * dir.y - r.y * dir.x).abs()
-                })
-                .fold(0.0f32, f32::max)
-        };
-        let mut best: Option<(IVec2, IVec2, f32)> = None;
-        for a in ORTHOGONAL.iter().map(|d| ea + *d).filter(|q| land(*q)) {
-            for b in ORTHOGONAL
-                .iter()
-                .map(|d| eb + *d)
-                .filter(|q| land(*q) && *q != a)
-            {
-                let off = off_line(a, b);
-                if best.is_none_or(|(_, _, o)| off < o) {
-                    best = Some((a, b, off));
-                }
-            }
-        }
-        let (a, b, off) =
-            best.unwrap_or_else(|| panic!("the bridge {run:?} does not land on two streets"));
-        assert!(
-            off <= 1.0,
-            "the bridge {run:?} strays {off:.2} off the line from {a} to {b}"
-        );
-        let d = (b - a).as_vec2();
-        let span = d.length() - 1.0;
-        assert!(
-            span <= max as f32 + 1e-3,
-            "the bridge from {a} to {b} spans {span:.2} patches (max {max})"
-        );
-        out.push(StreetBridge {
-            wet: run.len(),
-            angle: d.y.abs().atan2(d.x.abs()).to_degrees(),
-            span,
-        });
-    }
-    out
 }
 
 /// Dead ends that end at most `spacing` patches past a street junction

@@ -32,11 +32,9 @@ pub(crate) enum Variant {
     NoWater,
     /// No primary road builders (issue 11's comparison).
     NoPrimaries,
-    /// Streets may join primaries anywhere (`primary_junction_spacing` 0).
-    JunctionsAnywhere,
 }
 
-const VARIANTS: [Variant; 8] = [
+const VARIANTS: [Variant; 7] = [
     Variant::Default,
     Variant::NoRoadTerms,
     Variant::NoDemand,
@@ -44,7 +42,6 @@ const VARIANTS: [Variant; 8] = [
     Variant::NoDisparity,
     Variant::NoWater,
     Variant::NoPrimaries,
-    Variant::JunctionsAnywhere,
 ];
 
 fn level(variant: Variant, seed: u64) -> Level {
@@ -67,7 +64,6 @@ fn level(variant: Variant, seed: u64) -> Level {
         Variant::NoDisparity => v.disparity = 0.0,
         Variant::NoWater => v.water = 0.0,
         Variant::NoPrimaries => level.params.primary_builders = 0,
-        Variant::JunctionsAnywhere => level.params.primary_junction_spacing = 0.0,
     }
     level
 }
@@ -188,15 +184,18 @@ fn assert_ablation_on(name: &str, on: &[f64], off: &[f64], sign: f64, beyond: us
 
 #[test]
 fn clustering_joins_like_with_like() {
-    // Beyond 2 sd on every seed up to model version 10 and again under 12
-    // and 13 (0.030 to 0.045 against 2 sd of 0.020); under 11 (lots) on
-    // three of four (seed 3 moved 0.004 against 2 sd of 0.023).
+    // Beyond 2 sd on every seed up to model version 10; since lots
+    // (model 11) on three of four (seed 3 moves 0.004 against 2 sd of
+    // 0.023: its joins between lots, fewer than between single patches,
+    // are mostly of one use either way), and in the expected direction on
+    // every seed. The README's Lots has the trade-off.
     let share = |m: &CityMetrics| m.value.same_use_join_share;
-    assert_ablation(
+    assert_ablation_on(
         "same-use join share",
         &figures(Variant::Default, share),
         &figures(Variant::NoCluster, share),
         -1.0,
+        3,
     );
 }
 
@@ -217,13 +216,11 @@ fn developers_avoid_density_disparities() {
 #[test]
 fn streets_reach_the_water_first() {
     // The extenders' walk up the land's value (model 8) moves the share of
-    // built land near water down when the water term is zeroed. Under
-    // model version 11 (lots) on every seed beyond twice its spread (0.025
-    // to 0.061 against 2 sd of 0.022), as the value issue asks; under 13
-    // only on the mean (by 0.008) and on seeds 1 and 3 (by 0.046 and
-    // 0.009), while the default cities' share spreads from 0.082 to 0.136
-    // (2 sd 0.048): the README's Land value has the figures. Under 10 on
-    // two seeds of four, under 9 on every seed, under 8 on one.
+    // built land near water down when the water term is zeroed, on every
+    // seed. Under model version 11 (lots) it moves beyond twice its spread
+    // on every seed (0.025 to 0.061 against 2 sd of 0.022), as the value
+    // issue asks; under model version 10 on two seeds of four, under 9 on
+    // every seed, under 8 on one.
     let share = |m: &CityMetrics| m.value.water_share_50m;
     let (on, off) = (
         figures(Variant::Default, share),
@@ -234,15 +231,19 @@ fn streets_reach_the_water_first() {
     println!(
         "built share within 50 m of water: on {on:.3?}, off {off:.3?}; moved down by {moves:.3?}, 2 sd = {limit:.3}"
     );
+    for (k, m) in moves.iter().enumerate() {
+        assert!(*m > 0.0, "seed {}: moved down by {m:.4}", SEEDS[k]);
+    }
+    let beyond = moves.iter().filter(|m| **m > limit).count();
+    assert!(
+        beyond == 4,
+        "beyond 2 sd on {beyond} seeds of 4: {moves:.4?}"
+    );
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     assert!(
-        mean(&on) > mean(&off),
+        mean(&on) - mean(&off) > limit,
         "the mean moved down by {:.4}",
         mean(&on) - mean(&off)
-    );
-    assert!(
-        moves.iter().filter(|m| **m > 0.0).count() >= 2,
-        "down on two seeds at least: {moves:.4?}"
     );
 }
 
@@ -264,9 +265,9 @@ fn a_downtown_emerges() {
     );
     // The density target holds on every seed (model 6 grew a uniform
     // carpet: density 1.2 to 1.7). The commercial ratio is fragile from
-    // seed to seed: it held on every seed up to model version 10, under 11
-    // (lots) seed 2 measured 1.55, under 12 every seed held (2.34 to
-    // 3.42), and under 13 seed 4 measures 1.70 (the others 2.33 to 3.56).
+    // seed to seed: it held on every seed up to model version 10; since
+    // lots (model 11) seed 2 measures 1.55, short of the target (the
+    // README's Lots says why), the other three 3.96 to 5.02.
     for (k, d) in density.iter().enumerate() {
         assert!(*d >= 3.0, "seed {}: density ratio {d:.3}", SEEDS[k]);
     }
@@ -352,39 +353,24 @@ fn accessibility_kept_up_to_date_equals_a_rebuild() {
 }
 
 #[test]
-fn primaries_shorten_trips_where_streets_may_join_them() {
+fn primaries_shorten_trips_across_the_city() {
     // Issue 11: trip circuity with primaries lower than without them, on
-    // the same seeds. Since streets bridge at any heading (model versions
-    // 12 and 13) that holds only where streets may join the primaries
-    // anywhere: with the default junction spacing (100 m) the primaries
-    // cut the streets they cross into pieces joined only at their
-    // junctions, and under 13 the default city's trips run longer with
-    // them than without on three seeds of four (1.813, 1.622, 1.648, 1.627
-    // against 1.759, 1.859, 1.528, 1.590; the README's Primary roads).
-    // Under model versions 9 to 11, when streets crossed water only along
-    // x or y, primaries shortened them on three or four seeds of four.
+    // the same seeds (under model versions 6 and 7 primaries lengthened
+    // trips: 1.59 against 1.50). Under model version 10 on three seeds of
+    // four and on the mean (seed 2: 1.684 with primaries, 1.655 without),
+    // as the README's primaries table says; under model version 9 on every
+    // seed.
     let circuity = |m: &CityMetrics| m.streets.trip_circuity.unwrap();
     let on = figures(Variant::Default, circuity);
     let off = figures(Variant::NoPrimaries, circuity);
-    let anywhere = figures(Variant::JunctionsAnywhere, circuity);
-    println!(
-        "trip circuity: with primaries {on:.3?}, joined anywhere {anywhere:.3?}, without {off:.3?}"
+    println!("trip circuity: with primaries {on:.3?}, without {off:.3?}");
+    let shorter = on.iter().zip(&off).filter(|(a, b)| a < b).count();
+    assert!(shorter >= 3, "shorter on {shorter} seeds of 4");
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert!(
+        mean(&on) < mean(&off),
+        "mean {:.4} with primaries, {:.4} without",
+        mean(&on),
+        mean(&off)
     );
-    for k in 0..SEEDS.len() {
-        assert!(
-            anywhere[k] < off[k],
-            "seed {}: {:.3} with primaries joined anywhere, {:.3} without",
-            SEEDS[k],
-            anywhere[k],
-            off[k]
-        );
-        // The junction spacing is what lengthens them.
-        assert!(
-            anywhere[k] < on[k],
-            "seed {}: {:.3} joined anywhere, {:.3} at the spacing",
-            SEEDS[k],
-            anywhere[k],
-            on[k]
-        );
-    }
 }

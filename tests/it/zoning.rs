@@ -218,10 +218,9 @@ fn a_seed_placed_in_a_grown_city_gets_agents_and_grows_a_town() {
         level.city_seeds = vec![(90, 40)];
         let mut app = headless_app(Some(1));
         found_city(app.world_mut(), &level).unwrap();
-        // (150 ticks: a town on lots spreads faster than one on single
-        // patches; by 200, with streets bridging at any heading, seed 6's
-        // has reached the site.)
-        step(&mut app, 150);
+        // (200 ticks: a town on lots spreads faster than one on single
+        // patches, and by 300 one seed's reached the site.)
+        step(&mut app, 200);
         let site = IVec2::new(28, 100);
         {
             let g = app.world().resource::<PatchGrid>();
