@@ -96,8 +96,12 @@ def values(dest, column):
     return [float(r[column]) for r in rows(dest) if r[column] not in ("", "NaN")]
 
 
+def mean(v):
+    return sum(v) / len(v)
+
+
 def sd(v):
-    m = sum(v) / len(v)
+    m = mean(v)
     return math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else 0.0
 
 
@@ -107,10 +111,8 @@ def num(x, digits):
     return s.replace(",", " ")
 
 
-def stat(v, digits, sd_digits=None):
-    sd_digits = digits if sd_digits is None else sd_digits
-    m = sum(v) / len(v)
-    return f"{num(m, digits)} ± {num(sd(v), sd_digits)} ({num(min(v), digits)} to {num(max(v), digits)})"
+def stat(v, digits):
+    return f"{mean_sd(v, digits)} ({num(min(v), digits)} to {num(max(v), digits)})"
 
 
 STREETS = [
@@ -142,7 +144,7 @@ ABLATION_ROWS = [
 
 
 def mean_sd(v, digits):
-    return f"{num(sum(v)/len(v), digits)} ± {num(sd(v), digits)}"
+    return f"{num(mean(v), digits)} ± {num(sd(v), digits)}"
 
 
 def per_seed(v, digits):
@@ -198,8 +200,23 @@ DEM = [("terrain.built_slope_percent", 1), ("terrain.reach_slope_percent", 1),
        ("streets.built_footprint_km2", 2)]
 
 
-def table_row(label, dest, columns):
-    return "| " + label + " | " + " | ".join(stat(values(dest, c), d) for c, d in columns) + " |"
+def table_row(label, dest, columns, cell=stat):
+    """A table row: `label`, then `cell` of each column's figures over the seeds."""
+    return "| " + label + " | " + " | ".join(cell(values(dest, c), d) for c, d in columns) + " |"
+
+
+# Tables with a row per shipped level: (name, title, columns, cell).
+PER_LEVEL = [
+    ("overview", "overview (mean ± sd)", OVERVIEW, mean_sd),
+    ("streets", "streets", STREETS, stat),
+    ("prim", "primaries", PRIMARIES, stat),
+    ("people", "people (mean ± sd)", PEOPLE, mean_sd),
+    ("grad", "gradient (mean ± sd)", GRADIENT, mean_sd),
+    ("lulevels", "land uses, every level", LAND_USES, stat),
+]
+DOWNTOWN = [("density.centre_to_edge", 2), ("density.commercial_centre_to_edge", 2),
+            ("density.commercial_share_centre", 2), ("density.commercial_share_edge", 2),
+            ("density.clark.gradient_per_km", 2), ("density.clark.r2", 2)]
 
 
 def main():
@@ -221,56 +238,45 @@ def main():
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     tables = args.tables.split(",")
     g = lambda n: grow(args.sprawl, root, args.out, n, args.seeds, args.ticks, args.jobs)
-    if "overview" in tables:
-        print("## overview (mean ± sd)")
-        for n in LEVELS:
-            print("| " + n + " | " + " | ".join(mean_sd(values(g(n), c), d) for c, d in OVERVIEW) + " |")
-    if "streets" in tables:
-        print("## streets")
-        for n in LEVELS:
-            print(table_row(n, g(n), STREETS))
+
+    def per_level(name):
+        for key, title, columns, cell in PER_LEVEL:
+            if key == name and key in tables:
+                print(f"## {title}")
+                for n in LEVELS:
+                    print(table_row(n, g(n), columns, cell))
+
+    per_level("overview")
+    per_level("streets")
     if "k" in tables:
         print("## k")
         for base, label in [("default", "default"), ("mixed", "mixed"), ("heightmap", "heightmap"),
                             ("nowater", "default without water")]:
             for k in [1, 2, 4]:
                 print(table_row(f"{label}, k = {k}", g(f"{base}_k{k}"), STREETS))
-    if "prim" in tables:
-        print("## primaries")
-        for n in LEVELS:
-            print(table_row(n, g(n), PRIMARIES))
+    per_level("prim")
     if "abl" in tables:
         print("## ablations (moved = zeroed - default, per seed)")
         on = g("default")
         for label, variant, col, d, sign in ABLATION_ROWS:
-            off = g(variant)
-            a, b = values(on, col), values(off, col)
+            a, b = values(on, col), values(g(variant), col)
             moved = [y - x for x, y in zip(a, b)]
             limit = 2 * max(sd(a), sd(b))
             beyond = sum(1 for m in moved if m * sign > limit)
             right = sum(1 for m in moved if m * sign > 0)
-            print(f"| {label} | {col} | {num(sum(a)/len(a), d)} ± {num(sd(a), d)} | "
-                  f"{num(sum(b)/len(b), d)} ± {num(sd(b), d)} | "
+            print(f"| {label} | {col} | {mean_sd(a, d)} | {mean_sd(b, d)} | "
                   + ", ".join(f"{m:+.{d}f}" for m in moved)
-                  + f" | {num(limit, d)} | direction {right}/4, beyond 2 sd {beyond}/4 |")
-    if "people" in tables:
-        print("## people (mean ± sd)")
-        for n in LEVELS:
-            print("| " + n + " | " + " | ".join(mean_sd(values(g(n), c), d) for c, d in PEOPLE) + " |")
-    if "grad" in tables:
-        print("## gradient (mean ± sd)")
-        for n in LEVELS:
-            print("| " + n + " | " + " | ".join(mean_sd(values(g(n), c), d) for c, d in GRADIENT) + " |")
+                  + f" | {num(limit, d)} | direction {right}/{len(moved)}, "
+                  f"beyond 2 sd {beyond}/{len(moved)} |")
+    per_level("people")
+    per_level("grad")
     if "lu" in tables:
         print("## land-use targets, default (per seed | mean ± sd)")
         on = g("default")
         for label, c, d in LU_TARGETS:
             v = values(on, c)
             print(f"| {label} | {per_seed(v, d)} | {mean_sd(v, d)} |")
-    if "lulevels" in tables:
-        print("## land uses, every level")
-        for n in LEVELS:
-            print(table_row(n, g(n), LAND_USES))
+    per_level("lulevels")
     if "lots" in tables:
         print("## lots, default (per seed; range)")
         on = g("default")
@@ -289,13 +295,9 @@ def main():
     if "down" in tables:
         print("## downtown (default)")
         on = g("default")
-        for col, d in [("density.centre_to_edge", 2), ("density.commercial_centre_to_edge", 2),
-                       ("density.commercial_share_centre", 2), ("density.commercial_share_edge", 2),
-                       ("density.clark.gradient_per_km", 2), ("density.clark.r2", 2)]:
+        for col, d in DOWNTOWN:
             v = values(on, col)
-            print(f"| {col} | " + ", ".join(num(x, d) for x in v)
-                  + f" | {num(sum(v)/len(v), d)} ± {num(sd(v), d)} |")
-
+            print(f"| {col} | {per_seed(v, d)} | {mean_sd(v, d)} |")
 
 if __name__ == "__main__":
     sys.exit(main())
