@@ -1161,3 +1161,43 @@ impl Default for Fnv64 {
         Self::new()
     }
 }
+
+/// A set of patches hashed by [`PatchHasher`]: for membership tests in
+/// flood fills, never iterated (its order would depend on the hasher).
+pub type PatchSet = std::collections::HashSet<IVec2, std::hash::BuildHasherDefault<PatchHasher>>;
+
+/// A multiplicative hash of a few integers (the Fx hash's mixing step):
+/// several times faster than the standard library's SipHash for a patch's
+/// two coordinates, and no worse for sets that are only asked what they
+/// hold.
+#[derive(Clone, Copy, Default)]
+pub struct PatchHasher(u64);
+
+impl PatchHasher {
+    const K: u64 = 0x517c_c1b7_2722_0a95;
+
+    fn mix(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(Self::K);
+    }
+}
+
+impl std::hash::Hasher for PatchHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        bytes.iter().for_each(|b| self.mix(*b as u64));
+    }
+    fn write_i32(&mut self, v: i32) {
+        self.mix(v as u32 as u64);
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.mix(v as u64);
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.mix(v);
+    }
+    fn write_usize(&mut self, v: usize) {
+        self.mix(v as u64);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}

@@ -37,7 +37,7 @@
 use bevy::math::{IVec2, Vec2};
 use serde::{Deserialize, Serialize};
 
-use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid};
+use crate::sim::grid::{LandUse, ORTHOGONAL, PatchGrid, PatchSet};
 
 /// Longest side of a lot, in patches: a lot's patches are a bit mask of
 /// its bounding box (80 m x 80 m at most).
@@ -647,28 +647,61 @@ fn merge_reading(
 /// patches, in the order found; and whether it closed (was found whole)
 /// within the cap.
 pub fn fill(grid: &PatchGrid, p: IVec2, cap: usize) -> (Vec<IVec2>, bool) {
-    let mut region = vec![p];
-    let mut seen = std::collections::HashSet::new();
-    seen.insert(p);
-    let mut k = 0;
-    while k < region.len() {
-        let q = region[k];
-        k += 1;
-        for d in ORTHOGONAL {
-            let n = q + d;
-            if seen.contains(&n) {
-                continue;
-            }
-            if grid.try_index(n).is_some_and(|j| lottable(grid, j)) {
+    FILL_MARKS.with_borrow_mut(|marks| {
+        let mark = marks.next(grid.len());
+        let mut region = vec![p];
+        if let Some(i) = grid.try_index(p) {
+            marks.stamps[i] = mark;
+        }
+        let mut k = 0;
+        while k < region.len() {
+            let q = region[k];
+            k += 1;
+            for d in ORTHOGONAL {
+                let Some(j) = grid.try_index(q + d) else {
+                    continue;
+                };
+                if marks.stamps[j] == mark || !lottable(grid, j) {
+                    continue;
+                }
                 if region.len() >= cap {
                     return (region, false);
                 }
-                seen.insert(n);
-                region.push(n);
+                marks.stamps[j] = mark;
+                region.push(q + d);
             }
         }
+        (region, true)
+    })
+}
+
+/// Patches a flood fill has reached, one stamp per patch of the grid: a
+/// fill's mark is a stamp no earlier fill on this thread left, so nothing
+/// is cleared between fills (only when the stamps wrap, every 65 535).
+#[derive(Default)]
+struct FillMarks {
+    stamps: Vec<u16>,
+    mark: u16,
+}
+
+impl FillMarks {
+    /// A fresh mark for a fill over a grid of `len` patches.
+    fn next(&mut self, len: usize) -> u16 {
+        if self.stamps.len() != len {
+            self.stamps = vec![0; len];
+            self.mark = 0;
+        }
+        self.mark = self.mark.wrapping_add(1);
+        if self.mark == 0 {
+            self.stamps.iter_mut().for_each(|s| *s = 0);
+            self.mark = 1;
+        }
+        self.mark
     }
-    (region, true)
+}
+
+thread_local! {
+    static FILL_MARKS: std::cell::RefCell<FillMarks> = std::cell::RefCell::default();
 }
 
 /// Lowest and highest patch of a non-empty set.
@@ -771,8 +804,8 @@ fn convex_hull(patches: &[IVec2]) -> Vec<IVec2> {
 
 /// The 4-connected pieces of a set of patches.
 fn components(patches: &[IVec2]) -> Vec<Vec<IVec2>> {
-    let set: std::collections::HashSet<IVec2> = patches.iter().copied().collect();
-    let mut seen = std::collections::HashSet::new();
+    let set: PatchSet = patches.iter().copied().collect();
+    let mut seen = PatchSet::default();
     let mut pieces = Vec::new();
     for &p in patches {
         if !seen.insert(p) {
@@ -880,7 +913,7 @@ fn frontier_lot(grid: &PatchGrid, p: IVec2, size: LotSize) -> (Option<Shape>, (I
     };
     // Breadth-first through lottable land to the first patch beside a road.
     let mut queue = vec![(p, 0)];
-    let mut seen = std::collections::HashSet::new();
+    let mut seen = PatchSet::default();
     seen.insert(p);
     let mut k = 0;
     let mut front: Option<(IVec2, IVec2)> = None;
