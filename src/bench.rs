@@ -123,11 +123,12 @@ fn print_profile(world: &bevy::prelude::World) {
     println!("threads            {threads}");
     for (k, name) in ["extenders", "connectors", "developers"].iter().enumerate() {
         println!(
-            "{name:<18} planning {:.2} s, committing {:.2} s; {} plans, {:.1} % made again after a conflict",
+            "{name:<18} planning {:.2} s, committing {:.2} s; {} plans, {:.1} % made again after a conflict; {} ticks planned one agent after another",
             profile.plan_seconds[k],
             profile.commit_seconds[k],
             profile.plans[k],
-            100.0 * profile.replans[k] as f64 / profile.plans[k].max(1) as f64
+            100.0 * profile.replans[k] as f64 / profile.plans[k].max(1) as f64,
+            profile.sequential_ticks[k]
         );
     }
 }

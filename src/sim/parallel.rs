@@ -38,6 +38,10 @@ pub struct TickProfile {
     pub plan_seconds: [f64; 3],
     /// Seconds spent committing, re-planning included (the sequential part).
     pub commit_seconds: [f64; 3],
+    /// Ticks whose agents were planned one after another as they committed
+    /// (too few agents, one thread, or [`Adaptive`]'s pause after a crowded
+    /// tick), per rule set.
+    pub sequential_ticks: [u64; 3],
 }
 
 /// Index of a rule set in [`TickProfile`]'s arrays.
@@ -201,6 +205,9 @@ impl<P> Planned<P> {
         profile: &mut TickProfile,
     ) -> Self {
         profile.plan_seconds[phase as usize] += planning.elapsed().as_secs_f64();
+        if plans.is_none() {
+            profile.sequential_ticks[phase as usize] += 1;
+        }
         Self {
             plans: plans.map(|v| v.into_iter().map(Some).collect()),
             phase,
