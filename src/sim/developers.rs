@@ -467,13 +467,22 @@ impl Planner<'_> {
     /// against the bare patch, steer here.
     fn build(&self, plot: Plot, idle: u32, lots: LotPlan) -> Action {
         let ctx = self.context();
+        let (rival, slack) = match plot.land_use {
+            LandUse::Commercial => (LandUse::Residential, self.params.value.rival_bid_slack),
+            _ => (LandUse::Commercial, self.params.value.housing_yield_slack),
+        };
+        // Each patch's surroundings read once for both uses (the rival's
+        // bid is asked for below only where the land is contested).
         let (mut before, mut after, mut land) = (0.0, 0.0, 0.0);
+        let mut rival_terms = Vec::with_capacity(plot.area() as usize);
         for q in plot.patches() {
             let i = ctx.grid.index(q);
             let bare = ctx.land_terms(i).total();
             before += bare;
             land += bare;
-            after += ctx.terms(q, plot.land_use, 1, 0).total();
+            let [own, other] = ctx.terms_for(q, [plot.land_use, rival], 1, 0);
+            after += own.total();
+            rival_terms.push(other.total());
         }
         if after <= before {
             return Action::Nothing;
@@ -485,10 +494,16 @@ impl Planner<'_> {
         // the built land nearby) or honey painted for it calls it, so
         // housing is never shut out of a town.
         let nearby = self.built_land_near(&plot);
-        let (rival, slack) = match plot.land_use {
-            LandUse::Commercial => (LandUse::Residential, self.params.value.rival_bid_slack),
-            _ => (LandUse::Commercial, self.params.value.housing_yield_slack),
-        };
+        // (Each test below is pure: their order changes nothing but the
+        // work, so the cheap going value comes before the rival's bid.)
+        if let Some(nearby) = &nearby {
+            let area = plot.area() as f32;
+            let going = after - land + nearby.land_value * area;
+            let slack = self.params.value.going_value_slack * (1 + idle.min(1000)) as f32;
+            if after < going - slack * area {
+                return Action::Nothing;
+            }
+        }
         let sweet_for_rival = Zone::honey_index(rival).is_some_and(|h| {
             plot.patches()
                 .any(|q| ctx.grid.honey[h][ctx.grid.index(q)] > 0)
@@ -506,19 +521,8 @@ impl Planner<'_> {
             _ => false,
         };
         if contested && ctx.grid.zone[ctx.grid.index(plot.min)].allows(rival) {
-            let bid: f32 = plot
-                .patches()
-                .map(|q| ctx.terms(q, rival, 1, 0).total())
-                .sum();
+            let bid: f32 = rival_terms.iter().copied().sum();
             if after < bid - slack * plot.area() as f32 {
-                return Action::Nothing;
-            }
-        }
-        if let Some(nearby) = nearby {
-            let area = plot.area() as f32;
-            let going = after - land + nearby.land_value * area;
-            let slack = self.params.value.going_value_slack * (1 + idle.min(1000)) as f32;
-            if after < going - slack * area {
                 return Action::Nothing;
             }
         }

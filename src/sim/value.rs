@@ -188,6 +188,11 @@ impl ValueContext<'_> {
     /// which a developer of the phase changes): a trunk road close by,
     /// water, flat ground, no housing near, land away from the centre.
     fn works_terms(&self, i: usize, t: &mut ValueTerms) {
+        self.works_terms_at(i, t, self.accessibility(self.grid.position(i)));
+    }
+
+    /// [`Self::works_terms`] with the site's accessibility read already.
+    fn works_terms_at(&self, i: usize, t: &mut ValueTerms, access: f32) {
         let w = &self.params.value;
         let primary = self.grid.primary_distance[i];
         if primary != UNSTAMPED {
@@ -201,7 +206,7 @@ impl ValueContext<'_> {
         t.flat = -w.industrial_slope * (grade - w.industrial_flat_grade).max(0.0);
         let homes = self.grid.housing_count[i] as f32;
         t.nuisance = -w.industrial_housing * (homes / w.nuisance_patches.max(1.0)).min(1.0);
-        t.access = w.industrial_access * self.accessibility(self.grid.position(i));
+        t.access = w.industrial_access * access;
     }
 
     /// Value of patch `p` to a developer of `kind` building at `density`;
@@ -227,19 +232,52 @@ impl ValueContext<'_> {
     /// Everything of the value of `p` to `kind` that does not depend on the
     /// density built there.
     fn site(&self, p: IVec2, kind: LandUse, own_plot: u32) -> Site {
+        self.site_in(&self.surroundings(p, own_plot), p, kind)
+    }
+
+    /// The value of patch `p` to a developer of each of `kinds` at
+    /// `density` (the same as a call of [`Self::terms`] for each, reading
+    /// the neighbourhood and the roads once).
+    pub fn terms_for<const N: usize>(
+        &self,
+        p: IVec2,
+        kinds: [LandUse; N],
+        density: u16,
+        own_plot: u32,
+    ) -> [ValueTerms; N] {
+        let around = self.surroundings(p, own_plot);
+        kinds.map(|kind| self.site_in(&around, p, kind).at(density))
+    }
+
+    /// What the value of `p` reads of the place whatever use is built
+    /// there: the land's terms, the roads, accessibility and the built
+    /// neighbours (patches of plot `own_plot` left out).
+    fn surroundings(&self, p: IVec2, own_plot: u32) -> Surroundings {
+        let i = self.grid.index(p);
+        Surroundings {
+            land: self.land_terms(i),
+            road_density: road_density(self.grid, self.layout, i),
+            // Frontage on a primary counts as on a street (commercial strips).
+            road_distance: self.grid.road_access(i) as f32,
+            access: self.accessibility(p),
+            hood: self.neighbours(p, own_plot),
+        }
+    }
+
+    /// [`Self::site`] from the surroundings of `p` read once.
+    fn site_in(&self, around: &Surroundings, p: IVec2, kind: LandUse) -> Site {
         let w = &self.params.value;
         let i = self.grid.index(p);
-        let mut t = self.land_terms(i);
-        let rd = road_density(self.grid, self.layout, i);
-        // Frontage on a primary counts as on a street (commercial strips).
-        let dist = self.grid.road_access(i) as f32;
+        let mut t = around.land;
+        let rd = around.road_density;
+        let dist = around.road_distance;
         let reach = self.params.service_distance as f32 + 1.0;
         // Commercial wants the frontage itself; residential prefers a patch or two back.
         let frontage = 1.0 / dist.max(1.0);
         let set_back = (1.0 - (dist - 2.0).abs() / reach).clamp(0.0, 1.0);
-        let hood = self.neighbourhood(p, kind, own_plot);
+        let hood = around.hood.of(kind);
         let max_density = self.params.max_density_for(kind) as f32;
-        let access = self.accessibility(p);
+        let access = around.access;
         let demand;
         match kind {
             LandUse::Commercial => {
@@ -263,7 +301,7 @@ impl ValueContext<'_> {
                 // housing; they take frontage for their yards and little
                 // from accessibility or the crowd.
                 t.road_proximity = w.industrial_frontage * frontage;
-                self.works_terms(i, &mut t);
+                self.works_terms_at(i, &mut t, access);
                 demand = 0.3 * hood.built;
             }
             _ => {
@@ -342,9 +380,11 @@ impl ValueContext<'_> {
         }
     }
 
-    fn neighbourhood(&self, p: IVec2, kind: LandUse, own_plot: u32) -> Neighbourhood {
+    /// The built neighbours of `p` within `neighbourhood_radius`, counted
+    /// by use (patches of plot `own_plot` and `p` itself left out).
+    fn neighbours(&self, p: IVec2, own_plot: u32) -> Neighbours {
         let r = self.params.neighbourhood_radius as i32;
-        let (mut cells, mut same, mut other, mut density_sum) = (0u32, 0u32, 0u32, 0u32);
+        let mut n = Neighbours::default();
         let grid = self.grid;
         let lo = grid.clamp(p - IVec2::splat(r));
         let hi = grid.clamp(p + IVec2::splat(r));
@@ -362,29 +402,52 @@ impl ValueContext<'_> {
                 if start + k == centre || (own_plot != 0 && plot == own_plot) {
                     continue;
                 }
-                cells += 1;
-                match use_ {
-                    // Open land and public land are neither neighbours of
-                    // the same use nor of another.
-                    u if !u.is_developed() => {}
-                    u if u == kind => {
-                        same += 1;
-                        density_sum += density as u32;
-                    }
-                    _ => {
-                        other += 1;
-                        density_sum += density as u32;
-                    }
+                n.cells += 1;
+                // Open land and public land are neither neighbours of the
+                // same use nor of another.
+                if use_.is_developed() {
+                    n.by_use[use_ as usize] += 1;
+                    n.density_sum += density as u32;
                 }
             }
         }
-        let cells = cells.max(1) as f32;
-        let built = same + other;
+        n
+    }
+}
+
+/// What [`ValueContext::surroundings`] reads.
+struct Surroundings {
+    land: ValueTerms,
+    road_density: f32,
+    road_distance: f32,
+    access: f32,
+    hood: Neighbours,
+}
+
+/// The neighbours of a site, counted by use.
+#[derive(Default)]
+struct Neighbours {
+    cells: u32,
+    by_use: [u32; crate::sim::grid::LAND_USES],
+    density_sum: u32,
+}
+
+impl Neighbours {
+    /// The neighbourhood as a developer of `kind` sees it.
+    fn of(&self, kind: LandUse) -> Neighbourhood {
+        let built: u32 = self.by_use.iter().sum();
+        let same = if kind.is_developed() {
+            self.by_use[kind as usize]
+        } else {
+            0
+        };
+        let other = built - same;
+        let cells = self.cells.max(1) as f32;
         Neighbourhood {
             same: same as f32 / cells,
             other: other as f32 / cells,
             built: built as f32 / cells,
-            mean_density: (built > 0).then(|| density_sum as f32 / built as f32),
+            mean_density: (built > 0).then(|| self.density_sum as f32 / built as f32),
         }
     }
 }
