@@ -291,11 +291,17 @@ pub(crate) fn nearest_through_streets(
         let dy = (y - p.y).unsigned_abs();
         let roads = &grid.road[start..end];
         let times = &time[start..end];
+        // Branch-free, so the row vectorizes: a patch that is no street, or
+        // not reached, counts as UNREACHED (u32::MAX), which the saturating
+        // sum keeps above any time found.
+        let x0 = lo.x - p.x;
         for (k, (road, &t)) in roads.iter().zip(times).enumerate() {
-            if *road != RoadClass::Tertiary || t == UNREACHED {
-                continue;
-            }
-            let dx = (lo.x + k as i32 - p.x).unsigned_abs();
+            let t = if *road == RoadClass::Tertiary {
+                t
+            } else {
+                UNREACHED
+            };
+            let dx = (x0 + k as i32).unsigned_abs();
             best = best.min(t.saturating_add(dx.max(dy) * step));
         }
     }

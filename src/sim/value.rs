@@ -398,18 +398,25 @@ impl ValueContext<'_> {
                 .iter()
                 .zip(&grid.plot_id[start..end])
                 .zip(&grid.density[start..end]);
+            // Branch-free counts (the same integers as testing each cell)
+            // of the three developed uses (`LandUse::is_developed`): open
+            // land and public land are neither neighbours of the same use
+            // nor of another.
+            let (mut homes, mut shops, mut works) = (0u32, 0u32, 0u32);
             for (k, ((&use_, &plot), &density)) in rows.enumerate() {
-                if start + k == centre || (own_plot != 0 && plot == own_plot) {
-                    continue;
-                }
-                n.cells += 1;
-                // Open land and public land are neither neighbours of the
-                // same use nor of another.
-                if use_.is_developed() {
-                    n.by_use[use_ as usize] += 1;
-                    n.density_sum += density as u32;
-                }
+                let kept = !((start + k == centre) | (own_plot != 0 && plot == own_plot)) as u32;
+                let h = (use_ == LandUse::Residential) as u32 & kept;
+                let c = (use_ == LandUse::Commercial) as u32 & kept;
+                let w = (use_ == LandUse::Industrial) as u32 & kept;
+                n.cells += kept;
+                homes += h;
+                shops += c;
+                works += w;
+                n.density_sum += (h | c | w) * density as u32;
             }
+            n.by_use[LandUse::Residential as usize] += homes;
+            n.by_use[LandUse::Commercial as usize] += shops;
+            n.by_use[LandUse::Industrial as usize] += works;
         }
         n
     }
