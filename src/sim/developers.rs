@@ -475,12 +475,13 @@ impl Planner<'_> {
         // bid is asked for below only where the land is contested).
         let (mut before, mut after, mut land) = (0.0, 0.0, 0.0);
         let mut rival_terms = Vec::with_capacity(plot.area() as usize);
+        let sums = ctx.neighbour_sums(plot.min, plot.min + plot.size - IVec2::ONE);
         for q in plot.patches() {
             let i = ctx.grid.index(q);
             let bare = ctx.land_terms(i).total();
             before += bare;
             land += bare;
-            let [own, other] = ctx.terms_for(q, [plot.land_use, rival], 1, 0);
+            let [own, other] = ctx.terms_for_in(&sums, q, [plot.land_use, rival], 1);
             after += own.total();
             rival_terms.push(other.total());
         }

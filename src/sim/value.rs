@@ -249,6 +249,90 @@ impl ValueContext<'_> {
         kinds.map(|kind| self.site_in(&around, p, kind).at(density))
     }
 
+    /// [`Self::terms_for`] with no plot left out of the neighbours, which
+    /// it reads from `sums` (made by [`Self::neighbour_sums`] over a box
+    /// holding `p`): the same figures, for the patches of a plot at a
+    /// fraction of the work of scanning each one's neighbourhood.
+    pub fn terms_for_in<const N: usize>(
+        &self,
+        sums: &NeighbourSums,
+        p: IVec2,
+        kinds: [LandUse; N],
+        density: u16,
+    ) -> [ValueTerms; N] {
+        let i = self.grid.index(p);
+        let around = Surroundings {
+            land: self.land_terms(i),
+            road_density: road_density(self.grid, self.layout, i),
+            road_distance: self.grid.road_access(i) as f32,
+            access: self.accessibility(p),
+            hood: self.neighbours_from(sums, p),
+        };
+        kinds.map(|kind| self.site_in(&around, p, kind).at(density))
+    }
+
+    /// Summed-area tables of the developed neighbours (homes, shops, works
+    /// and their density) over the box `lo..=hi` grown by the neighbourhood
+    /// radius, for [`Self::terms_for_in`].
+    pub fn neighbour_sums(&self, lo: IVec2, hi: IVec2) -> NeighbourSums {
+        let r = IVec2::splat(self.params.neighbourhood_radius as i32);
+        let (lo, hi) = (self.grid.clamp(lo - r), self.grid.clamp(hi + r));
+        let side = (hi.x - lo.x + 2) as usize;
+        let rows = (hi.y - lo.y + 2) as usize;
+        let mut sums = vec![[0u32; 4]; side * rows];
+        for y in 0..rows - 1 {
+            let mut row = [0u32; 4];
+            for x in 0..side - 1 {
+                let i = self.grid.index(lo + IVec2::new(x as i32, y as i32));
+                let use_ = self.grid.land_use[i];
+                let cell = [
+                    (use_ == LandUse::Residential) as u32,
+                    (use_ == LandUse::Commercial) as u32,
+                    (use_ == LandUse::Industrial) as u32,
+                    use_.is_developed() as u32 * self.grid.density[i] as u32,
+                ];
+                let above = sums[y * side + x + 1];
+                for k in 0..4 {
+                    row[k] += cell[k];
+                    sums[(y + 1) * side + x + 1][k] = above[k] + row[k];
+                }
+            }
+        }
+        NeighbourSums { lo, hi, side, sums }
+    }
+
+    /// [`Self::neighbours`] of `p` (no plot left out) from `sums`.
+    fn neighbours_from(&self, sums: &NeighbourSums, p: IVec2) -> Neighbours {
+        let r = IVec2::splat(self.params.neighbourhood_radius as i32);
+        let lo = self.grid.clamp(p - r);
+        let hi = self.grid.clamp(p + r);
+        debug_assert!(lo.cmpge(sums.lo).all() && hi.cmple(sums.hi).all());
+        let at = |q: IVec2| {
+            let l = q - sums.lo;
+            sums.sums[l.y as usize * sums.side + l.x as usize]
+        };
+        // Inclusive box lo..=hi: corners at hi + 1 and lo.
+        let (a, b, c, d) = (
+            at(hi + IVec2::ONE),
+            at(IVec2::new(lo.x, hi.y + 1)),
+            at(IVec2::new(hi.x + 1, lo.y)),
+            at(lo),
+        );
+        let total = |k: usize| a[k] + d[k] - b[k] - c[k];
+        let i = self.grid.index(p);
+        let centre = self.grid.land_use[i];
+        let mut n = Neighbours {
+            cells: ((hi.x - lo.x + 1) * (hi.y - lo.y + 1)) as u32 - 1,
+            ..Default::default()
+        };
+        n.by_use[LandUse::Residential as usize] =
+            total(0) - (centre == LandUse::Residential) as u32;
+        n.by_use[LandUse::Commercial as usize] = total(1) - (centre == LandUse::Commercial) as u32;
+        n.by_use[LandUse::Industrial as usize] = total(2) - (centre == LandUse::Industrial) as u32;
+        n.density_sum = total(3) - centre.is_developed() as u32 * self.grid.density[i] as u32;
+        n
+    }
+
     /// What the value of `p` reads of the place whatever use is built
     /// there: the land's terms, the roads, accessibility and the built
     /// neighbours (patches of plot `own_plot` left out).
@@ -420,6 +504,16 @@ impl ValueContext<'_> {
         }
         n
     }
+}
+
+/// Summed-area tables of a box of the grid for
+/// [`ValueContext::terms_for_in`]: for every corner, the homes, shops and
+/// works above and to the left of it and their summed density.
+pub struct NeighbourSums {
+    lo: IVec2,
+    hi: IVec2,
+    side: usize,
+    sums: Vec<[u32; 4]>,
 }
 
 /// What [`ValueContext::surroundings`] reads.
