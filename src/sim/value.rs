@@ -260,14 +260,7 @@ impl ValueContext<'_> {
         kinds: [LandUse; N],
         density: u16,
     ) -> [ValueTerms; N] {
-        let i = self.grid.index(p);
-        let around = Surroundings {
-            land: self.land_terms(i),
-            road_density: road_density(self.grid, self.layout, i),
-            road_distance: self.grid.road_access(i) as f32,
-            access: self.accessibility(p),
-            hood: self.neighbours_from(sums, p),
-        };
+        let around = self.surroundings_with(p, self.neighbours_from(sums, p));
         kinds.map(|kind| self.site_in(&around, p, kind).at(density))
     }
 
@@ -337,6 +330,11 @@ impl ValueContext<'_> {
     /// there: the land's terms, the roads, accessibility and the built
     /// neighbours (patches of plot `own_plot` left out).
     fn surroundings(&self, p: IVec2, own_plot: u32) -> Surroundings {
+        self.surroundings_with(p, self.neighbours(p, own_plot))
+    }
+
+    /// [`Self::surroundings`] with the neighbours counted already.
+    fn surroundings_with(&self, p: IVec2, hood: Neighbours) -> Surroundings {
         let i = self.grid.index(p);
         Surroundings {
             land: self.land_terms(i),
@@ -344,7 +342,7 @@ impl ValueContext<'_> {
             // Frontage on a primary counts as on a street (commercial strips).
             road_distance: self.grid.road_access(i) as f32,
             access: self.accessibility(p),
-            hood: self.neighbours(p, own_plot),
+            hood,
         }
     }
 
