@@ -488,12 +488,6 @@ impl Planner<'_> {
         if after <= before {
             return Action::Nothing;
         }
-        // The land goes to the use that bids the most for it, give or take
-        // a slack: `rival_bid_slack` for commerce against housing, and the
-        // wider `housing_yield_slack` for housing, the city's default use,
-        // against commerce, and only where commerce has taken root (most of
-        // the built land nearby) or honey painted for it calls it, so
-        // housing is never shut out of a town.
         let nearby = self.built_land_near(&plot);
         // (Each test below is pure: their order changes nothing but the
         // work, so the cheap going value comes before the rival's bid.)
@@ -505,6 +499,12 @@ impl Planner<'_> {
                 return Action::Nothing;
             }
         }
+        // The land goes to the use that bids the most for it, give or take
+        // a slack: `rival_bid_slack` for commerce against housing, and the
+        // wider `housing_yield_slack` for housing, the city's default use,
+        // against commerce, and only where commerce has taken root (most of
+        // the built land nearby) or honey painted for it calls it, so
+        // housing is never shut out of a town.
         let sweet_for_rival = Zone::honey_index(rival).is_some_and(|h| {
             plot.patches()
                 .any(|q| ctx.grid.honey[h][ctx.grid.index(q)] > 0)

@@ -677,7 +677,10 @@ pub fn fill(grid: &PatchGrid, p: IVec2, cap: usize) -> (Vec<IVec2>, bool) {
 
 /// Patches a flood fill has reached, one stamp per patch of the grid: a
 /// fill's mark is a stamp no earlier fill on this thread left, so nothing
-/// is cleared between fills (only when the stamps wrap, every 65 535).
+/// is cleared between fills (only when the stamps wrap, every 65 535, and
+/// made anew for a grid of another size). The planning threads of a tick
+/// are new threads, so each makes its own on its first fill (zeroed pages,
+/// touched only where it fills).
 #[derive(Default)]
 struct FillMarks {
     stamps: Vec<u16>,

@@ -236,23 +236,11 @@ impl ValueContext<'_> {
     }
 
     /// The value of patch `p` to a developer of each of `kinds` at
-    /// `density` (the same as a call of [`Self::terms`] for each, reading
-    /// the neighbourhood and the roads once).
-    pub fn terms_for<const N: usize>(
-        &self,
-        p: IVec2,
-        kinds: [LandUse; N],
-        density: u16,
-        own_plot: u32,
-    ) -> [ValueTerms; N] {
-        let around = self.surroundings(p, own_plot);
-        kinds.map(|kind| self.site_in(&around, p, kind).at(density))
-    }
-
-    /// [`Self::terms_for`] with no plot left out of the neighbours, which
-    /// it reads from `sums` (made by [`Self::neighbour_sums`] over a box
-    /// holding `p`): the same figures, for the patches of a plot at a
-    /// fraction of the work of scanning each one's neighbourhood.
+    /// `density`, no plot left out of the neighbours (the same as a call of
+    /// [`Self::terms`] with `own_plot` 0 for each), reading the roads once
+    /// and the neighbours from `sums` (made by [`Self::neighbour_sums`] over
+    /// a box holding `p`): for the patches of a plot, a fraction of the work
+    /// of scanning each one's neighbourhood.
     pub fn terms_for_in<const N: usize>(
         &self,
         sums: &NeighbourSums,
@@ -266,7 +254,7 @@ impl ValueContext<'_> {
 
     /// Summed-area tables of the developed neighbours (homes, shops, works
     /// and their density) over the box `lo..=hi` grown by the neighbourhood
-    /// radius, for [`Self::terms_for_in`].
+    /// radius and clamped to the grid, for [`Self::terms_for_in`].
     pub fn neighbour_sums(&self, lo: IVec2, hi: IVec2) -> NeighbourSums {
         let r = IVec2::splat(self.params.neighbourhood_radius as i32);
         let (lo, hi) = (self.grid.clamp(lo - r), self.grid.clamp(hi + r));
