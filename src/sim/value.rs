@@ -265,13 +265,7 @@ impl ValueContext<'_> {
             let mut row = [0u32; 4];
             for x in 0..side - 1 {
                 let i = self.grid.index(lo + IVec2::new(x as i32, y as i32));
-                let use_ = self.grid.land_use[i];
-                let cell = [
-                    (use_ == LandUse::Residential) as u32,
-                    (use_ == LandUse::Commercial) as u32,
-                    (use_ == LandUse::Industrial) as u32,
-                    use_.is_developed() as u32 * self.grid.density[i] as u32,
-                ];
+                let cell = neighbour_cell(self.grid.land_use[i], self.grid.density[i]);
                 let above = sums[y * side + x + 1];
                 for k in 0..4 {
                     row[k] += cell[k];
@@ -299,19 +293,13 @@ impl ValueContext<'_> {
             at(IVec2::new(hi.x + 1, lo.y)),
             at(lo),
         );
-        let total = |k: usize| a[k] + d[k] - b[k] - c[k];
+        // The window's sums, less the centre's own cell.
         let i = self.grid.index(p);
-        let centre = self.grid.land_use[i];
-        let mut n = Neighbours {
+        let centre = neighbour_cell(self.grid.land_use[i], self.grid.density[i]);
+        Neighbours {
             cells: ((hi.x - lo.x + 1) * (hi.y - lo.y + 1)) as u32 - 1,
-            ..Default::default()
-        };
-        n.by_use[LandUse::Residential as usize] =
-            total(0) - (centre == LandUse::Residential) as u32;
-        n.by_use[LandUse::Commercial as usize] = total(1) - (centre == LandUse::Commercial) as u32;
-        n.by_use[LandUse::Industrial as usize] = total(2) - (centre == LandUse::Industrial) as u32;
-        n.density_sum = total(3) - centre.is_developed() as u32 * self.grid.density[i] as u32;
-        n
+            counts: std::array::from_fn(|k| a[k] + d[k] - b[k] - c[k] - centre[k]),
+        }
     }
 
     /// What the value of `p` reads of the place whatever use is built
@@ -468,28 +456,38 @@ impl ValueContext<'_> {
                 .iter()
                 .zip(&grid.plot_id[start..end])
                 .zip(&grid.density[start..end]);
-            // Branch-free counts (the same integers as testing each cell)
-            // of the three developed uses (`LandUse::is_developed`): open
-            // land and public land are neither neighbours of the same use
-            // nor of another.
-            let (mut homes, mut shops, mut works) = (0u32, 0u32, 0u32);
+            // Branch-free (the same integers as testing each cell), summed
+            // in locals so the row's loop stays tight.
+            let mut row = [0u32; 5];
             for (k, ((&use_, &plot), &density)) in rows.enumerate() {
                 let kept = !((start + k == centre) | (own_plot != 0 && plot == own_plot)) as u32;
-                let h = (use_ == LandUse::Residential) as u32 & kept;
-                let c = (use_ == LandUse::Commercial) as u32 & kept;
-                let w = (use_ == LandUse::Industrial) as u32 & kept;
-                n.cells += kept;
-                homes += h;
-                shops += c;
-                works += w;
-                n.density_sum += (h | c | w) * density as u32;
+                let [h, c, w, d] = neighbour_cell(use_, density);
+                row[0] += kept;
+                row[1] += h * kept;
+                row[2] += c * kept;
+                row[3] += w * kept;
+                row[4] += d * kept;
             }
-            n.by_use[LandUse::Residential as usize] += homes;
-            n.by_use[LandUse::Commercial as usize] += shops;
-            n.by_use[LandUse::Industrial as usize] += works;
+            n.cells += row[0];
+            for k in 0..4 {
+                n.counts[k] += row[k + 1];
+            }
         }
         n
     }
+}
+
+/// What a patch adds to its neighbours' counts: one home, shop or works
+/// (the three developed uses, [`LandUse::is_developed`]; open land and
+/// public land are neither neighbours of the same use nor of another),
+/// and its density if it is one of them.
+fn neighbour_cell(use_: LandUse, density: u16) -> [u32; 4] {
+    [
+        (use_ == LandUse::Residential) as u32,
+        (use_ == LandUse::Commercial) as u32,
+        (use_ == LandUse::Industrial) as u32,
+        use_.is_developed() as u32 * density as u32,
+    ]
 }
 
 /// Summed-area tables of a box of the grid for
@@ -511,22 +509,23 @@ struct Surroundings {
     hood: Neighbours,
 }
 
-/// The neighbours of a site, counted by use.
+/// The neighbours of a site: the cells looked at, and the sums of their
+/// [`neighbour_cell`]s (homes, shops, works, their density).
 #[derive(Default)]
 struct Neighbours {
     cells: u32,
-    by_use: [u32; crate::sim::grid::LAND_USES],
-    density_sum: u32,
+    counts: [u32; 4],
 }
 
 impl Neighbours {
     /// The neighbourhood as a developer of `kind` sees it.
     fn of(&self, kind: LandUse) -> Neighbourhood {
-        let built: u32 = self.by_use.iter().sum();
-        let same = if kind.is_developed() {
-            self.by_use[kind as usize]
-        } else {
-            0
+        let built: u32 = self.counts[..3].iter().sum();
+        let same = match kind {
+            LandUse::Residential => self.counts[0],
+            LandUse::Commercial => self.counts[1],
+            LandUse::Industrial => self.counts[2],
+            _ => 0,
         };
         let other = built - same;
         let cells = self.cells.max(1) as f32;
@@ -534,7 +533,7 @@ impl Neighbours {
             same: same as f32 / cells,
             other: other as f32 / cells,
             built: built as f32 / cells,
-            mean_density: (built > 0).then(|| self.density_sum as f32 / built as f32),
+            mean_density: (built > 0).then(|| self.counts[3] as f32 / built as f32),
         }
     }
 }
