@@ -734,17 +734,53 @@ impl PatchGrid {
             .is_some_and(|i| self.road[i] == RoadClass::Primary)
     }
 
-    /// Whether water patch `p` lies on a straight crossing along `axis` of at
-    /// most `max_len` water patches with land at both ends (a bridge site).
-    pub fn crossing_along(&self, p: IVec2, axis: IVec2, max_len: u32) -> bool {
+    /// Whether water patch `p` lies on a straight crossing along `heading`
+    /// (one of [`BRIDGE_HEADINGS`]) with land at both ends, at most
+    /// `max_len` patches between the banks' centres, less one (along x or y,
+    /// the count of water patches crossed), and at a slanting heading at
+    /// least [`MIN_SLANTING_SPAN`]: a bridge site.
+    pub fn crossing_along(&self, p: IVec2, heading: IVec2, max_len: u32) -> bool {
         if max_len == 0 {
             return false;
         }
+        let reach = (max_len as f32 + 1.0) * 1.5;
         let bank = |dir: IVec2| {
-            (1..=max_len as i32)
-                .find(|&k| self.try_index(p + dir * k).is_some_and(|j| !self.water[j]))
+            line_walk(p, dir)
+                .take_while(|q| ((*q - p).as_vec2().length()) <= reach)
+                .find(|q| self.try_index(*q).is_none_or(|j| !self.water[j]))
+                .filter(|q| self.contains(*q))
         };
-        matches!((bank(axis), bank(-axis)), (Some(a), Some(b)) if (a + b - 1) as u32 <= max_len)
+        match (bank(heading), bank(-heading)) {
+            (Some(a), Some(b)) => spans(heading, (a - b).as_vec2().length() - 1.0, max_len),
+            _ => false,
+        }
+    }
+
+    /// The straight bridge from land patch `from` along `heading`: the water
+    /// patches a 4-connected line crosses ([`line_walk`]) and the first patch
+    /// past them, when there is water to cross and the banks' centres lie at
+    /// most `max_len` + 1 patches apart (so along x or y at most `max_len`
+    /// water patches, as [`Self::crossing_along`] counts them), and at a
+    /// slanting heading at least [`MIN_SLANTING_SPAN`] + 1.
+    pub fn straight_crossing(
+        &self,
+        from: IVec2,
+        heading: IVec2,
+        max_len: u32,
+    ) -> Option<(Vec<IVec2>, IVec2)> {
+        let mut wet = Vec::new();
+        for q in line_walk(from, heading) {
+            let i = self.try_index(q)?;
+            if !self.water[i] {
+                let span = (q - from).as_vec2().length() - 1.0;
+                return (!wet.is_empty() && spans(heading, span, max_len)).then_some((wet, q));
+            }
+            if (q - from).as_vec2().length() - 1.0 > max_len as f32 + 1e-3 {
+                return None;
+            }
+            wet.push(q);
+        }
+        None
     }
 
     /// Stores a new plot and returns its id (reusing the lowest id of a
@@ -1124,6 +1160,66 @@ pub const NEIGHBOURS_8: [IVec2; 8] = [
     IVec2::new(0, -1),
     IVec2::new(1, -1),
 ];
+
+/// Headings a bridge may take: the eight neighbours and the eight knight's
+/// moves, in a fixed order (every 22.5 degrees or so).
+pub const BRIDGE_HEADINGS: [IVec2; 16] = [
+    IVec2::new(1, 0),
+    IVec2::new(2, 1),
+    IVec2::new(1, 1),
+    IVec2::new(1, 2),
+    IVec2::new(0, 1),
+    IVec2::new(-1, 2),
+    IVec2::new(-1, 1),
+    IVec2::new(-2, 1),
+    IVec2::new(-1, 0),
+    IVec2::new(-2, -1),
+    IVec2::new(-1, -1),
+    IVec2::new(-1, -2),
+    IVec2::new(0, -1),
+    IVec2::new(1, -2),
+    IVec2::new(1, -1),
+    IVec2::new(2, -1),
+];
+
+/// Least span of a slanting bridge, patches (its banks' centres apart, less
+/// one): a shorter line across water only clips the corner of a shore (on
+/// a coast at 45 degrees, one water patch between two land patches 1.4
+/// apart), which would let a street run along the shore in hops.
+pub const MIN_SLANTING_SPAN: f32 = 2.0;
+
+/// Whether a straight bridge along `heading` whose banks' centres lie
+/// `span` + 1 patches apart is within `max_len` (and, at a slanting
+/// heading, at least [`MIN_SLANTING_SPAN`]).
+fn spans(heading: IVec2, span: f32, max_len: u32) -> bool {
+    let slanting = heading.x != 0 && heading.y != 0;
+    span <= max_len as f32 + 1e-3 && (!slanting || span >= MIN_SLANTING_SPAN - 1e-3)
+}
+
+/// The patches after `from` that a straight line from its centre along
+/// `heading` passes through, 4-connected (where the line meets a corner it
+/// steps along x first): a staircase that every orthogonal search can walk.
+pub fn line_walk(from: IVec2, heading: IVec2) -> impl Iterator<Item = IVec2> {
+    let (a, b) = (heading.x.abs() as i64, heading.y.abs() as i64);
+    let step = heading.signum();
+    let (mut p, mut ix, mut iy) = (from, 0i64, 0i64);
+    std::iter::from_fn(move || {
+        if a == 0 && b == 0 {
+            return None;
+        }
+        // The line crosses the next x boundary at (2 ix + 1) / 2a of the
+        // heading, the next y boundary at (2 iy + 1) / 2b: the earlier first.
+        let along_x = b == 0 || (a != 0 && (2 * ix + 1) * b <= (2 * iy + 1) * a);
+        if along_x {
+            p.x += step.x;
+            ix += 1;
+        } else {
+            p.y += step.y;
+            iy += 1;
+        }
+        Some(p)
+    })
+}
 
 /// FNV-1a, 64 bit: a tiny hash whose output never changes between Rust versions.
 pub struct Fnv64(u64);

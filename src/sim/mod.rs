@@ -91,7 +91,18 @@ pub use schedule::{SimClock, SimPaused, SimSystems};
 ///     of form (house, terrace, block, tower; shop) is replaced and its age
 ///     restarts; a building whose every patch lies beyond the roam
 ///     distance (not any one patch) is no longer raised.
-pub const MODEL_VERSION: u32 = 11;
+/// 12. With `slanting_street_bridges` (off by default, on in
+///     `levels/diagonal.ron`), streets bridge at a slant where they cannot
+///     along x or y: from a bank patch with no crossing along x or y, a
+///     street's search tries a straight bridge at each of the twelve
+///     slanting headings of `grid::BRIDGE_HEADINGS` (as one move, tested
+///     whole: every water patch open, the length, the grade over ramps and
+///     deck), laid as a 4-connected staircase, its banks' centres
+///     `grid::MIN_SLANTING_SPAN` to `max_bridge_length` apart less one; so
+///     a diagonal river too wide along x and y is bridged by streets, not
+///     only by primaries. Extenders walk such water; a connector standing
+///     on a slanting deck builds nowhere. Off, every tick is model 11's.
+pub const MODEL_VERSION: u32 = 12;
 
 /// A 64-bit digest of the whole world state that a tick can change: every
 /// grid layer and the plot list, the clock, the running totals, and every

@@ -388,6 +388,13 @@ pub struct SimParams {
     pub stubs_pruned: bool,
     /// Extra path cost (patch steps) per patch of bridge. Default 5.
     pub bridge_cost: u32,
+    /// Whether streets bridge at a slant where no crossing along x or y
+    /// leaves the bank: at one of the twelve slanting headings of
+    /// `grid::BRIDGE_HEADINGS`, the banks' centres from one more than
+    /// `grid::MIN_SLANTING_SPAN` to one more than `max_bridge_length`
+    /// patches apart (see `sim::pathfind`). Default false (on in
+    /// `levels/diagonal.ron`).
+    pub slanting_street_bridges: bool,
     /// Extra path cost (patch steps) of demolishing a building, per density unit plus one. Default 2.
     pub demolish_cost: u32,
 
@@ -513,6 +520,7 @@ impl Default for SimParams {
             max_hugging_share: 0.25,
             stubs_pruned: true,
             bridge_cost: 5,
+            slanting_street_bridges: false,
             demolish_cost: 2,
             primary_builders: 2,
             primary_exits: 4,
@@ -816,6 +824,7 @@ impl SimParams {
             field!(Departures, "max_hugging_share", "share of a segment that may hug a road", F32, &mut self.max_hugging_share, 0, 1),
             field!(Departures, "stubs_pruned", "stubs past new junctions are taken up", Bool, &mut self.stubs_pruned, 0, 1),
             field!(Departures, "bridge_cost", "bridge cost per patch", U32, &mut self.bridge_cost, 0, 50),
+            field!(Departures, "slanting_street_bridges", "streets bridge at a slant where not along x or y", Bool, &mut self.slanting_street_bridges, 0, 1),
             field!(Departures, "demolish_cost", "demolition cost per density", U32, &mut self.demolish_cost, 0, 50),
         ]
     }

@@ -10,7 +10,7 @@ use std::collections::{BinaryHeap, VecDeque};
 
 use bevy::math::IVec2;
 
-use crate::sim::grid::{ORTHOGONAL, PatchGrid, UNSTAMPED};
+use crate::sim::grid::{BRIDGE_HEADINGS, ORTHOGONAL, PatchGrid, UNSTAMPED, line_walk};
 use crate::sim::stats::Rejection;
 use crate::sim::units::{GRADE_RUN, grade_percent, keeps_grade, max_step_rise};
 
@@ -24,6 +24,12 @@ pub struct SearchScratch {
     cost: Vec<u32>,
     steps: Vec<u32>,
     parent: Vec<u32>,
+    /// How the search reached each patch from its parent: 0 by one step,
+    /// `1 + k` over the straight bridge along `BRIDGE_HEADINGS[k]` (its
+    /// water patches are not states of the search; [`Self::trace`] walks
+    /// them again). Bit [`DECK_END`] marks the last water patch of such a
+    /// bridge that lands on a road: popped only to join that road.
+    via: Vec<u8>,
     heap: BinaryHeap<Reverse<(u32, u32, u32)>>,
     queue: VecDeque<(u32, u32)>,
 }
@@ -41,6 +47,7 @@ impl SearchScratch {
             self.cost.resize(n, 0);
             self.steps.resize(n, 0);
             self.parent.resize(n, NO_PARENT);
+            self.via.resize(n, 0);
         }
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 {
@@ -62,14 +69,52 @@ impl SearchScratch {
     }
 
     fn visit(&mut self, l: u32, cost: u32, parent: u32) {
+        self.visit_via(l, cost, parent, 0, 1);
+    }
+
+    /// Visits `l` from `parent` over `patches` new patches (one by a step,
+    /// more over a bridge), reached as `via` says.
+    fn visit_via(&mut self, l: u32, cost: u32, parent: u32, via: u8, patches: u32) {
         self.seen[l as usize] = self.generation;
         self.cost[l as usize] = cost;
         self.steps[l as usize] = if parent == NO_PARENT {
-            1
+            patches
         } else {
-            self.steps[parent as usize] + 1
+            self.steps[parent as usize] + patches
         };
         self.parent[l as usize] = parent;
+        self.via[l as usize] = via;
+    }
+
+    /// Whether the path to `l` crosses a slanting bridge.
+    fn crosses_slanting_bridge(&self, mut l: u32) -> bool {
+        loop {
+            if self.via[l as usize] != 0 {
+                return true;
+            }
+            match self.parent[l as usize] {
+                NO_PARENT => return false,
+                p => l = p,
+            }
+        }
+    }
+
+    fn is_deck_end(&self, l: u32) -> bool {
+        self.via[l as usize] & DECK_END != 0
+    }
+
+    /// The slanting bridge that reached `l`: the patch it starts from (its
+    /// parent) and its heading.
+    fn bridge_into(&self, l: u32) -> Option<(IVec2, IVec2)> {
+        let v = self.via[l as usize] & !DECK_END;
+        if v == 0 {
+            return None;
+        }
+        let from = match self.parent[l as usize] {
+            NO_PARENT => return None,
+            p => self.global(p),
+        };
+        Some((from, BRIDGE_HEADINGS[v as usize - 1]))
     }
 
     fn is_seen(&self, l: u32) -> bool {
@@ -77,15 +122,36 @@ impl SearchScratch {
     }
 
     fn trace(&self, mut l: u32) -> Vec<IVec2> {
-        let mut path = vec![self.global(l)];
-        while self.parent[l as usize] != NO_PARENT {
-            l = self.parent[l as usize];
-            path.push(self.global(l));
+        let mut path = Vec::new();
+        loop {
+            let at = self.global(l);
+            match self.bridge_into(l) {
+                Some((from, heading)) => {
+                    // The bridge's water patches, back from `l`.
+                    let mut span: Vec<IVec2> =
+                        line_walk(from, heading).take_while(|q| *q != at).collect();
+                    if self.is_deck_end(l) {
+                        span.push(at);
+                    } else {
+                        path.push(at);
+                    }
+                    path.extend(span.into_iter().rev());
+                }
+                None => path.push(at),
+            }
+            match self.parent[l as usize] {
+                NO_PARENT => break,
+                p => l = p,
+            }
         }
         path.reverse();
         path
     }
 }
+
+/// [`SearchScratch::via`]'s mark of a slanting bridge's last water patch
+/// that lands on a road.
+const DECK_END: u8 = 0x80;
 
 /// Where a road search should end.
 #[derive(Clone, Copy)]
@@ -106,15 +172,24 @@ pub enum RoadGoal<'a> {
 }
 
 /// What a road search may pass through and what it costs.
-pub struct RoadSearch<'a, F: Fn(IVec2) -> Option<u32>> {
+pub struct RoadSearch<'a, F: Fn(IVec2, bool) -> Option<u32>> {
     /// The grid searched.
     pub grid: &'a PatchGrid,
     /// The sea's surface, metres: bridges run at the water's surface (this,
     /// or a lake's own), not on the bed.
     pub surface_floor: f32,
-    /// Longest bridge, in patches; steps over water must run straight across it.
+    /// Longest bridge, in patches: steps over water must run straight
+    /// across it along x or y (at most this many water patches), and with
+    /// [`Self::slanting`], where no such crossing leaves a bank patch, the
+    /// search bridges from it at the other [`BRIDGE_HEADINGS`] (the banks'
+    /// centres at most this many patches apart, plus one; see
+    /// [`PatchGrid::straight_crossing`]).
     pub max_bridge: u32,
-    /// Extra cost (in patch steps) of laying a road at a patch, `None` where it may not go.
+    /// Whether the search bridges at a slant where it cannot along x or y.
+    pub slanting: bool,
+    /// Extra cost (in patch steps) of laying a road at a patch, `None` where
+    /// it may not go; with `true`, of a water patch on a slanting bridge the
+    /// search has checked whole.
     pub pave_cost: F,
     /// Steepest grade allowed, percent, measured over
     /// [`GRADE_RUN`](crate::sim::units::GRADE_RUN) steps (see
@@ -129,7 +204,7 @@ pub struct RoadSearch<'a, F: Fn(IVec2) -> Option<u32>> {
 /// Cost units per patch step (costs are integers so the search order is exact).
 const STEP: u32 = 16;
 
-impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
+impl<F: Fn(IVec2, bool) -> Option<u32>> RoadSearch<'_, F> {
     /// The surface a road runs on at `p`: the land, or the water's surface
     /// where it bridges.
     fn surface(&self, p: IVec2) -> f32 {
@@ -153,9 +228,24 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
         if (zq - self.surface(at)).abs() > max_step_rise(self.max_grade) {
             return false;
         }
+        // Back along the path as it is laid: a slanting bridge, one move of
+        // the search, counts each of its water patches as a step.
         let mut back = 1;
         let mut cursor = l;
-        while back < GRADE_RUN {
+        'walk: while back < GRADE_RUN {
+            if let Some((from, heading)) = scratch.bridge_into(cursor) {
+                let end = scratch.global(cursor);
+                let span: Vec<IVec2> = line_walk(from, heading).take_while(|w| *w != end).collect();
+                for w in span.iter().rev().chain(std::iter::once(&from)) {
+                    at = *w;
+                    back += 1;
+                    if back == GRADE_RUN {
+                        break 'walk;
+                    }
+                }
+                cursor = scratch.parent[cursor as usize];
+                continue;
+            }
             let parent = scratch.parent[cursor as usize];
             if parent != NO_PARENT {
                 cursor = parent;
@@ -193,7 +283,7 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
         let mut order = 0u32;
         for &s in starts {
             if let Some(l) = scratch.local(s)
-                && (self.pave_cost)(s).is_some()
+                && (self.pave_cost)(s, false).is_some()
                 && !scratch.is_seen(l)
             {
                 scratch.visit(l, 0, NO_PARENT);
@@ -207,6 +297,17 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
             let p = scratch.global(l);
             if let Some(join) = self.joins(scratch, l, before, goal) {
                 let path = scratch.trace(l);
+                // A path that crossed a slanting bridge's water again, or ran
+                // past the length, is no way (its water patches are no states
+                // of the search).
+                if scratch.crosses_slanting_bridge(l)
+                    && (path.len() > self.max_len as usize || {
+                        let mut seen = crate::sim::grid::PatchSet::default();
+                        !path.iter().all(|q| seen.insert(*q))
+                    })
+                {
+                    continue;
+                }
                 // A patch reached again more cheaply changes the chain behind
                 // its later steps, so the grade is checked once more on the
                 // path as laid.
@@ -221,6 +322,11 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 }
                 // Otherwise the search goes on from here, as from any patch.
             }
+            if scratch.is_deck_end(l) {
+                // A slanting bridge's last span, kept only to join the road
+                // it lands on.
+                continue;
+            }
             let g = scratch.cost[l as usize];
             if scratch.steps[l as usize] >= self.max_len {
                 cut_off = true;
@@ -232,7 +338,7 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                 let (Some(lq), Some(iq)) = (scratch.local(q), self.grid.try_index(q)) else {
                     continue;
                 };
-                let Some(extra) = (self.pave_cost)(q) else {
+                let Some(extra) = (self.pave_cost)(q, false) else {
                     continue;
                 };
                 // Bridges cross water straight; a road never runs along a river.
@@ -254,12 +360,151 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
                     .push(Reverse((cost + self.heuristic(q, goal), order, lq)));
                 order += 1;
             }
+            if self.slanting_bridges_from(p) {
+                for (k, heading) in BRIDGE_HEADINGS.iter().enumerate() {
+                    if heading.x != 0 && heading.y != 0 {
+                        self.bridge(
+                            scratch,
+                            l,
+                            p,
+                            k,
+                            *heading,
+                            before,
+                            goal,
+                            &mut order,
+                            &mut cut_off,
+                        );
+                    }
+                }
+            }
         }
         Err(if cut_off {
             Rejection::TooLong
         } else {
             Rejection::NoPath
         })
+    }
+
+    /// Whether the search bridges from land patch `p` at the slanting
+    /// headings: where water lies beside it and no crossing along x or y
+    /// leaves it (the orthogonal steps take those, as they always did).
+    fn slanting_bridges_from(&self, p: IVec2) -> bool {
+        if !self.slanting
+            || self.max_bridge == 0
+            || self.grid.try_index(p).is_none_or(|i| self.grid.water[i])
+        {
+            return false;
+        }
+        let mut wet = false;
+        for d in ORTHOGONAL {
+            let q = p + d;
+            if self.grid.try_index(q).is_some_and(|i| self.grid.water[i]) {
+                if self.grid.crossing_along(q, d.abs(), self.max_bridge) {
+                    return false;
+                }
+                wet = true;
+            }
+        }
+        wet
+    }
+
+    /// Tries the straight bridge from land patch `p` (the end of the path
+    /// at local patch `l`) along the slanting `BRIDGE_HEADINGS[k]`
+    /// ([`PatchGrid::straight_crossing`]). The bridge is one move of the
+    /// search: the far bank is queued as any step's patch is, reached over
+    /// the water patches between (which are no states of the search, so
+    /// bridges never block one another); where the bridge lands on a road,
+    /// its last water patch is queued instead, to join that road alone.
+    /// Every test comes first, on the path as it would be laid: each water
+    /// patch open to a road, the length within `max_len`, and the grade
+    /// from `before` over the bridge onto the bank.
+    #[allow(clippy::too_many_arguments)]
+    fn bridge(
+        &self,
+        scratch: &mut SearchScratch,
+        l: u32,
+        p: IVec2,
+        k: usize,
+        heading: IVec2,
+        before: Option<IVec2>,
+        goal: RoadGoal,
+        order: &mut u32,
+        cut_off: &mut bool,
+    ) {
+        let Some((wet, bank)) = self.grid.straight_crossing(p, heading, self.max_bridge) else {
+            return;
+        };
+        let ib = self.grid.index(bank);
+        let lands_on_road = self.grid.is_road(ib);
+        let new = wet.len() + usize::from(!lands_on_road);
+        if scratch.steps[l as usize] as usize + new > self.max_len as usize {
+            *cut_off = true;
+            return;
+        }
+        let mut extra = 0;
+        for &w in &wet {
+            match (self.pave_cost)(w, true) {
+                Some(e) => extra += e,
+                None => return,
+            }
+        }
+        let bank_extra = if lands_on_road {
+            0
+        } else {
+            match (self.pave_cost)(bank, false) {
+                Some(e) => e,
+                None => return,
+            }
+        };
+        // The end state: the bank, or the last water patch before a road.
+        let end = if lands_on_road {
+            *wet.last().expect("a bridge crosses water")
+        } else {
+            bank
+        };
+        let Some(le) = scratch.local(end) else {
+            return;
+        };
+        // The grade over the ramp down, the level deck and the ramp up.
+        let mut way: Vec<IVec2> = before.into_iter().collect();
+        way.extend(scratch.trace(l));
+        way.extend(&wet);
+        way.push(bank);
+        let heights: Vec<f32> = way.iter().map(|q| self.surface(*q)).collect();
+        if !keeps_grade(&heights, self.max_grade) {
+            return;
+        }
+        let mut cost = scratch.cost[l as usize];
+        let mut at = self.grid.index(p);
+        for &w in &wet {
+            let iw = self.grid.index(w);
+            cost += self.step_cost(at, iw, 0);
+            at = iw;
+        }
+        cost += extra * STEP;
+        if !lands_on_road {
+            cost += self.step_cost(at, ib, bank_extra);
+        }
+        // A deck's last span never takes over a state the search reached
+        // otherwise: that state may have been expanded already, and its
+        // successors would then turn off the bridge's side.
+        if scratch.is_seen(le) && (lands_on_road || scratch.cost[le as usize] <= cost) {
+            return;
+        }
+        let via = (k as u8 + 1) | if lands_on_road { DECK_END } else { 0 };
+        scratch.visit_via(le, cost, l, via, new as u32);
+        scratch
+            .heap
+            .push(Reverse((cost + self.heuristic(end, goal), *order, le)));
+        *order += 1;
+    }
+
+    /// Cost of the step from patch `here` onto `to`, paved at `extra`, as
+    /// the orthogonal steps count it.
+    fn step_cost(&self, here: usize, to: usize, extra: u32) -> u32 {
+        let surface = |i: usize| self.grid.surface(i, self.surface_floor);
+        let dz = (surface(to) - surface(here)).abs();
+        STEP * (1 + extra) + (dz * self.slope_cost * STEP as f32) as u32
     }
 
     fn heuristic(&self, p: IVec2, goal: RoadGoal) -> u32 {
@@ -302,8 +547,17 @@ impl<F: Fn(IVec2) -> Option<u32>> RoadSearch<'_, F> {
             RoadGoal::AnyRoad { accept } | RoadGoal::Toward { accept, .. } => accept,
         };
         let p = scratch.global(l);
+        // A slanting bridge's last water patch joins only the road it lands on.
+        let landing = scratch
+            .is_deck_end(l)
+            .then(|| scratch.bridge_into(l))
+            .flatten()
+            .and_then(|(from, heading)| line_walk(from, heading).skip_while(|q| *q != p).nth(1));
         ORTHOGONAL.iter().map(|d| p + *d).find(|q| {
-            self.grid.is_road_at(*q) && self.grade_allows(scratch, l, *q, before) && accept(*q)
+            landing.is_none_or(|b| b == *q)
+                && self.grid.is_road_at(*q)
+                && self.grade_allows(scratch, l, *q, before)
+                && accept(*q)
         })
     }
 }

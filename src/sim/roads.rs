@@ -8,7 +8,9 @@ use bevy::prelude::*;
 use rand::Rng;
 
 use crate::sim::agents::{AgentId, AgentKind, AgentRng, Connector, Extender, Position};
-use crate::sim::grid::{LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone};
+use crate::sim::grid::{
+    BRIDGE_HEADINGS, LandUse, NEIGHBOURS_8, ORTHOGONAL, PatchGrid, RoadClass, UNSTAMPED, Zone,
+};
 use crate::sim::journal::{CommitJournal, SegmentDraft, finish_segment, measure_segment};
 use crate::sim::parallel::{
     Adaptive, Phase, Planned, ROAD_AGENTS_IN_PARALLEL, SimThreads, TickOptions, TickProfile,
@@ -53,6 +55,20 @@ pub fn pave_cost(
     params: &SimParams,
     p: IVec2,
 ) -> Option<u32> {
+    pave_cost_on(grid, layout, params, p, false)
+}
+
+/// [`pave_cost`], or with `slanting` the cost of a water patch on a
+/// slanting bridge whose whole crossing the street search has checked
+/// (`PatchGrid::straight_crossing`): open water is paved at `bridge_cost`
+/// wherever roads may go, though no crossing along x or y holds it.
+pub fn pave_cost_on(
+    grid: &PatchGrid,
+    layout: &CityLayout,
+    params: &SimParams,
+    p: IVec2,
+    slanting: bool,
+) -> Option<u32> {
     let i = grid.try_index(p)?;
     if grid.is_road(i) || grid.zone[i] == Zone::NoBuild {
         return None;
@@ -62,7 +78,9 @@ pub fn pave_cost(
         return None;
     }
     if grid.water[i] {
-        return bridgeable(grid, p, params.max_bridge_length).then_some(params.bridge_cost);
+        let open = params.max_bridge_length > 0
+            && (slanting || bridgeable(grid, p, params.max_bridge_length));
+        return open.then_some(params.bridge_cost);
     }
     match grid.land_use[i] {
         LandUse::Empty => Some(0),
@@ -79,6 +97,16 @@ pub fn bridgeable(grid: &PatchGrid, p: IVec2, max_len: u32) -> bool {
     [IVec2::X, IVec2::Y]
         .into_iter()
         .any(|axis| grid.crossing_along(p, axis, max_len))
+}
+
+/// Whether water patch `p` lies on a straight crossing at any of the
+/// [`BRIDGE_HEADINGS`] (see [`PatchGrid::crossing_along`]): where the
+/// street search may bridge, along x or y or at a slant.
+pub fn bridgeable_any_heading(grid: &PatchGrid, p: IVec2, max_len: u32) -> bool {
+    // Each crossing runs both ways, so half the headings cover them all.
+    BRIDGE_HEADINGS[..8]
+        .iter()
+        .any(|h| grid.crossing_along(p, *h, max_len))
 }
 
 /// Removes the plot covering patch `i` (a road is cutting through it).
@@ -402,12 +430,13 @@ fn road_search<'a>(
     grid: &'a PatchGrid,
     layout: &'a CityLayout,
     params: &'a SimParams,
-) -> RoadSearch<'a, impl Fn(IVec2) -> Option<u32> + 'a> {
+) -> RoadSearch<'a, impl Fn(IVec2, bool) -> Option<u32> + 'a> {
     RoadSearch {
         grid,
         surface_floor: layout.water_level,
         max_bridge: params.max_bridge_length,
-        pave_cost: move |p| pave_cost(grid, layout, params, p),
+        slanting: params.slanting_street_bridges,
+        pave_cost: move |p, slanting| pave_cost_on(grid, layout, params, p, slanting),
         max_grade: params.max_road_grade,
         slope_cost: params.slope_cost,
         max_len: params.max_segment_length,
@@ -746,7 +775,16 @@ fn roam_step(
         return pos;
     };
     let d = grid.developed_distance[i];
-    let wet = grid.water[i] && !bridgeable(grid, next, params.max_bridge_length);
+    // Water is walked only where a street could cross it straight along x
+    // or y, and with slanting street bridges also on a street's bridge or
+    // where one could cross it at any of the bridge headings.
+    let wet = grid.water[i]
+        && if params.slanting_street_bridges {
+            grid.road[i] != RoadClass::Tertiary
+                && !bridgeable_any_heading(grid, next, params.max_bridge_length)
+        } else {
+            !bridgeable(grid, next, params.max_bridge_length)
+        };
     if wet || (d as u32 > params.extender_roam_distance && d > here) {
         return pos;
     }
@@ -1073,6 +1111,16 @@ fn propose_connection(
     from: IVec2,
     to: IVec2,
 ) -> Result<Option<(Vec<IVec2>, [IVec2; 2])>, Rejection> {
+    // A connector standing on a street's slanting bridge builds nowhere: no
+    // street leaves a deck sideways over water it cannot cross along x or y.
+    let fi = grid.index(from);
+    if params.slanting_street_bridges
+        && grid.water[fi]
+        && grid.road[fi] == RoadClass::Tertiary
+        && !bridgeable(grid, from, params.max_bridge_length)
+    {
+        return Ok(None);
+    }
     let k = params.connector_k;
     let [network, search_scratch] = scratch;
     // Any network path of length L stays within L of `from`, so searching

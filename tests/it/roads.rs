@@ -233,16 +233,11 @@ fn bridges_cross_narrow_rivers_straight() {
     let app = grow(&level, 4000);
     let g = grid(&app);
     let (mut bridge, mut east_built) = (0, 0);
+    let bridges = street_bridges(g, max);
     for i in 0..g.len() {
         let p = g.position(i);
         if g.is_road(i) && g.water[i] {
             bridge += 1;
-            let straight = g.crossing_along(p, bevy::math::IVec2::X, max)
-                || g.crossing_along(p, bevy::math::IVec2::Y, max);
-            assert!(
-                straight,
-                "road on water at {p} is not a short straight crossing"
-            );
         }
         if p.x > 80 && g.land_use[i] != sprawl::sim::grid::LandUse::Empty {
             east_built += 1;
@@ -252,10 +247,168 @@ fn bridges_cross_narrow_rivers_straight() {
             "building on water"
         );
     }
-    println!("{bridge} bridge patches, {east_built} built patches beyond the river");
+    println!(
+        "{bridge} bridge patches in {} bridges, {east_built} built patches beyond the river",
+        bridges.len()
+    );
     assert!(bridge > 0, "the river was bridged");
     assert!(east_built > 100, "the city crossed the river: {east_built}");
     assert_eq!(network_shape(g).components, 1);
+}
+
+#[test]
+fn streets_bridge_a_diagonal_river_along_their_own_heading() {
+    // A river 5 patches wide at 45 degrees: along x or y it is 7 patches
+    // across, past `max_bridge_length` (6), so only a bridge at a slant
+    // crosses it. No primaries carry the city over.
+    for seed in [1, 2, 3, 4] {
+        let (angled, far_built) = diagonal_river_town(seed, true);
+        assert!(
+            angled > 0,
+            "seed {seed}: no bridge along the river's diagonal"
+        );
+        assert!(
+            far_built > 50,
+            "seed {seed}: the city crossed the river: {far_built}"
+        );
+    }
+    // Without slanting street bridges (model version 11's streets) the
+    // river stops the town.
+    let (angled, far_built) = diagonal_river_town(1, false);
+    assert_eq!(angled, 0, "no slanting bridge when they are off");
+    assert!(
+        far_built < 20,
+        "the town stays on its bank: {far_built} built patches beyond"
+    );
+}
+
+/// Grows the town of [`streets_bridge_a_diagonal_river_along_their_own_heading`]
+/// for 3000 ticks, with or without slanting street bridges, and returns its
+/// street bridges at 20 to 70 degrees (across 3 water patches or more) and
+/// its built patches beyond the river.
+fn diagonal_river_town(seed: u64, slanting: bool) -> (usize, usize) {
+    use sprawl::sim::grid::LandUse;
+    let mut level = small_level();
+    level.seed = seed;
+    level.params.primary_builders = 0;
+    level.params.slanting_street_bridges = slanting;
+    level.terrain =
+        sprawl::io::level::TerrainSource::Generated(sprawl::io::level::GeneratedTerrain {
+            seed: 9,
+            octaves: 3,
+            frequency: 1.5,
+            water_level: 0.12,
+            relief: 30.0,
+            river: Some(sprawl::io::level::River {
+                width: 5.0,
+                diagonal: true,
+                meander: 0.0,
+                north_south: false,
+            }),
+            ..Default::default()
+        });
+    level.city_seeds = vec![(54, 74)];
+    let max = level.params.max_bridge_length;
+    let app = grow(&level, 3000);
+    let g = grid(&app);
+    let far_built = (0..g.len())
+        .filter(|&i| {
+            let p = g.position(i);
+            p.y < p.x && g.land_use[i] != LandUse::Empty && !g.water[i]
+        })
+        .count();
+    let found = street_bridges(g, max);
+    let angled = found
+        .iter()
+        .filter(|b| b.wet >= 3 && (20.0..=70.0).contains(&b.angle))
+        .count();
+    println!(
+        "seed {seed}, slanting {slanting}: {} street bridges, {angled} at 20 to 70 degrees; {far_built} built patches beyond the river",
+        found.len()
+    );
+    (angled, far_built)
+}
+
+/// A street bridge as grown: a 4-connected run of street patches on water.
+struct StreetBridge {
+    /// Water patches in the run.
+    wet: usize,
+    /// Heading between the run's two patches farthest apart, degrees from
+    /// the x axis (0 to 90).
+    angle: f32,
+}
+
+/// Every street bridge of `g`, each patch checked: every street patch on
+/// water lies on a straight crossing with land at both ends, along x or y
+/// of at most `max` water patches (as before model version 12), or at a
+/// slanting heading of `BRIDGE_HEADINGS` with its banks' centres at most
+/// `max` + 2 patches apart (a slanting deck is a staircase, so a line drawn
+/// from one of its patches rather than from its bank may meet the far bank
+/// a patch off) and at least `MIN_SLANTING_SPAN` + 1 (so no street clips
+/// the corner of a shore); and every run touches a street on land.
+fn street_bridges(g: &sprawl::sim::grid::PatchGrid, max: u32) -> Vec<StreetBridge> {
+    use bevy::math::IVec2;
+    use sprawl::sim::grid::{BRIDGE_HEADINGS, ORTHOGONAL, RoadClass};
+    let wet_street = |q: IVec2| {
+        g.try_index(q)
+            .is_some_and(|j| g.water[j] && g.road[j] == RoadClass::Tertiary)
+    };
+    let straight = |q: IVec2| {
+        g.crossing_along(q, IVec2::X, max)
+            || g.crossing_along(q, IVec2::Y, max)
+            || BRIDGE_HEADINGS[..8]
+                .iter()
+                .filter(|h| h.x != 0 && h.y != 0)
+                .any(|h| g.crossing_along(q, *h, max + 1))
+    };
+    let land_street = |q: IVec2| g.try_index(q).is_some_and(|j| g.is_road(j) && !g.water[j]);
+    let mut seen = vec![false; g.len()];
+    let mut out = Vec::new();
+    for i in 0..g.len() {
+        let p = g.position(i);
+        if seen[i] || !wet_street(p) {
+            continue;
+        }
+        let mut run = vec![p];
+        seen[i] = true;
+        let mut k = 0;
+        while k < run.len() {
+            for d in ORTHOGONAL {
+                let q = run[k] + d;
+                if wet_street(q) && !seen[g.index(q)] {
+                    seen[g.index(q)] = true;
+                    run.push(q);
+                }
+            }
+            k += 1;
+        }
+        for q in &run {
+            assert!(
+                straight(*q),
+                "street on water at {q} is on no straight crossing"
+            );
+        }
+        assert!(
+            run.iter()
+                .any(|q| ORTHOGONAL.iter().any(|d| land_street(*q + *d))),
+            "the bridge {run:?} touches no street on land"
+        );
+        let (mut ea, mut eb, mut far) = (p, p, -1);
+        for x in &run {
+            for y in &run {
+                let d = (*x - *y).length_squared();
+                if d > far {
+                    (ea, eb, far) = (*x, *y, d);
+                }
+            }
+        }
+        let d = (eb - ea).as_vec2();
+        out.push(StreetBridge {
+            wet: run.len(),
+            angle: d.y.abs().atan2(d.x.abs()).to_degrees(),
+        });
+    }
+    out
 }
 
 /// Dead ends that end at most `spacing` patches past a street junction

@@ -56,26 +56,6 @@ const OFF_GRID_COST: f32 = 6.0;
 /// Extra cost per metre (times grade over the limit) of a move steeper than the limit.
 const STEEP_COST: f32 = 40.0;
 
-/// Headings a bridge may take: the eight neighbours and the eight knight's moves.
-const BRIDGE_HEADINGS: [IVec2; 16] = [
-    IVec2::new(1, 0),
-    IVec2::new(2, 1),
-    IVec2::new(1, 1),
-    IVec2::new(1, 2),
-    IVec2::new(0, 1),
-    IVec2::new(-1, 2),
-    IVec2::new(-1, 1),
-    IVec2::new(-2, 1),
-    IVec2::new(-1, 0),
-    IVec2::new(-2, -1),
-    IVec2::new(-1, -1),
-    IVec2::new(-1, -2),
-    IVec2::new(0, -1),
-    IVec2::new(1, -2),
-    IVec2::new(1, -1),
-    IVec2::new(2, -1),
-];
-
 /// Where a route is going.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Goal {
@@ -631,7 +611,7 @@ fn dijkstra(
             };
             relax(q, d.as_vec2().length() * m, extra, &mut heap);
         }
-        for dir in BRIDGE_HEADINGS {
+        for dir in crate::sim::grid::BRIDGE_HEADINGS {
             if let Some((b, len)) = costs.bridge(p, dir)
                 && inside(b)
             {
