@@ -12,7 +12,10 @@ the seeds, then the range.
 
 Tables: overview, streets, k, prim (primary roads), people, grad (density
 gradient), abl (ablations), down (downtown), lu (land-use targets, per
-seed), lulevels (land uses on every level), lots, dem (Jacksboro).
+seed), lulevels (land uses on every level), lots, dem (Jacksboro),
+seeds16 and levers (the land terms over many seeds and at stronger
+weights, and the trip-circuity levers paired by seed: give them
+--seeds 1..16).
 """
 
 import argparse
@@ -45,6 +48,24 @@ ABLATIONS = {
 }
 for name, fields in ABLATIONS.items():
     VARIANTS[name] = ("default", fields, None)
+# Stronger land terms and the trip-circuity levers (tables "seeds16" and "levers").
+for w in ["0.8", "1.6"]:
+    VARIANTS[f"water_{w}"] = ("default", {"value": f"(water: {w})"}, None)
+for e in ["1.0", "2.0"]:
+    VARIANTS[f"elevation_{e}"] = ("default", {"value": f"(elevation: {e})"}, None)
+for name, fields in {
+    "connectors_16": {"connectors": "16"},
+    "connector_radius_20": {"connector_radius": "20"},
+    "connector_k_1.2": {"connector_k": "1.2"},
+    "primary_spacing_400": {"primary_spacing": "400.0"},
+    "slanting": {"slanting_street_bridges": "true"},
+}.items():
+    VARIANTS[name] = ("default", fields, None)
+# The land-term ablations with slanting street bridges on.
+for name in ["default", "no_water", "no_elevation", "no_cluster"]:
+    base_fields = dict(VARIANTS[name][1])
+    base_fields["slanting_street_bridges"] = "true"
+    VARIANTS[f"{name}_slanting"] = ("default", base_fields, None)
 VARIANTS["jacksboro"] = ("jacksboro", {}, None)
 VARIANTS["jacksboro_flat"] = ("jacksboro", {}, "noslope")
 
@@ -214,6 +235,28 @@ PER_LEVEL = [
     ("grad", "gradient (mean ± sd)", GRADIENT, mean_sd),
     ("lulevels", "land uses, every level", LAND_USES, stat),
 ]
+# (term, weight on, variant on, variant zeroed, outcome, digits, expected sign).
+SEEDS16 = [
+    ("water", "0.4 (default)", "default", "no_water", "value.water_share_50m", 3, -1),
+    ("water", "0.8", "water_0.8", "no_water", "value.water_share_50m", 3, -1),
+    ("water", "1.6", "water_1.6", "no_water", "value.water_share_50m", 3, -1),
+    ("elevation", "0.5 (default)", "default", "no_elevation", "value.height_above_reference_m", 2, -1),
+    ("elevation", "1.0", "elevation_1.0", "no_elevation", "value.height_above_reference_m", 2, -1),
+    ("elevation", "2.0", "elevation_2.0", "no_elevation", "value.height_above_reference_m", 2, -1),
+    ("cluster and mixing", "1 and 0.4 (default)", "default", "no_cluster", "value.same_use_join_share", 3, -1),
+    ("water, slanting street bridges", "0.4", "default_slanting", "no_water_slanting", "value.water_share_50m", 3, -1),
+    ("elevation, slanting street bridges", "0.5", "default_slanting", "no_elevation_slanting", "value.height_above_reference_m", 2, -1),
+    ("cluster, slanting street bridges", "1 and 0.4", "default_slanting", "no_cluster_slanting", "value.same_use_join_share", 3, -1),
+]
+LEVERS = [
+    ("none (the level)", "default"),
+    ("`primary_junction_spacing` 0", "junctions_anywhere"),
+    ("`connectors` 16", "connectors_16"),
+    ("`connector_radius` 20", "connector_radius_20"),
+    ("`connector_k` 1.2", "connector_k_1.2"),
+    ("`primary_spacing` 400 m", "primary_spacing_400"),
+    ("`slanting_street_bridges` on", "slanting"),
+]
 DOWNTOWN = [("density.centre_to_edge", 2), ("density.commercial_centre_to_edge", 2),
             ("density.commercial_share_centre", 2), ("density.commercial_share_edge", 2),
             ("density.clark.gradient_per_km", 2), ("density.clark.r2", 2)]
@@ -292,6 +335,35 @@ def main():
         print(f"## trial {name}")
         print(table_row(name, g(name), STREETS))
         print(table_row(name, g(name), PRIMARIES))
+    if "seeds16" in tables:
+        print("## land terms over the seeds, and at stronger weights (windows: runs of 4 seeds "
+              "holding every seed beyond their own 2 sd)")
+        for term, weight, v_on, v_off, col, d, sign in SEEDS16:
+            a, b = values(g(v_on), col), values(g(v_off), col)
+            moved = [y - x for x, y in zip(a, b)]
+            limit = 2 * max(sd(a), sd(b))
+            right = sum(1 for m in moved if m * sign > 0)
+            beyond = sum(1 for m in moved if m * sign > limit)
+            windows = 0
+            for k in range(0, len(moved) - 3, 4):
+                a4, b4, m4 = a[k:k + 4], b[k:k + 4], moved[k:k + 4]
+                l4 = 2 * max(sd(a4), sd(b4))
+                windows += all(m * sign > l4 for m in m4)
+            dens = values(g(v_on), "density.centre_to_edge")
+            res = values(g(v_on), "people.residents")
+            print(f"| {term}, {weight} | {col} | {mean_sd(a, d)} | {mean_sd(b, d)} | "
+                  f"{mean(moved):+.{d}f} | {right} of {len(moved)} | {beyond} | {windows} | "
+                  f"{sum(1 for x in dens if x < 3)} | {num(mean(res), 0)} |")
+    if "levers" in tables:
+        print("## trip circuity levers (paired change, mean ± standard error)")
+        base = values(g("default"), "streets.trip_circuity")
+        for label, v in LEVERS:
+            t = values(g(v), "streets.trip_circuity")
+            diff = [x - y for x, y in zip(t, base)]
+            change = "" if v == "default" else f"{mean(diff):+.3f} ± {sd(diff) / math.sqrt(len(diff)):.3f}"
+            spn = values(g(v), "streets.streets_per_node_mean")
+            res = values(g(v), "people.residents")
+            print(f"| {label} | {stat(t, 3)} | {change} | {num(mean(spn), 2)} | {num(mean(res), 0)} |")
     if "down" in tables:
         print("## downtown (default)")
         on = g("default")
