@@ -13,9 +13,9 @@ the seeds, then the range.
 Tables: overview, streets, k, prim (primary roads), people, grad (density
 gradient), abl (ablations), down (downtown), lu (land-use targets, per
 seed), lulevels (land uses on every level), lots, dem (Jacksboro),
-seeds16 and levers (the land terms over many seeds and at stronger
-weights, and the trip-circuity levers paired by seed: give them
---seeds 1..16).
+seeds16, levers and bids (the land terms over many seeds and at stronger
+weights, the trip-circuity levers paired by seed, and the levers of the
+commercial bid with their ablations: give them --seeds 1..16).
 """
 
 import argparse
@@ -66,6 +66,22 @@ for name in ["default", "no_water", "no_elevation", "no_cluster"]:
     base_fields = dict(VARIANTS[name][1])
     base_fields["slanting_street_bridges"] = "true"
     VARIANTS[f"{name}_slanting"] = ("default", base_fields, None)
+# Levers of the commercial bid, each with the land-term ablations (table "bids").
+BID_LEVERS = [
+    ("the defaults", "", {}),
+    ("`value.commercial_access` 8 (from 5)", "ca8", {"commercial_access": "8.0"}),
+    ("`value.contested_access` 0.25 (from 0.35)", "ct25", {"contested_access": "0.25"}),
+    ("`value.rival_bid_slack` 0 (from 0.1)", "rb0", {"rival_bid_slack": "0.0"}),
+]
+LAND_ABLATIONS = [("no_water", "water: 0.0"), ("no_elevation", "elevation: 0.0"),
+                  ("no_cluster", "cluster: 0.0, mixing: 0.0")]
+for _, key, value_fields in BID_LEVERS:
+    if not key:
+        continue
+    body = ", ".join(f"{k}: {v}" for k, v in value_fields.items())
+    VARIANTS[f"bid_{key}"] = ("default", {"value": f"({body})"}, None)
+    for ablation, zeroed in LAND_ABLATIONS:
+        VARIANTS[f"bid_{key}_{ablation}"] = ("default", {"value": f"({zeroed}, {body})"}, None)
 VARIANTS["jacksboro"] = ("jacksboro", {}, None)
 VARIANTS["jacksboro_flat"] = ("jacksboro", {}, "noslope")
 
@@ -364,6 +380,28 @@ def main():
             spn = values(g(v), "streets.streets_per_node_mean")
             res = values(g(v), "people.residents")
             print(f"| {label} | {stat(t, 3)} | {change} | {num(mean(spn), 2)} | {num(mean(res), 0)} |")
+    if "bids" in tables:
+        print("## levers of the commercial bid (beyond 2 sd over the seeds; in brackets, "
+              "of the first 4 seeds beyond those four's 2 sd)")
+        for label, key, _ in BID_LEVERS:
+            on = g("default" if not key else f"bid_{key}")
+            comm = values(on, "density.commercial_centre_to_edge")
+            first = [str(i + 1) for i, c in enumerate(comm[:4]) if c < 2]
+            cells = [f"{sum(1 for c in comm if c < 2)} (of seeds 1 to 4: {', '.join(first) or 'none'})",
+                     str(sum(1 for x in values(on, "density.centre_to_edge") if x < 3)),
+                     num(mean(values(on, "people.residents")), 0)]
+            for ablation, _ in LAND_ABLATIONS:
+                col = {"no_water": "value.water_share_50m",
+                       "no_elevation": "value.height_above_reference_m",
+                       "no_cluster": "value.same_use_join_share"}[ablation]
+                off = g(ablation if not key else f"bid_{key}_{ablation}")
+                a, b = values(on, col), values(off, col)
+                moved = [y - x for x, y in zip(a, b)]
+                limit = 2 * max(sd(a), sd(b))
+                l4 = 2 * max(sd(a[:4]), sd(b[:4]))
+                cells.append(f"{sum(1 for m in moved if -m > limit)} "
+                             f"({sum(1 for m in moved[:4] if -m > l4)})")
+            print(f"| {label} | " + " | ".join(cells) + " |")
     if "down" in tables:
         print("## downtown (default)")
         on = g("default")
