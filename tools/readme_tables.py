@@ -73,14 +73,16 @@ BID_LEVERS = [
     ("`value.contested_access` 0.25 (from 0.35)", "ct25", {"contested_access": "0.25"}),
     ("`value.rival_bid_slack` 0 (from 0.1)", "rb0", {"rival_bid_slack": "0.0"}),
 ]
-LAND_ABLATIONS = [("no_water", "water: 0.0"), ("no_elevation", "elevation: 0.0"),
-                  ("no_cluster", "cluster: 0.0, mixing: 0.0")]
+# (ablation variant, the value fields it zeroes, its outcome, expected sign).
+LAND_ABLATIONS = [("no_water", "water: 0.0", "value.water_share_50m", -1),
+                  ("no_elevation", "elevation: 0.0", "value.height_above_reference_m", -1),
+                  ("no_cluster", "cluster: 0.0, mixing: 0.0", "value.same_use_join_share", -1)]
 for _, key, value_fields in BID_LEVERS:
     if not key:
         continue
     body = ", ".join(f"{k}: {v}" for k, v in value_fields.items())
     VARIANTS[f"bid_{key}"] = ("default", {"value": f"({body})"}, None)
-    for ablation, zeroed in LAND_ABLATIONS:
+    for ablation, zeroed, _, _ in LAND_ABLATIONS:
         VARIANTS[f"bid_{key}_{ablation}"] = ("default", {"value": f"({zeroed}, {body})"}, None)
 VARIANTS["jacksboro"] = ("jacksboro", {}, None)
 VARIANTS["jacksboro_flat"] = ("jacksboro", {}, "noslope")
@@ -178,6 +180,17 @@ ABLATION_ROWS = [
     ("primaries off: trip circuity", "no_primaries", "streets.trip_circuity", 3, 1),
     ("junctions anywhere: trip circuity", "junctions_anywhere", "streets.trip_circuity", 3, -1),
 ]
+
+
+def ablation(a, b, sign):
+    """Per-seed moves from `a` (term on) to `b` (zeroed), twice the larger
+    standard deviation, and how many seeds moved by `sign` at all and
+    beyond that."""
+    moved = [y - x for x, y in zip(a, b)]
+    limit = 2 * max(sd(a), sd(b))
+    right = sum(1 for m in moved if m * sign > 0)
+    beyond = sum(1 for m in moved if m * sign > limit)
+    return moved, limit, right, beyond
 
 
 def mean_sd(v, digits):
@@ -319,10 +332,7 @@ def main():
         on = g("default")
         for label, variant, col, d, sign in ABLATION_ROWS:
             a, b = values(on, col), values(g(variant), col)
-            moved = [y - x for x, y in zip(a, b)]
-            limit = 2 * max(sd(a), sd(b))
-            beyond = sum(1 for m in moved if m * sign > limit)
-            right = sum(1 for m in moved if m * sign > 0)
+            moved, limit, right, beyond = ablation(a, b, sign)
             print(f"| {label} | {col} | {mean_sd(a, d)} | {mean_sd(b, d)} | "
                   + ", ".join(f"{m:+.{d}f}" for m in moved)
                   + f" | {num(limit, d)} | direction {right}/{len(moved)}, "
@@ -356,15 +366,9 @@ def main():
               "holding every seed beyond their own 2 sd)")
         for term, weight, v_on, v_off, col, d, sign in SEEDS16:
             a, b = values(g(v_on), col), values(g(v_off), col)
-            moved = [y - x for x, y in zip(a, b)]
-            limit = 2 * max(sd(a), sd(b))
-            right = sum(1 for m in moved if m * sign > 0)
-            beyond = sum(1 for m in moved if m * sign > limit)
-            windows = 0
-            for k in range(0, len(moved) - 3, 4):
-                a4, b4, m4 = a[k:k + 4], b[k:k + 4], moved[k:k + 4]
-                l4 = 2 * max(sd(a4), sd(b4))
-                windows += all(m * sign > l4 for m in m4)
+            moved, limit, right, beyond = ablation(a, b, sign)
+            windows = sum(1 for k in range(0, len(moved) - 3, 4)
+                          if ablation(a[k:k + 4], b[k:k + 4], sign)[3] == 4)
             dens = values(g(v_on), "density.centre_to_edge")
             res = values(g(v_on), "people.residents")
             print(f"| {term}, {weight} | {col} | {mean_sd(a, d)} | {mean_sd(b, d)} | "
@@ -390,17 +394,10 @@ def main():
             cells = [f"{sum(1 for c in comm if c < 2)} (of seeds 1 to 4: {', '.join(first) or 'none'})",
                      str(sum(1 for x in values(on, "density.centre_to_edge") if x < 3)),
                      num(mean(values(on, "people.residents")), 0)]
-            for ablation, _ in LAND_ABLATIONS:
-                col = {"no_water": "value.water_share_50m",
-                       "no_elevation": "value.height_above_reference_m",
-                       "no_cluster": "value.same_use_join_share"}[ablation]
-                off = g(ablation if not key else f"bid_{key}_{ablation}")
+            for variant, _, col, sign in LAND_ABLATIONS:
+                off = g(variant if not key else f"bid_{key}_{variant}")
                 a, b = values(on, col), values(off, col)
-                moved = [y - x for x, y in zip(a, b)]
-                limit = 2 * max(sd(a), sd(b))
-                l4 = 2 * max(sd(a[:4]), sd(b[:4]))
-                cells.append(f"{sum(1 for m in moved if -m > limit)} "
-                             f"({sum(1 for m in moved[:4] if -m > l4)})")
+                cells.append(f"{ablation(a, b, sign)[3]} ({ablation(a[:4], b[:4], sign)[3]})")
             print(f"| {label} | " + " | ".join(cells) + " |")
     if "down" in tables:
         print("## downtown (default)")

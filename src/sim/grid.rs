@@ -1192,8 +1192,12 @@ pub const MIN_SLANTING_SPAN: f32 = 2.0;
 /// `span` + 1 patches apart is within `max_len` (and, at a slanting
 /// heading, at least [`MIN_SLANTING_SPAN`]).
 fn spans(heading: IVec2, span: f32, max_len: u32) -> bool {
-    let slanting = heading.x != 0 && heading.y != 0;
-    span <= max_len as f32 + 1e-3 && (!slanting || span >= MIN_SLANTING_SPAN - 1e-3)
+    span <= max_len as f32 + 1e-3 && (!is_slanting(heading) || span >= MIN_SLANTING_SPAN - 1e-3)
+}
+
+/// Whether `heading` runs along neither x nor y.
+pub fn is_slanting(heading: IVec2) -> bool {
+    heading.x != 0 && heading.y != 0
 }
 
 /// The patches after `from` that a straight line from its centre along

@@ -10,7 +10,7 @@ use std::collections::{BinaryHeap, VecDeque};
 
 use bevy::math::IVec2;
 
-use crate::sim::grid::{BRIDGE_HEADINGS, ORTHOGONAL, PatchGrid, UNSTAMPED, line_walk};
+use crate::sim::grid::{BRIDGE_HEADINGS, ORTHOGONAL, PatchGrid, UNSTAMPED, is_slanting, line_walk};
 use crate::sim::stats::Rejection;
 use crate::sim::units::{GRADE_RUN, grade_percent, keeps_grade, max_step_rise};
 
@@ -348,9 +348,7 @@ impl<F: Fn(IVec2, bool) -> Option<u32>> RoadSearch<'_, F> {
                 if !self.grade_allows(scratch, l, q, before) {
                     continue;
                 }
-                let surface = |i: usize| self.grid.surface(i, self.surface_floor);
-                let dz = (surface(iq) - surface(here)).abs();
-                let cost = g + STEP * (1 + extra) + (dz * self.slope_cost * STEP as f32) as u32;
+                let cost = g + self.step_cost(here, iq, extra);
                 if scratch.is_seen(lq) && scratch.cost[lq as usize] <= cost {
                     continue;
                 }
@@ -361,19 +359,16 @@ impl<F: Fn(IVec2, bool) -> Option<u32>> RoadSearch<'_, F> {
                 order += 1;
             }
             if self.slanting_bridges_from(p) {
+                // The surface along the path as laid up to here, read once
+                // for every heading's grade test.
+                let laid: Vec<f32> = before
+                    .into_iter()
+                    .chain(scratch.trace(l))
+                    .map(|q| self.surface(q))
+                    .collect();
                 for (k, heading) in BRIDGE_HEADINGS.iter().enumerate() {
-                    if heading.x != 0 && heading.y != 0 {
-                        self.bridge(
-                            scratch,
-                            l,
-                            p,
-                            k,
-                            *heading,
-                            before,
-                            goal,
-                            &mut order,
-                            &mut cut_off,
-                        );
+                    if is_slanting(*heading) {
+                        self.bridge(scratch, l, k, &laid, goal, &mut order, &mut cut_off);
                     }
                 }
             }
@@ -408,8 +403,8 @@ impl<F: Fn(IVec2, bool) -> Option<u32>> RoadSearch<'_, F> {
         wet
     }
 
-    /// Tries the straight bridge from land patch `p` (the end of the path
-    /// at local patch `l`) along the slanting `BRIDGE_HEADINGS[k]`
+    /// Tries the straight bridge from the land patch that ends the path at
+    /// local patch `l` along the slanting `BRIDGE_HEADINGS[k]`
     /// ([`PatchGrid::straight_crossing`]). The bridge is one move of the
     /// search: the far bank is queued as any step's patch is, reached over
     /// the water patches between (which are no states of the search, so
@@ -417,20 +412,20 @@ impl<F: Fn(IVec2, bool) -> Option<u32>> RoadSearch<'_, F> {
     /// its last water patch is queued instead, to join that road alone.
     /// Every test comes first, on the path as it would be laid: each water
     /// patch open to a road, the length within `max_len`, and the grade
-    /// from `before` over the bridge onto the bank.
+    /// from the surface `laid` so far over the bridge onto the bank.
     #[allow(clippy::too_many_arguments)]
     fn bridge(
         &self,
         scratch: &mut SearchScratch,
         l: u32,
-        p: IVec2,
         k: usize,
-        heading: IVec2,
-        before: Option<IVec2>,
+        laid: &[f32],
         goal: RoadGoal,
         order: &mut u32,
         cut_off: &mut bool,
     ) {
+        let p = scratch.global(l);
+        let heading = BRIDGE_HEADINGS[k];
         let Some((wet, bank)) = self.grid.straight_crossing(p, heading, self.max_bridge) else {
             return;
         };
@@ -466,11 +461,11 @@ impl<F: Fn(IVec2, bool) -> Option<u32>> RoadSearch<'_, F> {
             return;
         };
         // The grade over the ramp down, the level deck and the ramp up.
-        let mut way: Vec<IVec2> = before.into_iter().collect();
-        way.extend(scratch.trace(l));
-        way.extend(&wet);
-        way.push(bank);
-        let heights: Vec<f32> = way.iter().map(|q| self.surface(*q)).collect();
+        let heights: Vec<f32> = laid
+            .iter()
+            .copied()
+            .chain(wet.iter().chain([&bank]).map(|q| self.surface(*q)))
+            .collect();
         if !keeps_grade(&heights, self.max_grade) {
             return;
         }

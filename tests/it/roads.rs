@@ -208,10 +208,10 @@ fn extenders_stay_near_developed_land() {
     }
 }
 
-#[test]
-fn bridges_cross_narrow_rivers_straight() {
+/// The small test level on low hills with `river`, its town founded at
+/// `seed_at`, and no primaries (so that only streets bridge the river).
+fn river_level(river: sprawl::io::level::River, seed_at: (i32, i32)) -> sprawl::io::level::Level {
     let mut level = small_level();
-    // Streets' bridges: no primary bridges the river for them.
     level.params.primary_builders = 0;
     level.terrain =
         sprawl::io::level::TerrainSource::Generated(sprawl::io::level::GeneratedTerrain {
@@ -220,15 +220,22 @@ fn bridges_cross_narrow_rivers_straight() {
             frequency: 1.5,
             water_level: 0.12,
             relief: 30.0,
-            river: Some(sprawl::io::level::River {
-                width: 4.0,
-                north_south: true,
-                meander: 0.1,
-                diagonal: false,
-            }),
+            river: Some(river),
             ..Default::default()
         });
-    level.city_seeds = vec![(40, 64)];
+    level.city_seeds = vec![seed_at];
+    level
+}
+
+#[test]
+fn bridges_cross_narrow_rivers_straight() {
+    let river = sprawl::io::level::River {
+        width: 4.0,
+        north_south: true,
+        meander: 0.1,
+        diagonal: false,
+    };
+    let level = river_level(river, (40, 64));
     let max = level.params.max_bridge_length;
     let app = grow(&level, 4000);
     let g = grid(&app);
@@ -288,26 +295,15 @@ fn streets_bridge_a_diagonal_river_along_their_own_heading() {
 /// its built patches beyond the river.
 fn diagonal_river_town(seed: u64, slanting: bool) -> (usize, usize) {
     use sprawl::sim::grid::LandUse;
-    let mut level = small_level();
+    let river = sprawl::io::level::River {
+        width: 5.0,
+        diagonal: true,
+        meander: 0.0,
+        north_south: false,
+    };
+    let mut level = river_level(river, (54, 74));
     level.seed = seed;
-    level.params.primary_builders = 0;
     level.params.slanting_street_bridges = slanting;
-    level.terrain =
-        sprawl::io::level::TerrainSource::Generated(sprawl::io::level::GeneratedTerrain {
-            seed: 9,
-            octaves: 3,
-            frequency: 1.5,
-            water_level: 0.12,
-            relief: 30.0,
-            river: Some(sprawl::io::level::River {
-                width: 5.0,
-                diagonal: true,
-                meander: 0.0,
-                north_south: false,
-            }),
-            ..Default::default()
-        });
-    level.city_seeds = vec![(54, 74)];
     let max = level.params.max_bridge_length;
     let app = grow(&level, 3000);
     let g = grid(&app);
@@ -348,7 +344,7 @@ struct StreetBridge {
 /// the corner of a shore); and every run touches a street on land.
 fn street_bridges(g: &sprawl::sim::grid::PatchGrid, max: u32) -> Vec<StreetBridge> {
     use bevy::math::IVec2;
-    use sprawl::sim::grid::{BRIDGE_HEADINGS, ORTHOGONAL, RoadClass};
+    use sprawl::sim::grid::{BRIDGE_HEADINGS, ORTHOGONAL, RoadClass, is_slanting};
     let wet_street = |q: IVec2| {
         g.try_index(q)
             .is_some_and(|j| g.water[j] && g.road[j] == RoadClass::Tertiary)
@@ -358,7 +354,7 @@ fn street_bridges(g: &sprawl::sim::grid::PatchGrid, max: u32) -> Vec<StreetBridg
             || g.crossing_along(q, IVec2::Y, max)
             || BRIDGE_HEADINGS[..8]
                 .iter()
-                .filter(|h| h.x != 0 && h.y != 0)
+                .filter(|h| is_slanting(**h))
                 .any(|h| g.crossing_along(q, *h, max + 1))
     };
     let land_street = |q: IVec2| g.try_index(q).is_some_and(|j| g.is_road(j) && !g.water[j]);
