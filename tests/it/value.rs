@@ -30,17 +30,20 @@ pub(crate) enum Variant {
     NoDisparity,
     /// The water term zeroed.
     NoWater,
+    /// The elevation term zeroed.
+    NoElevation,
     /// No primary road builders (issue 11's comparison).
     NoPrimaries,
 }
 
-const VARIANTS: [Variant; 7] = [
+const VARIANTS: [Variant; 8] = [
     Variant::Default,
     Variant::NoRoadTerms,
     Variant::NoDemand,
     Variant::NoCluster,
     Variant::NoDisparity,
     Variant::NoWater,
+    Variant::NoElevation,
     Variant::NoPrimaries,
 ];
 
@@ -63,6 +66,7 @@ fn level(variant: Variant, seed: u64) -> Level {
         }
         Variant::NoDisparity => v.disparity = 0.0,
         Variant::NoWater => v.water = 0.0,
+        Variant::NoElevation => v.elevation = 0.0,
         Variant::NoPrimaries => level.params.primary_builders = 0,
     }
     level
@@ -245,6 +249,35 @@ fn streets_reach_the_water_first() {
         "the mean moved down by {:.4}",
         mean(&on) - mean(&off)
     );
+}
+
+#[test]
+fn built_land_climbs_towards_the_preferred_height() {
+    // The elevation term prefers land a little above the city's mean
+    // elevation at founding (a fixed reference). Zeroed, built land sits
+    // lower. Under model version 11 the move is the right way on three
+    // seeds of four (seed 1 goes the other way, -0.70 m) and beyond twice
+    // the spread across seeds on one (seed 3, 1.69 m against 1.40): the
+    // issue's criterion is missed (the README's Land value has the figures
+    // over sixteen seeds: the right way on 14, beyond 2 sd on 4).
+    let height = |m: &CityMetrics| m.value.height_above_reference_m;
+    let (on, off) = (
+        figures(Variant::Default, height),
+        figures(Variant::NoElevation, height),
+    );
+    let limit = 2.0 * sd(&on).max(sd(&off));
+    let moves: Vec<f64> = on.iter().zip(&off).map(|(a, b)| a - b).collect();
+    let beyond = moves.iter().filter(|m| **m > limit).count();
+    println!(
+        "built land's height above the reference: on {on:.2?} m, off {off:.2?} m; moved up by {moves:.2?}, 2 sd = {limit:.2}, beyond on {beyond}"
+    );
+    let right = moves.iter().filter(|m| **m > 0.0).count();
+    assert!(
+        right >= 3,
+        "the right way on {right} seeds of 4: {moves:.3?}"
+    );
+    let mean = moves.iter().sum::<f64>() / moves.len() as f64;
+    assert!(mean > 0.0, "the mean moved by {mean:.3} m");
 }
 
 #[test]
