@@ -13,9 +13,11 @@ the seeds, then the range.
 Tables: overview, streets, k, prim (primary roads), people, grad (density
 gradient), abl (ablations), down (downtown), lu (land-use targets, per
 seed), lulevels (land uses on every level), lots, dem (Jacksboro),
-seeds16, levers and bids (the land terms over many seeds and at stronger
-weights, the trip-circuity levers paired by seed, and the levers of the
-commercial bid with their ablations: give them --seeds 1..16).
+seeds16, levers, bids and spacing (the land terms over many seeds and at
+stronger weights, the trip-circuity levers paired by seed, the levers of
+the commercial bid with their ablations, and trip circuity against the
+intersection and junction spacings: give them --seeds 1..16), ablevels
+(the land terms' ablations on every level).
 """
 
 import argparse
@@ -84,6 +86,39 @@ for _, key, value_fields in BID_LEVERS:
     VARIANTS[f"bid_{key}"] = ("default", {"value": f"({body})"}, None)
     for ablation, zeroed, _, _ in LAND_ABLATIONS:
         VARIANTS[f"bid_{key}_{ablation}"] = ("default", {"value": f"({zeroed}, {body})"}, None)
+# The intersection spacing, the junction spacing and strong connectors
+# (table "spacing", over --seeds 1..16): (label, variant, base level, fields).
+STRONG = {"connectors": "24", "connector_radius": "20", "connector_k": "1.5",
+          "max_segment_length": "40"}
+IS0 = {"min_intersection_spacing": "0"}
+JA = {"primary_junction_spacing": "0.0"}
+SPACING = [
+    ("the level", "default", "default", None),
+    ("`min_intersection_spacing` 1", "is1", "default", {"min_intersection_spacing": "1"}),
+    ("`min_intersection_spacing` 0", "is0", "default", IS0),
+    ("the same, 16 connectors", "is0_c16", "default", {**IS0, "connectors": "16"}),
+    ("the same, strong connectors (24, radius 20, k 1.5, segments 40)", "is0_strong", "default",
+     {**IS0, **STRONG}),
+    ("the same, `max_road_density` 0.45", "is0_strong_rd", "default",
+     {**IS0, **STRONG, "max_road_density": "0.45"}),
+    ("intersection spacing 0, strong connectors, `primary_junction_spacing` 50", "is0_strong_js50",
+     "default", {**IS0, **STRONG, "primary_junction_spacing": "50.0"}),
+    ("intersection spacing 0, `primary_junction_spacing` 0", "is0_ja", "default", {**IS0, **JA}),
+    ("the same, 16 connectors", "is0_ja_c16", "default", {**IS0, **JA, "connectors": "16"}),
+    ("the same, strong connectors", "is0_ja_strong", "default", {**IS0, **JA, **STRONG}),
+    ("strong connectors", "strong", "default", STRONG),
+    ("strong connectors, `primary_junction_spacing` 0", "strong_ja", "default", {**STRONG, **JA}),
+    ("`primary_junction_spacing` 75", "js75", "default", {"primary_junction_spacing": "75.0"}),
+    ("`primary_junction_spacing` 50", "js50", "default", {"primary_junction_spacing": "50.0"}),
+    ("`primary_junction_spacing` 25", "js25", "default", {"primary_junction_spacing": "25.0"}),
+    ("mixed: the level", "mixed", "mixed", None),
+    ("mixed: intersection spacing 0, `primary_junction_spacing` 0, 16 connectors", "mixed_is0_ja_c16",
+     "mixed", {**IS0, **JA, "connectors": "16"}),
+    ("mixed: the same, strong connectors", "mixed_is0_ja_strong", "mixed", {**IS0, **JA, **STRONG}),
+]
+for _, name, base, fields in SPACING:
+    if fields is not None:
+        VARIANTS[name] = (base, fields, None)
 VARIANTS["jacksboro"] = ("jacksboro", {}, None)
 VARIANTS["jacksboro_flat"] = ("jacksboro", {}, "noslope")
 
@@ -399,6 +434,35 @@ def main():
                 a, b = values(on, col), values(off, col)
                 cells.append(f"{ablation(a, b, sign)[3]} ({ablation(a[:4], b[:4], sign)[3]})")
             print(f"| {label} | " + " | ".join(cells) + " |")
+    if "spacing" in tables:
+        print("## trip circuity against the intersection and junction spacings (paired with "
+              "the level; in brackets, seeds 1 to 4)")
+        for label, v, base, _ in SPACING:
+            t = values(g(v), "streets.trip_circuity")
+            ref = values(g(base), "streets.trip_circuity")
+            diff = [x - y for x, y in zip(t, ref)]
+            change = "" if v == base else f"{mean(diff):+.3f} ± {sd(diff) / math.sqrt(len(diff)):.3f}"
+            comm = values(g(v), "density.commercial_centre_to_edge")
+            print(f"| {label} | {mean(t):.3f} ({mean(t[:4]):.3f}) | {change} | "
+                  f"{sum(1 for x in t if x <= 1.35)} | "
+                  f"{mean(values(g(v), 'primaries.patch_share')):.3f} | "
+                  f"{num(mean(values(g(v), 'people.residents')), 0)} | "
+                  f"{mean(comm):.2f}; {sum(1 for c in comm if c < 2)} | "
+                  f"{sum(1 for x in values(g(v), 'density.centre_to_edge') if x < 3)} |")
+    if "ablevels" in tables:
+        print("## the land terms' ablations on every level (seeds moved the right way, "
+              "beyond 2 sd; downtowns holding)")
+        for n in LEVELS:
+            on = g(n)
+            cells = []
+            for ablation_name, zeroed, col, sign in LAND_ABLATIONS:
+                name = f"{n}_{ablation_name}"
+                VARIANTS.setdefault(name, (n, {"value": f"({zeroed})"}, None))
+                _, _, right, beyond = ablation(values(on, col), values(g(name), col), sign)
+                cells.append(f"{right}, {beyond}")
+            cells.append(str(sum(1 for c in values(on, "density.commercial_centre_to_edge") if c >= 2)))
+            cells.append(str(sum(1 for c in values(on, "density.centre_to_edge") if c >= 3)))
+            print(f"| {n} | " + " | ".join(cells) + " |")
     if "down" in tables:
         print("## downtown (default)")
         on = g("default")
