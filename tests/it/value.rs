@@ -164,11 +164,19 @@ fn density_demand_makes_the_density_gradient() {
     );
 }
 
+/// Each seed's move from `on` (the term's weight as given) to `off` (zeroed),
+/// times `sign` (+1: the outcome is expected to rise), and twice the
+/// outcome's larger standard deviation across seeds.
+fn moves_and_limit(on: &[f64], off: &[f64], sign: f64) -> (Vec<f64>, f64) {
+    let limit = 2.0 * sd(on).max(sd(off));
+    let moves = off.iter().zip(on).map(|(a, b)| sign * (a - b)).collect();
+    (moves, limit)
+}
+
 /// Asserts that ablating a term moves its outcome by `sign` on every seed,
 /// and beyond twice its spread across seeds on at least `beyond` of them.
 fn assert_ablation_on(name: &str, on: &[f64], off: &[f64], sign: f64, beyond: usize) {
-    let limit = 2.0 * sd(on).max(sd(off));
-    let moves: Vec<f64> = off.iter().zip(on).map(|(a, b)| sign * (a - b)).collect();
+    let (moves, limit) = moves_and_limit(on, off, sign);
     println!(
         "{name}: on {on:.3?}, off {off:.3?}; moved {moves:.3?} in the expected direction, 2 sd = {limit:.3}"
     );
@@ -230,8 +238,7 @@ fn streets_reach_the_water_first() {
         figures(Variant::Default, share),
         figures(Variant::NoWater, share),
     );
-    let limit = 2.0 * sd(&on).max(sd(&off));
-    let moves: Vec<f64> = on.iter().zip(&off).map(|(a, b)| a - b).collect();
+    let (moves, limit) = moves_and_limit(&on, &off, -1.0);
     println!(
         "built share within 50 m of water: on {on:.3?}, off {off:.3?}; moved down by {moves:.3?}, 2 sd = {limit:.3}"
     );
@@ -265,8 +272,7 @@ fn built_land_climbs_towards_the_preferred_height() {
         figures(Variant::Default, height),
         figures(Variant::NoElevation, height),
     );
-    let limit = 2.0 * sd(&on).max(sd(&off));
-    let moves: Vec<f64> = on.iter().zip(&off).map(|(a, b)| a - b).collect();
+    let (moves, limit) = moves_and_limit(&on, &off, -1.0);
     let beyond = moves.iter().filter(|m| **m > limit).count();
     println!(
         "built land's height above the reference: on {on:.2?} m, off {off:.2?} m; moved up by {moves:.2?}, 2 sd = {limit:.2}, beyond on {beyond}"
