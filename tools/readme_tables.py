@@ -115,6 +115,9 @@ SPACING = [
     ("mixed: intersection spacing 0, `primary_junction_spacing` 0, 16 connectors", "mixed_is0_ja_c16",
      "mixed", {**IS0, **JA, "connectors": "16"}),
     ("mixed: the same, strong connectors", "mixed_is0_ja_strong", "mixed", {**IS0, **JA, **STRONG}),
+    ("lax: the level", "lax", "lax", None),
+    ("lax: intersection spacing 0, `primary_junction_spacing` 0, 16 connectors", "lax_is0_ja_c16",
+     "lax", {**IS0, **JA, "connectors": "16"}),
 ]
 for _, name, base, fields in SPACING:
     if fields is not None:
