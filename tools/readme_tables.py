@@ -13,10 +13,11 @@ the seeds, then the range.
 Tables: overview, streets, k, prim (primary roads), people, grad (density
 gradient), abl (ablations), down (downtown), lu (land-use targets, per
 seed), lulevels (land uses on every level), lots, dem (Jacksboro),
-seeds16, levers, bids and spacing (the land terms over many seeds and at
-stronger weights, the trip-circuity levers paired by seed, the levers of
-the commercial bid with their ablations, and trip circuity against the
-intersection and junction spacings: give them --seeds 1..16), ablevels
+seeds16, prefs, levers, bids and spacing (the land terms over many seeds
+and at stronger weights, the elevation term's preferred height, the
+trip-circuity levers paired by seed, the levers of the commercial bid
+with their ablations, and trip circuity against the intersection and
+junction spacings: give them --seeds 1..16), ablevels
 (the land terms' ablations on every level).
 """
 
@@ -55,6 +56,10 @@ for w in ["0.8", "1.6"]:
     VARIANTS[f"water_{w}"] = ("default", {"value": f"(water: {w})"}, None)
 for e in ["1.0", "2.0"]:
     VARIANTS[f"elevation_{e}"] = ("default", {"value": f"(elevation: {e})"}, None)
+# The elevation term's preferred height (table "prefs", over --seeds 1..16).
+PREFS = ["-0.1", "0.0", "0.1", "0.2"]
+for p in PREFS:
+    VARIANTS[f"elevation_pref_{p}"] = ("default", {"value": f"(elevation_preference: {p})"}, None)
 for name, fields in {
     "connectors_16": {"connectors": "16"},
     "connector_radius_20": {"connector_radius": "20"},
@@ -412,6 +417,21 @@ def main():
             print(f"| {term}, {weight} | {col} | {mean_sd(a, d)} | {mean_sd(b, d)} | "
                   f"{mean(moved):+.{d}f} | {right} of {len(moved)} | {beyond} | {windows} | "
                   f"{sum(1 for x in dens if x < 3)} | {num(mean(res), 0)} |")
+    if "prefs" in tables:
+        print("## the elevation term's preferred height (windows as in seeds16)")
+        pref_rows = [("0.05 (default)", "default")] + [(p, f"elevation_pref_{p}") for p in PREFS]
+        b = values(g("no_elevation"), "value.height_above_reference_m")
+        for p, v in pref_rows:
+            a = values(g(v), "value.height_above_reference_m")
+            moved, limit, right, beyond = ablation(a, b, -1)
+            windows = sum(1 for k in range(0, len(moved) - 3, 4)
+                          if ablation(a[k:k + 4], b[k:k + 4], -1)[3] == 4)
+            dens = values(g(v), "density.centre_to_edge")
+            comm = values(g(v), "density.commercial_centre_to_edge")
+            res = values(g(v), "people.residents")
+            print(f"| {p} | {mean_sd(a, 2)} | {mean(moved):+.2f} | {right} of {len(moved)} | "
+                  f"{beyond} ({num(limit, 2)}) | {windows} | {', '.join(f'{m:+.2f}' for m in moved[:4])} | "
+                  f"{sum(1 for x in dens if x < 3)} | {sum(1 for x in comm if x < 2)} | {num(mean(res), 0)} |")
     if "levers" in tables:
         print("## trip circuity levers (paired change, mean ± standard error)")
         base = values(g("default"), "streets.trip_circuity")
