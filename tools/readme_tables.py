@@ -123,6 +123,8 @@ SPACING = [
     ("lax: the level", "lax", "lax", None),
     ("lax: intersection spacing 0, `primary_junction_spacing` 0, 16 connectors", "lax_is0_ja_c16",
      "lax", {**IS0, **JA, "connectors": "16"}),
+    ("lax: the same, strong connectors but its own k of 4", "lax_is0_ja_strong_k4", "lax",
+     {**IS0, **JA, **{k: v for k, v in STRONG.items() if k != "connector_k"}}),
 ]
 for _, name, base, fields in SPACING:
     if fields is not None:
