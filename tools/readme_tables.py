@@ -13,8 +13,8 @@ the seeds, then the range.
 Tables: overview, streets, k, prim (primary roads), people, grad (density
 gradient), abl (ablations), down (downtown), lu (land-use targets, per
 seed), lulevels (land uses on every level), lots, dem (Jacksboro),
-seeds16, prefs, levers, bids and spacing (the land terms over many seeds
-and at stronger weights, the elevation term's preferred height, the
+seeds16, extenders, prefs, levers, bids and spacing (the land terms over many seeds
+and at stronger weights, the number of extenders, the elevation term's preferred height, the
 trip-circuity levers paired by seed, the levers of the commercial bid
 with their ablations, and trip circuity against the intersection and
 junction spacings: give them --seeds 1..16), ablevels
@@ -84,6 +84,13 @@ BID_LEVERS = [
 LAND_ABLATIONS = [("no_water", "water: 0.0", "value.water_share_50m", -1),
                   ("no_elevation", "elevation: 0.0", "value.height_above_reference_m", -1),
                   ("no_cluster", "cluster: 0.0, mixing: 0.0", "value.same_use_join_share", -1)]
+# The number of extenders, with the land-term ablations (table "extenders",
+# over --seeds 1..16).
+EXTENDERS = ["3", "12", "24"]
+for n in EXTENDERS:
+    VARIANTS[f"ext_{n}"] = ("default", {"extenders": n}, None)
+    for ablation, zeroed, _, _ in LAND_ABLATIONS:
+        VARIANTS[f"ext_{n}_{ablation}"] = ("default", {"extenders": n, "value": f"({zeroed})"}, None)
 for _, key, value_fields in BID_LEVERS:
     if not key:
         continue
@@ -419,6 +426,26 @@ def main():
             print(f"| {term}, {weight} | {col} | {mean_sd(a, d)} | {mean_sd(b, d)} | "
                   f"{mean(moved):+.{d}f} | {right} of {len(moved)} | {beyond} | {windows} | "
                   f"{sum(1 for x in dens if x < 3)} | {num(mean(res), 0)} |")
+    if "extenders" in tables:
+        print("## the number of extenders (per term: mean move, seeds the right way, beyond 2 sd, "
+              "windows of 4 seeds holding every seed)")
+        for n in ["6 (default)"] + EXTENDERS:
+            on = "default" if n.startswith("6") else f"ext_{n}"
+            cells = []
+            for abl, _, col, sign in LAND_ABLATIONS:
+                off = abl if on == "default" else f"{on}_{abl}"
+                a, b = values(g(on), col), values(g(off), col)
+                moved, limit, right, beyond = ablation(a, b, sign)
+                windows = sum(1 for k in range(0, len(moved) - 3, 4)
+                              if ablation(a[k:k + 4], b[k:k + 4], sign)[3] == 4)
+                d = 2 if col.startswith("value.height") else 3
+                cells.append(f"{mean(moved):+.{d}f}; {right}, {beyond}, {windows}")
+            dens = values(g(on), "density.centre_to_edge")
+            comm = values(g(on), "density.commercial_centre_to_edge")
+            cells += [str(sum(1 for x in dens if x < 3)), str(sum(1 for x in comm if x < 2)),
+                      num(mean(values(g(on), "people.residents")), 0),
+                      num(mean(values(g(on), "streets.trip_circuity")), 3)]
+            print(f"| {n} | " + " | ".join(cells) + " |")
     if "prefs" in tables:
         print("## the elevation term's preferred height (windows as in seeds16)")
         pref_rows = [("0.05 (default)", "default")] + [(p, f"elevation_pref_{p}") for p in PREFS]
