@@ -13,11 +13,13 @@ the seeds, then the range.
 Tables: overview, streets, k, prim (primary roads), people, grad (density
 gradient), abl (ablations), down (downtown), lu (land-use targets, per
 seed), lulevels (land uses on every level), lots, dem (Jacksboro),
-seeds16, extenders, prefs, levers, bids and spacing (the land terms over many seeds
-and at stronger weights, the number of extenders, the elevation term's preferred height, the
-trip-circuity levers paired by seed, the levers of the commercial bid
-with their ablations, and trip circuity against the intersection and
-junction spacings: give them --seeds 1..16), ablevels
+seeds16, extenders, connected, prefs, levers, bids and spacing (the land
+terms over many seeds and at stronger weights, the number of extenders,
+the land terms under the connected setting of the spacing table, the
+elevation term's preferred height, the trip-circuity levers paired by
+seed, the levers of the commercial bid with their ablations, and trip
+circuity against the intersection and junction spacings: give them
+--seeds 1..16), ablevels
 (the land terms' ablations on every level).
 """
 
@@ -91,6 +93,14 @@ for n in EXTENDERS:
     VARIANTS[f"ext_{n}"] = ("default", {"extenders": n}, None)
     for ablation, zeroed, _, _ in LAND_ABLATIONS:
         VARIANTS[f"ext_{n}_{ablation}"] = ("default", {"extenders": n, "value": f"({zeroed})"}, None)
+# The land-term ablations under the connected setting of table "spacing"
+# (intersection spacing 0, junctions anywhere, strong connectors; table
+# "connected", over --seeds 1..16).
+CONNECTED = {"min_intersection_spacing": "0", "primary_junction_spacing": "0.0", "connectors": "24",
+             "connector_radius": "20", "connector_k": "1.5", "max_segment_length": "40"}
+VARIANTS["connected"] = ("default", dict(CONNECTED), None)
+for ablation, zeroed, _, _ in LAND_ABLATIONS:
+    VARIANTS[f"connected_{ablation}"] = ("default", {**CONNECTED, "value": f"({zeroed})"}, None)
 for _, key, value_fields in BID_LEVERS:
     if not key:
         continue
@@ -426,26 +436,31 @@ def main():
             print(f"| {term}, {weight} | {col} | {mean_sd(a, d)} | {mean_sd(b, d)} | "
                   f"{mean(moved):+.{d}f} | {right} of {len(moved)} | {beyond} | {windows} | "
                   f"{sum(1 for x in dens if x < 3)} | {num(mean(res), 0)} |")
+    def land_cells(on):
+        cells = []
+        for abl, _, col, sign in LAND_ABLATIONS:
+            off = abl if on == "default" else f"{on}_{abl}"
+            a, b = values(g(on), col), values(g(off), col)
+            moved, limit, right, beyond = ablation(a, b, sign)
+            windows = sum(1 for k in range(0, len(moved) - 3, 4)
+                          if ablation(a[k:k + 4], b[k:k + 4], sign)[3] == 4)
+            d = 2 if col.startswith("value.height") else 3
+            cells.append(f"{mean(moved):+.{d}f}; {right}, {beyond}, {windows}")
+        dens = values(g(on), "density.centre_to_edge")
+        comm = values(g(on), "density.commercial_centre_to_edge")
+        return cells + [str(sum(1 for x in dens if x < 3)), str(sum(1 for x in comm if x < 2)),
+                        num(mean(values(g(on), "people.residents")), 0),
+                        num(mean(values(g(on), "streets.trip_circuity")), 3)]
+    if "connected" in tables:
+        print("## the land terms under the connected setting (cells as in extenders)")
+        for label, on in [("the level", "default"), ("connected", "connected")]:
+            print(f"| {label} | " + " | ".join(land_cells(on)) + " |")
     if "extenders" in tables:
         print("## the number of extenders (per term: mean move, seeds the right way, beyond 2 sd, "
               "windows of 4 seeds holding every seed)")
         for n in ["6 (default)"] + EXTENDERS:
             on = "default" if n.startswith("6") else f"ext_{n}"
-            cells = []
-            for abl, _, col, sign in LAND_ABLATIONS:
-                off = abl if on == "default" else f"{on}_{abl}"
-                a, b = values(g(on), col), values(g(off), col)
-                moved, limit, right, beyond = ablation(a, b, sign)
-                windows = sum(1 for k in range(0, len(moved) - 3, 4)
-                              if ablation(a[k:k + 4], b[k:k + 4], sign)[3] == 4)
-                d = 2 if col.startswith("value.height") else 3
-                cells.append(f"{mean(moved):+.{d}f}; {right}, {beyond}, {windows}")
-            dens = values(g(on), "density.centre_to_edge")
-            comm = values(g(on), "density.commercial_centre_to_edge")
-            cells += [str(sum(1 for x in dens if x < 3)), str(sum(1 for x in comm if x < 2)),
-                      num(mean(values(g(on), "people.residents")), 0),
-                      num(mean(values(g(on), "streets.trip_circuity")), 3)]
-            print(f"| {n} | " + " | ".join(cells) + " |")
+            print(f"| {n} | " + " | ".join(land_cells(on)) + " |")
     if "prefs" in tables:
         print("## the elevation term's preferred height (windows as in seeds16)")
         pref_rows = [("0.05 (default)", "default")] + [(p, f"elevation_pref_{p}") for p in PREFS]
