@@ -93,14 +93,6 @@ for n in EXTENDERS:
     VARIANTS[f"ext_{n}"] = ("default", {"extenders": n}, None)
     for ablation, zeroed, _, _ in LAND_ABLATIONS:
         VARIANTS[f"ext_{n}_{ablation}"] = ("default", {"extenders": n, "value": f"({zeroed})"}, None)
-# The land-term ablations under the connected setting of table "spacing"
-# (intersection spacing 0, junctions anywhere, strong connectors; table
-# "connected", over --seeds 1..16).
-CONNECTED = {"min_intersection_spacing": "0", "primary_junction_spacing": "0.0", "connectors": "24",
-             "connector_radius": "20", "connector_k": "1.5", "max_segment_length": "40"}
-VARIANTS["connected"] = ("default", dict(CONNECTED), None)
-for ablation, zeroed, _, _ in LAND_ABLATIONS:
-    VARIANTS[f"connected_{ablation}"] = ("default", {**CONNECTED, "value": f"({zeroed})"}, None)
 for _, key, value_fields in BID_LEVERS:
     if not key:
         continue
@@ -148,6 +140,12 @@ for _, name, base, fields in SPACING:
         VARIANTS[name] = (base, fields, None)
 VARIANTS["jacksboro"] = ("jacksboro", {}, None)
 VARIANTS["jacksboro_flat"] = ("jacksboro", {}, "noslope")
+# The land-term ablations under the connected setting of table "spacing"
+# (intersection spacing 0, junctions anywhere, strong connectors: its
+# variant is0_ja_strong; table "connected", over --seeds 1..16).
+for ablation, zeroed, _, _ in LAND_ABLATIONS:
+    VARIANTS[f"is0_ja_strong_{ablation}"] = ("default", {**IS0, **JA, **STRONG, "value": f"({zeroed})"},
+                                             None)
 
 
 def level_text(root, base, fields, edit):
@@ -253,6 +251,12 @@ def ablation(a, b, sign):
     right = sum(1 for m in moved if m * sign > 0)
     beyond = sum(1 for m in moved if m * sign > limit)
     return moved, limit, right, beyond
+
+
+def windows(a, b, sign):
+    """Runs of 4 seeds (1 to 4, 5 to 8, ...) on each of which the outcome
+    moved by `sign` beyond those four seeds' own 2 sd."""
+    return sum(1 for k in range(0, len(a) - 3, 4) if ablation(a[k:k + 4], b[k:k + 4], sign)[3] == 4)
 
 
 def mean_sd(v, digits):
@@ -429,12 +433,11 @@ def main():
         for term, weight, v_on, v_off, col, d, sign in SEEDS16:
             a, b = values(g(v_on), col), values(g(v_off), col)
             moved, limit, right, beyond = ablation(a, b, sign)
-            windows = sum(1 for k in range(0, len(moved) - 3, 4)
-                          if ablation(a[k:k + 4], b[k:k + 4], sign)[3] == 4)
+            held = windows(a, b, sign)
             dens = values(g(v_on), "density.centre_to_edge")
             res = values(g(v_on), "people.residents")
             print(f"| {term}, {weight} | {col} | {mean_sd(a, d)} | {mean_sd(b, d)} | "
-                  f"{mean(moved):+.{d}f} | {right} of {len(moved)} | {beyond} | {windows} | "
+                  f"{mean(moved):+.{d}f} | {right} of {len(moved)} | {beyond} | {held} | "
                   f"{sum(1 for x in dens if x < 3)} | {num(mean(res), 0)} |")
     def land_cells(on):
         cells = []
@@ -442,10 +445,9 @@ def main():
             off = abl if on == "default" else f"{on}_{abl}"
             a, b = values(g(on), col), values(g(off), col)
             moved, limit, right, beyond = ablation(a, b, sign)
-            windows = sum(1 for k in range(0, len(moved) - 3, 4)
-                          if ablation(a[k:k + 4], b[k:k + 4], sign)[3] == 4)
+            held = windows(a, b, sign)
             d = 2 if col.startswith("value.height") else 3
-            cells.append(f"{mean(moved):+.{d}f}; {right}, {beyond}, {windows}")
+            cells.append(f"{mean(moved):+.{d}f}; {right}, {beyond}, {held}")
         dens = values(g(on), "density.centre_to_edge")
         comm = values(g(on), "density.commercial_centre_to_edge")
         return cells + [str(sum(1 for x in dens if x < 3)), str(sum(1 for x in comm if x < 2)),
@@ -453,7 +455,7 @@ def main():
                         num(mean(values(g(on), "streets.trip_circuity")), 3)]
     if "connected" in tables:
         print("## the land terms under the connected setting (cells as in extenders)")
-        for label, on in [("the level", "default"), ("connected", "connected")]:
+        for label, on in [("the level", "default"), ("connected", "is0_ja_strong")]:
             print(f"| {label} | " + " | ".join(land_cells(on)) + " |")
     if "extenders" in tables:
         print("## the number of extenders (per term: mean move, seeds the right way, beyond 2 sd, "
@@ -468,13 +470,12 @@ def main():
         for p, v in pref_rows:
             a = values(g(v), "value.height_above_reference_m")
             moved, limit, right, beyond = ablation(a, b, -1)
-            windows = sum(1 for k in range(0, len(moved) - 3, 4)
-                          if ablation(a[k:k + 4], b[k:k + 4], -1)[3] == 4)
+            held = windows(a, b, -1)
             dens = values(g(v), "density.centre_to_edge")
             comm = values(g(v), "density.commercial_centre_to_edge")
             res = values(g(v), "people.residents")
             print(f"| {p} | {mean_sd(a, 2)} | {mean(moved):+.2f} | {right} of {len(moved)} | "
-                  f"{beyond} ({num(limit, 2)}) | {windows} | {', '.join(f'{m:+.2f}' for m in moved[:4])} | "
+                  f"{beyond} ({num(limit, 2)}) | {held} | {', '.join(f'{m:+.2f}' for m in moved[:4])} | "
                   f"{sum(1 for x in dens if x < 3)} | {sum(1 for x in comm if x < 2)} | {num(mean(res), 0)} |")
     if "levers" in tables:
         print("## trip circuity levers (paired change, mean ± standard error)")
